@@ -1,0 +1,104 @@
+"""The ``parkrangers`` command line (also ``python -m execution``).
+
+Every subcommand returns an exit code; bad input raises :class:`planner.errors.InputError`,
+printed here as one line ``parkrangers: error: <file>: <field>: <what>`` with exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from planner.errors import InputError, SpecSyntaxError
+
+PROG = "parkrangers"
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # argparse usage errors: one line, exit 2
+        print(f"{PROG}: error: {message}", file=sys.stderr)
+        raise SystemExit(2)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog=PROG, description="Plan and fly drone teams under visibility requirements.")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    s = sub.add_parser("validate", help="load and check a scene, print a summary")
+    s.add_argument("scene")
+
+    s = sub.add_parser("plan", help="abstraction + planning; writes a plan JSON")
+    s.add_argument("scene")
+    s.add_argument("--out", help="plan file (default: print to stdout)")
+    s.add_argument("--method", choices=["fast", "paper"])
+    s.add_argument("--encoding", choices=["linear", "paper"])
+    s.add_argument("--workers", type=int)
+    s.add_argument("--time-limit", type=float, dest="time_limit")
+
+    s = sub.add_parser("label", help="label given box pairs")
+    s.add_argument("scene")
+    s.add_argument("--pairs", required=True)
+    s.add_argument("--out")
+    s.add_argument("--method", choices=["fast", "paper"])
+    s.add_argument("--workers", type=int)
+
+    s = sub.add_parser("check", help="independent plan validation")
+    s.add_argument("scene")
+    s.add_argument("plan")
+
+    s = sub.add_parser("run", help="plan (unless given) and fly in PyBullet with monitoring")
+    s.add_argument("scene")
+    s.add_argument("--plan")
+    s.add_argument("--record", help="rerun recording (.rrd)")
+    s.add_argument("--report", help="run report (.json)")
+    s.add_argument("--plot", help="top-down and side picture (.png)")
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--gui", action="store_true")
+    s.add_argument("--wind", type=float, default=0.0, help="gust strength in m/s^2 (seeded)")
+    s.add_argument("--push", action="append", default=[], metavar="STEP:DX,DY,DZ",
+                   help="displace the drones by (DX,DY,DZ) m at control tick STEP")
+
+    s = sub.add_parser("bench", help="Table-1 style benchmark, fast vs paper side by side")
+    s.add_argument("--json", dest="json_out")
+    s.add_argument("--scenes", nargs="*")
+    s.add_argument("--paper-time-limit", type=float, default=300.0, dest="paper_time_limit")
+    s.add_argument("--scale", action="store_true")
+    return p
+
+
+def _dispatch(ns: argparse.Namespace) -> int:
+    if ns.command == "validate":
+        from execution.cmd_validate import run
+    elif ns.command == "label":
+        from execution.cmd_label import run
+    elif ns.command == "plan":
+        from execution.cmd_plan import run_plan as run
+    elif ns.command == "check":
+        from execution.cmd_plan import run_check as run
+    elif ns.command == "run":
+        from execution.cmd_run import run
+    else:
+        from execution.bench import run
+    return int(run(ns))
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ns = build_parser().parse_args(argv)
+    try:
+        return _dispatch(ns)
+    except SpecSyntaxError as exc:
+        print(f"{PROG}: error: {exc.one_line()}", file=sys.stderr)
+        if exc.formula:
+            print(exc.caret(), file=sys.stderr)
+        return 2
+    except InputError as exc:
+        print(f"{PROG}: error: {exc.one_line()}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

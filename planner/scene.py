@@ -1,0 +1,120 @@
+"""Scene model (frozen, validated dataclasses) and the TOML loader: the only scene parser.
+
+Format version 1 is documented field by field in ``scenes/README.md``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from planner.geometry import Box
+
+METHODS = ("fast", "paper")
+ENCODINGS = ("linear", "paper")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Robot:
+    name: str
+    start: tuple[float, ...]
+    radius: float = 0.0  # metres; 0 = point robot
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Region:
+    """A user region: a visibility target, never subdivided."""
+
+    name: str
+    box: Box
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Spec:
+    formula: str  # as written in the file
+    horizon: int  # maximum number of plan steps (transitions), >= 1
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class PlannerOptions:
+    method: str = "fast"  # "fast" | "paper"
+    encoding: str = "linear"  # "linear" | "paper"
+    max_depth: int = 7  # octree depth limit
+    base_depth: int = 3  # uniform depth of the initial lattice (<= max_depth)
+    time_limit_s: float = 600.0
+    workers: int = 0  # 0 = one per core
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class BoxObstacle:
+    index: int
+    box: Box
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class HeightmapObstacle:
+    """Terrain: solid below a surface sampled on a regular grid over ``footprint`` (x, y)."""
+
+    index: int
+    footprint: Box  # 2D box (x, y)
+    heights: np.ndarray = field(repr=False)  # (ny, nx) float64, row j at y_j, column i at x_i
+    source: str = ""  # PNG path or "" for inline heights
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class MeshObstacle:
+    index: int
+    file: str  # as written (relative to the scene file)
+    translate: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    scale: float = 1.0
+    vertices: np.ndarray = field(repr=False)  # (n, 3) float64, scaled then translated
+    faces: np.ndarray = field(repr=False)  # (m, 3) int64, closed and outward-oriented
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class TurbineObstacle:
+    """Parametric wind turbine built from convex pieces (tower, nacelle, hub, three blades)."""
+
+    index: int
+    position: tuple[float, float, float]  # tower base centre (x, y, z)
+    hub_height: float = 20.0  # m above the base
+    rotor_radius: float = 10.0  # m
+    yaw_deg: float = 0.0  # rotor axis direction in the x-y plane, degrees from +x
+    rotor_deg: float = 0.0  # rotation of the blades about the rotor axis
+    tower_radius: float = 1.0  # m, at the base
+    blade_width: float = 1.0  # m (chord)
+    blade_thickness: float = 0.4  # m
+
+
+Obstacle = BoxObstacle | HeightmapObstacle | MeshObstacle | TurbineObstacle
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Scene:
+    path: str  # file it was loaded from ("" when built in code)
+    name: str
+    description: str
+    dimensions: int  # 2 or 3
+    bounds: Box
+    spec: Spec
+    planner: PlannerOptions
+    robots: tuple[Robot, ...]
+    regions: tuple[Region, ...]
+    obstacles: tuple[Obstacle, ...]
+
+    def robot(self, name: str) -> Robot:
+        return next(r for r in self.robots if r.name == name)
+
+    def region(self, name: str) -> Region:
+        return next(r for r in self.regions if r.name == name)
+
+
+def load_scene(path: str | Path) -> Scene:
+    """Load and validate a scene file.
+
+    Raises:
+        SceneError: one-line message naming the file, the field path and the value.
+    """
+    raise NotImplementedError  # written by the scene work

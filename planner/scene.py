@@ -1,17 +1,25 @@
 """Scene model (frozen, validated dataclasses) and the TOML loader: the only scene parser.
 
-Format version 1 is documented field by field in ``scenes/README.md``.
+Format version 1 is documented field by field in ``scenes/README.md``. Every problem with a
+scene file raises :class:`planner.errors.SceneError` naming the file, the field path and the
+offending value, e.g. ``scenes/x.toml: obstacles[3].max: must exceed min, got [1, 1, 0]``.
 """
 
 from __future__ import annotations
 
+import re
+import tomllib
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any, ClassVar
 
 import numpy as np
 
+from planner.errors import SceneError
 from planner.geometry import Box
 
+FORMAT_VERSION = 1
 METHODS = ("fast", "paper")
 ENCODINGS = ("linear", "paper")
 
@@ -49,6 +57,7 @@ class PlannerOptions:
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class BoxObstacle:
+    kind: ClassVar[str] = "box"
     index: int
     box: Box
 
@@ -57,6 +66,7 @@ class BoxObstacle:
 class HeightmapObstacle:
     """Terrain: solid below a surface sampled on a regular grid over ``footprint`` (x, y)."""
 
+    kind: ClassVar[str] = "heightmap"
     index: int
     footprint: Box  # 2D box (x, y)
     heights: np.ndarray = field(repr=False)  # (ny, nx) float64, row j at y_j, column i at x_i
@@ -65,6 +75,7 @@ class HeightmapObstacle:
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class MeshObstacle:
+    kind: ClassVar[str] = "mesh"
     index: int
     file: str  # as written (relative to the scene file)
     translate: tuple[float, float, float] = (0.0, 0.0, 0.0)
@@ -77,6 +88,7 @@ class MeshObstacle:
 class TurbineObstacle:
     """Parametric wind turbine built from convex pieces (tower, nacelle, hub, three blades)."""
 
+    kind: ClassVar[str] = "turbine"
     index: int
     position: tuple[float, float, float]  # tower base centre (x, y, z)
     hub_height: float = 20.0  # m above the base
@@ -110,11 +122,62 @@ class Scene:
     def region(self, name: str) -> Region:
         return next(r for r in self.regions if r.name == name)
 
+    def obstacle_counts(self) -> dict[str, int]:
+        """Number of obstacles per type, in order of first appearance."""
+        counts: dict[str, int] = {}
+        for ob in self.obstacles:
+            counts[ob.kind] = counts.get(ob.kind, 0) + 1
+        return counts
+
+
+# ---------------------------------------------------------------------------------------------
+# Loading
+
 
 def load_scene(path: str | Path) -> Scene:
-    """Load and validate a scene file.
+    """Load and validate a scene file (TOML, format version 1).
+
+    Asset paths (PNG heightmaps, meshes) are relative to the scene file's folder.
 
     Raises:
         SceneError: one-line message naming the file, the field path and the value.
+        SpecSyntaxError: the formula does not parse or names an unknown robot/region
+            (``field == "spec.formula"``, with the column).
     """
-    raise NotImplementedError  # written by the scene work
+    file = str(path)
+    try:
+        raw = Path(path).read_bytes()
+    except OSError as exc:
+        raise SceneError(f"cannot read the file: {exc.strerror or exc}", file=file) from None
+    try:
+        data = tomllib.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise SceneError(f"not UTF-8 text (byte {exc.start})", file=file) from None
+    except tomllib.TOMLDecodeError as exc:
+        msg = str(exc)
+        m = re.search(r"\(at line (\d+), column (\d+)\)", msg)
+        where = f"line {m.group(1)}" if m else "end of file" if "end of document" in msg else ""
+        what = re.sub(r"\s*\(at [^)]*\)", "", msg)
+        what = f"TOML syntax error: {what}" + (f" (column {m.group(2)})" if m else "")
+        raise SceneError(what, file=file, field=where) from None
+    return scene_from_dict(data, path=file, base_dir=Path(path).parent)
+
+
+def scene_from_dict(
+    data: Mapping[str, Any], *, path: str = "", base_dir: str | Path | None = None
+) -> Scene:
+    """Validate a parsed scene document (as ``tomllib`` returns it) and build the :class:`Scene`.
+
+    Args:
+        data: the document: a mapping of TOML values (str, int, float, bool, list, dict).
+        path: file name used in error messages and stored in ``Scene.path``.
+        base_dir: folder that asset paths are relative to (default: ``path``'s folder, or the
+            current directory when ``path`` is empty).
+
+    Raises:
+        SceneError, SpecSyntaxError: as :func:`load_scene`.
+    """
+    base = Path(base_dir) if base_dir is not None else (Path(path).parent if path else Path("."))
+    from planner.scene_load import Loader
+
+    return Loader(path, base).scene(data)

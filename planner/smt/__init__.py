@@ -1,0 +1,37 @@
+"""SMT planning (paper §4.3): the only z3 importer in the planner.
+
+``solve(problem, encoding=..., optimistic=...)`` turns a :class:`Problem` (cell graph, start,
+three-valued atom values, NNF formula, horizon) into an :class:`Outcome` (status, the cell of
+every robot at steps 0..K, and, for optimistic solves, the undetermined literals relied upon).
+Encodings: ``linear`` (default; planner.smt.linear) and ``paper`` (planner.smt.paper).
+"""
+
+from __future__ import annotations
+
+from planner.smt.problem import Outcome, Problem, Use
+
+ENCODINGS = ("linear", "paper")
+
+__all__ = ["ENCODINGS", "Outcome", "Problem", "Use", "solve"]
+
+
+def solve(problem: Problem, *, encoding: str = "linear", optimistic: bool = False,
+          time_limit_s: float = 600.0) -> Outcome:
+    """Find a shortest plan of 1..problem.horizon steps.
+
+    Args:
+        problem: the planning problem.
+        encoding: ``linear`` or ``paper``.
+        optimistic: undetermined atom values may take either value (a relaxation of every
+            refinement of the cells); the outcome lists which of them the plan used.
+        time_limit_s: wall-clock budget; on expiry the status is ``unknown``.
+    """
+    if encoding == "linear":
+        from planner.smt.linear import solve_linear
+
+        return solve_linear(problem, optimistic=optimistic, time_limit_s=time_limit_s)
+    if encoding == "paper":
+        from planner.smt.paper import solve_paper
+
+        return solve_paper(problem, optimistic=optimistic, time_limit_s=time_limit_s)
+    raise ValueError(f"encoding must be one of {ENCODINGS}, got {encoding!r}")

@@ -1,0 +1,142 @@
+"""Single-agent Gymnasium view of the drone team: one policy controls every drone."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from envs.parallel import ParkRangersParallelEnv
+from planner.errors import InputError
+from planner.scene import Scene
+
+DEFAULT_SCENE = "wildlife_count.toml"
+
+
+def default_scene_path() -> Path | None:
+    """The shipped wildlife scene (``scenes/wildlife_count.toml`` next to the package), if any."""
+    here = Path(__file__).resolve().parent
+    for base in (here.parent / "scenes", Path.cwd() / "scenes"):
+        candidate = base / DEFAULT_SCENE
+        if candidate.is_file():
+            return candidate
+    return None
+
+
+class DronesGymEnv(gym.Env):
+    """Every drone of a park-rangers scene under one central policy (``parkrangers/Drones-v0``).
+
+    ## Description
+    A thin wrapper over :class:`envs.parallel.ParkRangersParallelEnv` (see its docstring for
+    the physics and the monitor): actions and observations of all robots are stacked in scene
+    robot order.
+
+    ## Action Space
+    ``Box`` float32 of shape ``(n_robots, k)``: row i is robot i's action for the chosen
+    ``action_type`` (``velocity`` k=3 m/s, ``waypoint`` k=3 m, ``rpm`` k=4).
+
+    ## Observation Space
+    ``Box`` float32: the per-robot observations concatenated in robot order (their lengths
+    differ when robots name different numbers of atoms; ``obs_slices`` gives each robot's
+    slice).
+
+    | part | content |
+    |---|---|
+    | per robot | position (3), velocity (3), quaternion (4), angular velocity (3), its atoms (k), verdict one-hot (3) |
+
+    ## Rewards
+    The team reward: +1 when the monitor verdict becomes SATISFIED, -1 when VIOLATED, else 0.
+
+    ## Starting State
+    The scene's robot starts (jittered by ``start_noise``), level and at rest.
+
+    ## Episode End
+    Terminated when any drone collides (``info["collisions"]`` names it) or, with
+    ``terminate_on_verdict=True``, when the verdict is permanent; truncated after
+    ``max_steps`` control steps.
+
+    ## Arguments
+    ``scene`` (path or Scene; default the shipped ``scenes/wildlife_count.toml``) and every
+    keyword of :class:`~envs.parallel.ParkRangersParallelEnv`.
+
+    ## Version History
+    * v0: initial version.
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 48}
+
+    def __init__(
+        self, scene: str | Path | Scene | None = None, *, render_mode: str | None = None, **options
+    ) -> None:
+        if scene is None:
+            scene = default_scene_path()
+            if scene is None:
+                raise InputError(
+                    f"no scene given and the default scenes/{DEFAULT_SCENE} was not found",
+                    field="scene",
+                )
+        self.par = ParkRangersParallelEnv(scene, render_mode=render_mode, **options)
+        self.render_mode = render_mode
+        self.robots = list(self.par.possible_agents)
+        acts = [self.par.action_space(a) for a in self.robots]
+        self.action_space = spaces.Box(
+            np.stack([s.low for s in acts]), np.stack([s.high for s in acts]), dtype=np.float32
+        )
+        obs = [self.par.observation_space(a) for a in self.robots]
+        self.observation_space = spaces.Box(
+            np.concatenate([s.low for s in obs]),
+            np.concatenate([s.high for s in obs]),
+            dtype=np.float32,
+        )
+        self._last: dict[str, np.ndarray] = {}
+        self.obs_slices: dict[str, slice] = {}
+        start = 0
+        for a, s in zip(self.robots, obs):
+            self.obs_slices[a] = slice(start, start + s.shape[0])
+            start += s.shape[0]
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        inner = int(self.np_random.integers(2**62))
+        obs, infos = self.par.reset(seed=inner, options=options)
+        self._last = dict(obs)
+        return self._stack(self._last), self._info(infos)
+
+    def step(self, action):
+        arr = np.asarray(action, dtype=np.float64)
+        if arr.shape != self.action_space.shape:
+            raise InputError(
+                f"action must have shape {self.action_space.shape}, got {arr.shape}",
+                field="action",
+            )
+        live = list(self.par.agents)
+        obs, rew, term, trunc, infos = self.par.step(
+            {a: arr[i] for i, a in enumerate(self.robots) if a in live}
+        )
+        self._last.update(obs)
+        terminated = any(term.values())
+        truncated = (not terminated) and (any(trunc.values()) or not self.par.agents)
+        reward = float(next(iter(rew.values()), 0.0))
+        return self._stack(self._last), reward, terminated, truncated, self._info(infos)
+
+    def _stack(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+        return np.concatenate([obs[a] for a in self.robots]).astype(np.float32)
+
+    def _info(self, infos: dict[str, dict[str, Any]]) -> dict[str, Any]:
+        par = self.par
+        return {
+            "atoms": dict(par.atom_values),
+            "verdict": par.monitor.verdict.value,
+            "tick": par.monitor.ticks - 1,
+            "collisions": {a: i["collision"] for a, i in infos.items() if i["collision"]},
+            "positions": {a: [float(v) for v in q] for a, q in par.positions().items()},
+        }
+
+    def render(self):
+        return self.par.render()
+
+    def close(self) -> None:
+        self.par.close()

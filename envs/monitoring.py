@@ -1,0 +1,259 @@
+"""Run-time values of the spec atoms from drone positions (one evaluation per control tick).
+
+| atom | True | False | None (neither) |
+|---|---|---|---|
+| ``visible(x, R)`` | ``world.hull_free(point, R)``: the exact cone test, every segment free | every sampled ray x -> R blocked, each confirmed by the exact ``segment_blocked`` | otherwise |
+| ``visible(x, y)`` | the segment between the drones is free (exact) | it is blocked (exact) | never |
+| ``in(x, R)`` | inside R by more than ``BOUNDARY_TOL`` | outside R by more than it | on the boundary |
+
+The sampled rays for ``visible(x, R)`` go to the 8 corners of R (4 in 2D) inset by
+``INSET`` times R's size, plus uniformly random points of R drawn from a seeded
+``np.random.Generator`` (fresh points every tick). A False reading is therefore a sampled
+judgement (no proof that *every* segment is blocked); True is always proven.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+
+import numpy as np
+
+from planner.errors import InputError
+from planner.geometry import Box, lift_points
+from planner.ltl.ast import Atom
+from planner.scene import Scene
+from planner.world import World
+
+BOUNDARY_TOL = 1e-9
+INSET = 1e-3
+
+
+def atom_text(atom: Atom) -> str:
+    """Canonical text, e.g. ``visible(x,R)``."""
+    return str(atom)
+
+
+def encode_value(value: bool | None) -> float:
+    """1.0 true, 0.0 false, 0.5 neither."""
+    if value is None:
+        return 0.5
+    return 1.0 if value else 0.0
+
+
+def in_region(point, box: Box, *, tol: float = BOUNDARY_TOL) -> bool | None:
+    """Three-valued containment of a point (scene dimensions) in a closed box."""
+    q = np.asarray(point, dtype=np.float64)
+    lo, hi = box.lo_arr, box.hi_arr
+    if np.all(q > lo + tol) and np.all(q < hi - tol):
+        return True
+    if np.any(q < lo - tol) or np.any(q > hi + tol):
+        return False
+    return None
+
+
+class AtomMonitor:
+    """Evaluates a fixed set of atoms against a world.
+
+    Args:
+        world: the scene's ``planner.world.World``.
+        atoms: atoms of the spec (robots and regions must exist in the scene).
+        rays: sampled rays per ``visible(x, R)`` evaluation (at least the corner count).
+        seed: seed of the ray sampler.
+
+    Raises:
+        InputError: an atom names an unknown robot or region, or ``rays`` is too small.
+    """
+
+    def __init__(self, world: World, atoms: Iterable[Atom], *, rays: int = 64, seed: int = 0):
+        scene: Scene = world.scene
+        self.world = world
+        self.dims = scene.dimensions
+        self.atoms: tuple[Atom, ...] = tuple(sorted(atoms, key=atom_text))
+        self.texts = tuple(atom_text(a) for a in self.atoms)
+        corners = 2**self.dims
+        if int(rays) < corners:
+            raise InputError(f"must be at least {corners} (the region corners), got {rays}",
+                             field="monitor_rays")
+        self.rays = int(rays)
+        robots = {r.name for r in scene.robots}
+        regions = {r.name: r.box for r in scene.regions}
+        self._regions = regions
+        for atom in self.atoms:
+            if atom.a not in robots:
+                raise InputError(f"{atom_text(atom)}: {atom.a!r} is not a robot of the scene",
+                                 file=scene.path, field="spec.formula")
+            if atom.pred == "in" and atom.b not in regions:
+                raise InputError(f"{atom_text(atom)}: {atom.b!r} is not a region of the scene",
+                                 file=scene.path, field="spec.formula")
+            if atom.pred == "visible" and atom.b not in regions and atom.b not in robots:
+                raise InputError(f"{atom_text(atom)}: {atom.b!r} is neither a robot nor a region",
+                                 file=scene.path, field="spec.formula")
+        self._corners = {name: self._inset_corners(box) for name, box in regions.items()}
+        self.exact = ExactSegments(world)
+        self.reset(seed)
+
+    @staticmethod
+    def _inset_corners(box: Box) -> np.ndarray:
+        lo, hi = box.lo_arr, box.hi_arr
+        margin = (hi - lo) * INSET
+        return Box.of(lo + margin, hi - margin).corners()
+
+    def reset(self, seed: int) -> None:
+        """Restart the ray sampler from ``seed`` and forget remembered occluders."""
+        self.rng = np.random.default_rng(seed)
+        self._occluder: dict[str, int] = {}
+
+    def mentions(self, agent: str) -> tuple[int, ...]:
+        """Indices (into ``atoms``) of the atoms naming ``agent``."""
+        return tuple(
+            i for i, a in enumerate(self.atoms)
+            if a.a == agent or (a.pred == "visible" and a.b == agent)
+        )
+
+    def evaluate(self, positions: Mapping[str, np.ndarray]) -> dict[str, bool | None]:
+        """Values of every atom, keyed by canonical text.
+
+        Args:
+            positions: robot -> (dims,) float64 position in scene dimensions.
+        """
+        out: dict[str, bool | None] = {}
+        for atom, text in zip(self.atoms, self.texts):
+            p = positions[atom.a]
+            if atom.pred == "in":
+                out[text] = in_region(p, self._regions[atom.b])
+            elif atom.b in self._regions:
+                out[text] = self.visible_region(p, atom.b)
+            else:
+                out[text] = not self.exact.blocked(p[None], positions[atom.b][None])[0]
+        return out
+
+    def sample_targets(self, region: str) -> np.ndarray:
+        """(rays, dims) float64: inset corners of the region, then random points in it."""
+        box = self._regions[region]
+        corners = self._corners[region]
+        n = self.rays - len(corners)
+        rand = box.lo_arr + self.rng.random((n, self.dims)) * box.size
+        return np.concatenate([corners, rand], axis=0)
+
+    def visible_region(self, point, region: str) -> bool | None:
+        """Three-valued ``visible(point, region)``; see the module docstring.
+
+        Same values as "hull test, else all rays blocked", in a cheaper order. A single convex
+        obstacle piece that blocks the segments to R's 8 corners blocks every segment to R
+        (the set of points c whose segment p->c meets a convex set is convex), so False is
+        then proven with 8 exact tests; the piece is remembered for the next tick. Otherwise
+        the batched cast runs first, and an exactly confirmed blocked ray rules out True
+        without the hull test.
+        """
+        box = self._regions[region]
+        p = np.asarray(point, dtype=np.float64)
+        if self.exact.occluder_blocks(p, box, self._occluder.get(region)):
+            return False
+        targets = self.sample_targets(region)
+        starts = np.repeat(p[None, :], len(targets), axis=0)
+        guess = np.asarray(self.world.segments_blocked(starts, targets), dtype=bool)
+        if guess.any():
+            if guess.all():
+                piece = self.exact.find_occluder(p, box)
+                if piece is not None:
+                    self._occluder[region] = piece
+                    return False
+            idx = np.flatnonzero(guess)
+            confirmed = self.exact.blocked(starts[idx], targets[idx])
+            if confirmed.all() and len(idx) == len(targets):
+                return False
+            if confirmed.any():
+                return None
+        return True if self.world.hull_free(Box.point(p), box) else None
+
+
+class ExactSegments:
+    """Batched exact (float64) segment tests, equal to ``World.segment_blocked`` row by row.
+
+    Solids with exact convex pieces are tested by a vectorised Cyrus-Beck clip of every
+    segment against the pieces whose bounds it meets (closed cells: touching counts); a
+    segment that misses them is passed to ``World.segment_blocked`` only when its bounds meet
+    a solid without exact pieces (meshes).
+    """
+
+    def __init__(self, world: World) -> None:
+        self.world = world
+        exact = {s.index for s in world.solids if s.exact_pieces}
+        pieces = [pc for pc in world.pieces if pc.solid in exact]
+        k = max((len(pc.planes) for pc in pieces), default=1)
+        planes = np.zeros((len(pieces), k, 4))
+        planes[:, :, 3] = 1e300  # padding rows 0·x <= huge always hold
+        for i, pc in enumerate(pieces):
+            planes[i, : len(pc.planes)] = pc.planes
+        self.planes = planes
+        self.lo = np.array([pc.vertices.min(0) for pc in pieces]).reshape(-1, 3)
+        self.hi = np.array([pc.vertices.max(0) for pc in pieces]).reshape(-1, 3)
+        others = [s for s in world.solids if not s.exact_pieces]
+        self.other_lo = np.array([s.lo for s in others]).reshape(-1, 3)
+        self.other_hi = np.array([s.hi for s in others]).reshape(-1, 3)
+
+    def _near(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        """Indices of the pieces whose bounds meet the closed box [lo, hi] (3D)."""
+        return np.flatnonzero(np.all(self.lo <= hi, axis=1) & np.all(self.hi >= lo, axis=1))
+
+    def occluder_blocks(self, p: np.ndarray, box: Box, piece: int | None) -> bool:
+        """Exact: piece ``piece`` meets the segments from p to every corner of ``box``."""
+        if piece is None:
+            return False
+        c = lift_points(box.corners())
+        p3 = np.repeat(lift_points(p[None, :]), len(c), axis=0)
+        return bool(_clip_hits(p3, c, np.repeat(self.planes[piece][None], len(c), 0)).all())
+
+    def find_occluder(self, p: np.ndarray, box: Box) -> int | None:
+        """A convex piece blocking every segment from p to ``box`` (exact), or None."""
+        c = lift_points(box.corners())
+        p3 = lift_points(p[None, :])
+        cand = self._near(np.minimum(p3[0], c.min(0)), np.maximum(p3[0], c.max(0)))
+        if len(cand) == 0:
+            return None
+        m, k = len(cand), len(c)
+        hits = _clip_hits(
+            np.broadcast_to(p3, (m * k, 3)),
+            np.tile(c, (m, 1)),
+            np.repeat(self.planes[cand], k, axis=0),
+        ).reshape(m, k)
+        full = np.flatnonzero(hits.all(axis=1))
+        return int(cand[full[0]]) if len(full) else None
+
+    def blocked(self, P, Q) -> np.ndarray:
+        """(n,) bool for segments P[i] -> Q[i] ((n, dims) arrays in scene dimensions)."""
+        P3, Q3 = lift_points(np.asarray(P)), lift_points(np.asarray(Q))
+        n = len(P3)
+        out = np.zeros(n, dtype=bool)
+        if n == 0:
+            return out
+        slo, shi = np.minimum(P3, Q3), np.maximum(P3, Q3)
+        cand = self._near(slo.min(0), shi.max(0)) if len(self.planes) else []
+        if len(cand):
+            lo, hi = self.lo[cand], self.hi[cand]
+            near = np.all(lo[None] <= shi[:, None], axis=2) & np.all(hi[None] >= slo[:, None], axis=2)
+            si, pj = np.nonzero(near)
+            pj = cand[pj]
+            if len(si):
+                out[np.unique(si[_clip_hits(P3[si], Q3[si], self.planes[pj])])] = True
+        if len(self.other_lo):
+            near = np.all(self.other_lo[None] <= shi[:, None], axis=2) & np.all(
+                self.other_hi[None] >= slo[:, None], axis=2
+            )
+            P0, Q0 = np.asarray(P, dtype=np.float64), np.asarray(Q, dtype=np.float64)
+            for i in np.flatnonzero(~out & near.any(axis=1)):
+                out[i] = self.world.segment_blocked(P0[i], Q0[i])
+        return out
+
+
+def _clip_hits(p: np.ndarray, q: np.ndarray, planes: np.ndarray) -> np.ndarray:
+    """(m,) bool: closed segment p[i]->q[i] meets closed convex cell planes[i] ((m, k, 4))."""
+    d = q - p
+    num = planes[..., 3] - np.einsum("mkd,md->mk", planes[..., :3], p)
+    den = np.einsum("mkd,md->mk", planes[..., :3], d)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = num / den
+    enter = np.where(den < 0, t, -np.inf).max(axis=-1, initial=-np.inf)
+    leave = np.where(den > 0, t, np.inf).min(axis=-1, initial=np.inf)
+    parallel_ok = np.all((den != 0) | (num >= 0), axis=-1)
+    return parallel_ok & (np.maximum(enter, 0.0) <= np.minimum(leave, 1.0))

@@ -1,0 +1,145 @@
+"""Crazyflie-class quadrotor rigid body in PyBullet: per-rotor thrust and yaw torque.
+
+The body is ``envs/assets/crazyflie.urdf`` (one link, X configuration). Each physics step the
+four rotor forces ``rpm_i**2 * KF`` are applied along the body z axis at the rotor positions
+(``LINK_FRAME``) and the yaw torque ``sum(+-rpm_i**2 * KM)`` about body z; PyBullet's default
+linear/angular damping is switched off. No drag, ground effect or downwash is modelled.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pybullet as p
+
+URDF_PATH = Path(__file__).resolve().parent / "assets" / "crazyflie.urdf"
+
+MASS = 0.027  # kg
+ARM = 0.0397  # m, centre to rotor axis
+KF = 3.16e-10  # N / rpm^2
+KM = 7.94e-12  # N m / rpm^2
+IXX = IYY = 1.4e-5  # kg m^2
+IZZ = 2.17e-5  # kg m^2
+GRAVITY = 9.8  # m/s^2
+THRUST2WEIGHT = 2.25
+HOVER_RPM = float(np.sqrt(GRAVITY * MASS / (4 * KF)))  # ~14468
+MAX_RPM = float(np.sqrt(THRUST2WEIGHT * GRAVITY * MASS / (4 * KF)))  # ~21703
+COLLISION_RADIUS = 0.06  # m, the URDF's collision cylinder
+
+_H = ARM / np.sqrt(2.0)
+# rotor positions in the body frame: 0 front-right, 1 rear-right, 2 rear-left, 3 front-left
+ROTOR_POSITIONS = ((_H, -_H, 0.0), (-_H, -_H, 0.0), (-_H, _H, 0.0), (_H, _H, 0.0))
+# yaw torque sign of each rotor (0 and 2 spin one way, 1 and 3 the other)
+YAW_SIGNS = np.array([-1.0, 1.0, -1.0, 1.0])
+
+
+@dataclass(slots=True)
+class DroneState:
+    """Kinematic state of one drone, world frame, float64.
+
+    Attributes:
+        pos: (3,) position in m.
+        quat: (4,) attitude quaternion (x, y, z, w), PyBullet's order.
+        vel: (3,) linear velocity in m/s.
+        ang_vel: (3,) angular velocity in rad/s (world frame).
+        rot: (3, 3) rotation matrix body -> world.
+    """
+
+    pos: np.ndarray
+    quat: np.ndarray
+    vel: np.ndarray
+    ang_vel: np.ndarray
+    rot: np.ndarray
+
+
+class Quadrotor:
+    """One quadrotor body in a PyBullet client.
+
+    Args:
+        client: PyBullet physics client id.
+        position: (3,) initial position in m.
+        yaw: initial heading in rad.
+    """
+
+    def __init__(self, client: int, position, *, yaw: float = 0.0) -> None:
+        self.client = client
+        self.rpm = np.zeros(4)
+        self.body = p.loadURDF(
+            str(URDF_PATH),
+            [float(v) for v in position],
+            p.getQuaternionFromEuler([0.0, 0.0, yaw]),
+            flags=p.URDF_USE_INERTIA_FROM_FILE,
+            physicsClientId=client,
+        )
+        p.changeDynamics(
+            self.body, -1, linearDamping=0.0, angularDamping=0.0, physicsClientId=client
+        )
+
+    def remove(self) -> None:
+        """Take the body out of the simulation."""
+        p.removeBody(self.body, physicsClientId=self.client)
+
+    def reset(self, position, *, yaw: float = 0.0) -> None:
+        """Teleport to ``position`` at rest, level, heading ``yaw``; rotors stopped."""
+        p.resetBasePositionAndOrientation(
+            self.body,
+            [float(v) for v in position],
+            p.getQuaternionFromEuler([0.0, 0.0, yaw]),
+            physicsClientId=self.client,
+        )
+        p.resetBaseVelocity(self.body, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], physicsClientId=self.client)
+        self.rpm = np.zeros(4)
+
+    def teleport(self, position) -> None:
+        """Move to ``position`` keeping attitude and velocity (fault injection)."""
+        _, quat = p.getBasePositionAndOrientation(self.body, physicsClientId=self.client)
+        p.resetBasePositionAndOrientation(
+            self.body, [float(v) for v in position], quat, physicsClientId=self.client
+        )
+
+    def state(self) -> DroneState:
+        pos, quat = p.getBasePositionAndOrientation(self.body, physicsClientId=self.client)
+        vel, ang = p.getBaseVelocity(self.body, physicsClientId=self.client)
+        rot = np.array(p.getMatrixFromQuaternion(quat), dtype=np.float64).reshape(3, 3)
+        return DroneState(
+            pos=np.array(pos, dtype=np.float64),
+            quat=np.array(quat, dtype=np.float64),
+            vel=np.array(vel, dtype=np.float64),
+            ang_vel=np.array(ang, dtype=np.float64),
+            rot=rot,
+        )
+
+    def set_rpm(self, rpm) -> None:
+        """Hold these rotor speeds (4,) in rpm, clipped to [0, MAX_RPM], until changed."""
+        self.rpm = np.clip(np.asarray(rpm, dtype=np.float64), 0.0, MAX_RPM)
+
+    def apply_forces(self, external_force=None) -> None:
+        """Apply rotor forces, yaw torque and an optional world-frame force (3,) in N.
+
+        Call before every ``stepSimulation`` (PyBullet clears external forces each step).
+        """
+        sq = self.rpm**2
+        forces = sq * KF
+        for i in range(4):
+            p.applyExternalForce(
+                self.body,
+                -1,
+                [0.0, 0.0, float(forces[i])],
+                ROTOR_POSITIONS[i],
+                p.LINK_FRAME,
+                physicsClientId=self.client,
+            )
+        yaw = float(np.dot(YAW_SIGNS, sq) * KM)
+        p.applyExternalTorque(self.body, -1, [0.0, 0.0, yaw], p.LINK_FRAME, physicsClientId=self.client)
+        if external_force is not None:
+            pos, _ = p.getBasePositionAndOrientation(self.body, physicsClientId=self.client)
+            p.applyExternalForce(
+                self.body,
+                -1,
+                [float(v) for v in external_force],
+                pos,
+                p.WORLD_FRAME,
+                physicsClientId=self.client,
+            )

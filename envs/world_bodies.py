@@ -1,0 +1,96 @@
+"""Scene obstacles as static PyBullet collision bodies (mass 0), built from planner solids.
+
+Boxes become ``GEOM_BOX`` shapes; every other solid (terrain, meshes, turbines) becomes one
+static concave triangle mesh (``GEOM_MESH`` with ``vertices=``/``indices=`` and
+``GEOM_FORCE_CONCAVE_TRIMESH``) with the solid's exact triangles, so the simulator collides with
+the same surfaces the planner reasons about.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import pybullet as p
+
+from planner.geometry import Solid
+
+COLORS = {
+    "box": (0.62, 0.62, 0.66, 1.0),
+    "heightmap": (0.35, 0.55, 0.3, 1.0),
+    "mesh": (0.7, 0.6, 0.5, 1.0),
+    "turbine": (0.92, 0.92, 0.95, 1.0),
+}
+
+
+def build_bodies(client: int, solids: Sequence[Solid], *, visual: bool = True) -> dict[int, str]:
+    """Create one static body per solid.
+
+    Args:
+        client: PyBullet physics client id.
+        solids: 3D solids (``planner.world.World.solids``), 2D scenes already lifted.
+        visual: also create visual shapes (needed for rendering).
+
+    Returns:
+        body id -> obstacle name (``"obstacle <index>"``, the scene's obstacle index).
+    """
+    out: dict[int, str] = {}
+    for solid in solids:
+        body = _body(client, solid, visual=visual)
+        out[body] = solid.name
+    return out
+
+
+def _is_axis_box(solid: Solid) -> bool:
+    if solid.kind != "box" or len(solid.vertices) != 8:
+        return False
+    v = np.asarray(solid.vertices, dtype=np.float64)
+    lo, hi = v.min(axis=0), v.max(axis=0)
+    on_corner = np.all(np.isclose(v, lo) | np.isclose(v, hi), axis=1)
+    return bool(np.all(on_corner))
+
+
+def _body(client: int, solid: Solid, *, visual: bool) -> int:
+    color = COLORS.get(solid.kind, (0.6, 0.6, 0.6, 1.0))
+    if _is_axis_box(solid):
+        v = np.asarray(solid.vertices, dtype=np.float64)
+        lo, hi = v.min(axis=0), v.max(axis=0)
+        half = ((hi - lo) / 2.0).tolist()
+        centre = ((hi + lo) / 2.0).tolist()
+        col = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=client)
+        vis = (
+            p.createVisualShape(p.GEOM_BOX, halfExtents=half, rgbaColor=color, physicsClientId=client)
+            if visual
+            else -1
+        )
+        return p.createMultiBody(
+            baseMass=0.0,
+            baseCollisionShapeIndex=col,
+            baseVisualShapeIndex=vis,
+            basePosition=centre,
+            physicsClientId=client,
+        )
+    verts = np.asarray(solid.vertices, dtype=np.float64)
+    faces = np.asarray(solid.faces, dtype=np.int64)
+    centre = (verts.min(axis=0) + verts.max(axis=0)) / 2.0
+    local = (verts - centre).tolist()
+    indices = faces.reshape(-1).tolist()
+    col = p.createCollisionShape(
+        p.GEOM_MESH,
+        vertices=local,
+        indices=indices,
+        flags=p.GEOM_FORCE_CONCAVE_TRIMESH,
+        physicsClientId=client,
+    )
+    vis = -1
+    if visual:
+        vis = p.createVisualShape(
+            p.GEOM_MESH, vertices=local, indices=indices, rgbaColor=color, physicsClientId=client
+        )
+    return p.createMultiBody(
+        baseMass=0.0,
+        baseCollisionShapeIndex=col,
+        baseVisualShapeIndex=vis,
+        basePosition=centre.tolist(),
+        physicsClientId=client,
+    )

@@ -1,0 +1,281 @@
+"""``parkrangers bench``: the paper's Table 1, fast pipeline and paper-faithful one side by side.
+
+Each configuration runs in a fresh child process (spawned, so one run's caches and memory never
+flatter the next), under a wall-clock cap; the child plans, validates the plan independently and
+reports its figures and its own peak resident memory. Figures, not pass/fail: exit code 0.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import platform
+import resource
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from execution.cliutil import info, write_json
+
+# The paper's Table 1 (24-thread Ryzen 9, CGAL + Z3, 14 labelling threads); plans of 10 steps.
+PAPER_TABLE_1 = {
+    "industrial-survey": {
+        "nodes_processed": 703,
+        "nodes_in_smt": 617,
+        "planning_s": 14141.86,
+        "total_s": 21574.83,
+        "plan_steps": 10,
+    },
+    "wildlife-count": {
+        "nodes_processed": 253,
+        "nodes_in_smt": 223,
+        "planning_s": 62.23,
+        "total_s": 2512.91,
+        "plan_steps": 10,
+    },
+}
+DEFAULT_SCENES = ("scenes/wildlife_count.toml", "scenes/industrial_survey.toml")
+PIPELINES = {"fast": ("fast", "linear"), "paper": ("paper", "paper")}
+SCALE_FAMILY = ((16, 2), (32, 2), (64, 2), (16, 4), (16, 8))
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Job:
+    label: str  # scene name as shown in the table
+    scene_path: str  # "" for a generated scene
+    generated: tuple[int, int] | None  # (turbines, drones) for --scale
+    pipeline: str  # "fast" | "paper"
+    time_limit_s: float
+
+
+def _child(job: Job, conn: Any) -> None:
+    """Runs in a spawned process: plan, validate, measure; send one dict back."""
+    out: dict[str, Any] = {"scene": job.label, "pipeline": job.pipeline}
+    try:
+        from planner.scene import load_scene, scene_from_dict
+        from planner.solve import solve_scene
+        from planner.validate import validate_plan
+
+        if job.generated is not None:
+            from planner.scenegen import windfarm
+
+            turbines, drones = job.generated
+            scene = scene_from_dict(windfarm(n_turbines=turbines, n_drones=drones, seed=0))
+        else:
+            scene = load_scene(job.scene_path)
+        method, encoding = PIPELINES[job.pipeline]
+        t0 = time.perf_counter()
+        result = solve_scene(
+            scene, method=method, encoding=encoding, workers=None, time_limit_s=job.time_limit_s
+        )
+        wall = time.perf_counter() - t0
+        plan = result.to_json()
+        out.update(
+            status=plan["status"],
+            stats=plan["stats"],
+            wall_s=wall,
+            plan_steps=(len(plan["cells"]) - 1) if plan.get("cells") else None,
+        )
+        if plan["status"] == "found":
+            reasons = validate_plan(scene, plan)
+            out["validated"] = not reasons
+            out["validation_reasons"] = reasons[:3]
+    except Exception as exc:  # reported in the table, never hidden
+        out.update(status="error", error=f"{type(exc).__name__}: {exc}")
+    out["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    conn.send(out)
+    conn.close()
+
+
+def _run_job(job: Job) -> dict[str, Any]:
+    ctx = mp.get_context("spawn")
+    parent, child = ctx.Pipe(duplex=False)
+    proc = ctx.Process(target=_child, args=(job, child), daemon=False)
+    t0 = time.perf_counter()
+    proc.start()
+    child.close()
+    # The solver honours time_limit_s; the hard cap only catches a run that ignores it.
+    hard_cap = job.time_limit_s * 1.5 + 60.0
+    row: dict[str, Any] | None = None
+    if parent.poll(hard_cap):
+        try:
+            row = parent.recv()
+        except EOFError:
+            row = None
+    proc.join(5.0)
+    if proc.is_alive():
+        proc.kill()
+        proc.join()
+    if row is None:
+        row = {
+            "scene": job.label,
+            "pipeline": job.pipeline,
+            "status": "killed",
+            "wall_s": time.perf_counter() - t0,
+        }
+    row["time_limit_s"] = job.time_limit_s
+    return row
+
+
+def _total(row: dict[str, Any]) -> float | None:
+    stats = row.get("stats") or {}
+    return stats.get("total_s", row.get("wall_s"))
+
+
+def _speedup(fast: dict[str, Any], paper: dict[str, Any]) -> tuple[float | None, bool]:
+    """(speed-up of fast over paper, is_lower_bound)."""
+    tf, tp = _total(fast), _total(paper)
+    if fast.get("status") != "found" or not tf or tp is None:
+        return None, False
+    capped = paper.get("status") != "found"
+    return tp / tf, capped
+
+
+def _fmt(v: Any, spec: str = "") -> str:
+    if v is None:
+        return "-"
+    return format(v, spec) if spec else str(v)
+
+
+def render_table(rows: list[dict[str, Any]]) -> str:
+    """Plain-text table (stdout stays machine-friendly: one header, one row per run)."""
+    head = (
+        "scene",
+        "pipeline",
+        "status",
+        "steps",
+        "nodes",
+        "in SMT",
+        "label tests",
+        "refine",
+        "planning s",
+        "total s",
+        "peak MB",
+        "valid",
+        "speed-up",
+    )
+    lines = [head]
+    by_scene: dict[str, dict[str, dict[str, Any]]] = {}
+    for row in rows:
+        by_scene.setdefault(row["scene"], {})[row["pipeline"]] = row
+    for row in rows:
+        st = row.get("stats") or {}
+        speed = ""
+        if row["pipeline"] == "fast" and "paper" in by_scene[row["scene"]]:
+            s, lower = _speedup(row, by_scene[row["scene"]]["paper"])
+            speed = "-" if s is None else (f">={s:.0f}x" if lower else f"{s:.0f}x")
+        lines.append(
+            (
+                row["scene"],
+                row["pipeline"],
+                row.get("status", "?"),
+                _fmt(row.get("plan_steps")),
+                _fmt(st.get("nodes_processed")),
+                _fmt(st.get("nodes_in_smt")),
+                _fmt(st.get("label_tests")),
+                _fmt(st.get("refinements")),
+                _fmt(st.get("planning_s"), ".2f"),
+                _fmt(_total(row), ".2f"),
+                _fmt(row.get("peak_rss_mb"), ".0f"),
+                {True: "yes", False: "NO"}.get(row.get("validated"), "-"),
+                speed,
+            )
+        )
+    for name, ref in PAPER_TABLE_1.items():
+        if name in by_scene:
+            lines.append(
+                (
+                    name,
+                    "paper (published)",
+                    "found",
+                    str(ref["plan_steps"]),
+                    str(ref["nodes_processed"]),
+                    str(ref["nodes_in_smt"]),
+                    "-",
+                    "-",
+                    f"{ref['planning_s']:.2f}",
+                    f"{ref['total_s']:.2f}",
+                    "-",
+                    "-",
+                    "",
+                )
+            )
+    widths = [max(len(str(line[i])) for line in lines) for i in range(len(head))]
+    out = ["  ".join(str(c).ljust(w) for c, w in zip(line, widths)).rstrip() for line in lines]
+    out.insert(1, "  ".join("-" * w for w in widths))
+    return "\n".join(out)
+
+
+def machine() -> dict[str, Any]:
+    import os
+
+    return {
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+        "processor": platform.processor() or platform.machine(),
+        "cores": os.cpu_count(),
+    }
+
+
+def run(ns: Any) -> int:
+    from planner.scene import load_scene
+
+    jobs: list[Job] = []
+    if ns.scale:
+        for turbines, drones in SCALE_FAMILY:
+            label = f"farm-{turbines}t-{drones}d"
+            jobs.append(
+                Job(
+                    label=label,
+                    scene_path="",
+                    generated=(turbines, drones),
+                    pipeline="fast",
+                    time_limit_s=600.0,
+                )
+            )
+    else:
+        for path in ns.scenes or DEFAULT_SCENES:
+            name = load_scene(path).name  # bad input fails here, before any work
+            jobs.append(
+                Job(
+                    label=name,
+                    scene_path=str(Path(path)),
+                    generated=None,
+                    pipeline="fast",
+                    time_limit_s=600.0,
+                )
+            )
+            jobs.append(
+                Job(
+                    label=name,
+                    scene_path=str(Path(path)),
+                    generated=None,
+                    pipeline="paper",
+                    time_limit_s=float(ns.paper_time_limit),
+                )
+            )
+    rows = []
+    for i, job in enumerate(jobs, 1):
+        info(f"bench [{i}/{len(jobs)}] {job.label} {job.pipeline} (cap {job.time_limit_s:.0f} s)")
+        row = _run_job(job)
+        info(
+            f"bench [{i}/{len(jobs)}] {job.label} {job.pipeline}: {row.get('status')} "
+            f"in {_total(row) or 0:.2f} s" + (f" ({row['error']})" if "error" in row else "")
+        )
+        rows.append(row)
+    table = render_table(rows)
+    print(table)
+    if ns.json_out:
+        write_json(
+            ns.json_out,
+            {
+                "format": "parkrangers-bench/1",
+                "machine": machine(),
+                "paper_table_1": PAPER_TABLE_1,
+                "rows": rows,
+                "table": table,
+            },
+        )
+    sys.stdout.flush()
+    return 0

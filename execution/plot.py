@@ -1,0 +1,255 @@
+"""Top-down (x-y) and side (x-z) picture of a run: obstacles, regions, planned cells, flown path.
+
+For people without the rerun viewer. Matplotlib with the Agg backend (no display needed);
+2D scenes get the top-down view only. Colours: regions red when the formula only avoids
+them, green when it only targets them, orange when both, blue otherwise; one colour per robot
+for its planned cells (dashed outlines, numbered by plan step) and its flown path.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.collections import PolyCollection  # noqa: E402
+from matplotlib.lines import Line2D  # noqa: E402
+from matplotlib.patches import Rectangle  # noqa: E402
+
+from planner.geometry import Box  # noqa: E402
+from planner.scene import BoxObstacle, HeightmapObstacle, Scene  # noqa: E402
+
+ROLE_COLOURS = {"avoid": "#d62728", "target": "#2ca02c", "mixed": "#ff7f0e", "other": "#1f77b4"}
+ROBOT_COLOURS = ("#1f77b4", "#9467bd", "#8c564b", "#e377c2", "#17becf", "#bcbd22", "#7f7f7f")
+OBSTACLE_COLOUR = "#6b6b6b"
+
+
+def robot_colour(i: int) -> str:
+    return ROBOT_COLOURS[i % len(ROBOT_COLOURS)]
+
+
+def _rect(ax, box: Box, axes: tuple[int, int], **kw) -> None:
+    lo, hi = box.lifted().lo, box.lifted().hi
+    i, j = axes
+    ax.add_patch(Rectangle((lo[i], lo[j]), hi[i] - lo[i], hi[j] - lo[j], **kw))
+
+
+def _draw_obstacles(ax, scene: Scene, solids, axes: tuple[int, int]) -> None:
+    side = axes[1] == 2
+    for k, obs in enumerate(scene.obstacles):
+        if isinstance(obs, BoxObstacle):
+            _rect(
+                ax,
+                obs.box,
+                axes,
+                facecolor=OBSTACLE_COLOUR,
+                edgecolor="black",
+                lw=0.6,
+                alpha=0.75,
+                zorder=2,
+            )
+        elif isinstance(obs, HeightmapObstacle):
+            _draw_terrain(ax, scene, obs, side=side)
+        elif solids is not None:  # meshes, turbines: projected triangles
+            s = solids[k]
+            tri = s.vertices[s.faces][:, :, list(axes)]
+            ax.add_collection(
+                PolyCollection(
+                    tri, facecolors=OBSTACLE_COLOUR, edgecolors="none", alpha=0.35, zorder=2
+                )
+            )
+
+
+def _draw_terrain(ax, scene: Scene, obs: HeightmapObstacle, *, side: bool) -> None:
+    h = np.asarray(obs.heights, dtype=np.float64)
+    ny, nx = h.shape
+    xs = np.linspace(obs.footprint.lo[0], obs.footprint.hi[0], nx)
+    ys = np.linspace(obs.footprint.lo[1], obs.footprint.hi[1], ny)
+    if side:  # silhouette: highest terrain along y at each x, filled down to the floor
+        zmin = scene.bounds.lo[2]
+        ax.fill_between(xs, zmin, h.max(axis=0), color="#a0855b", alpha=0.6, lw=0, zorder=1)
+        ax.plot(xs, h.max(axis=0), color="#6b5534", lw=0.8, zorder=1)
+        return
+    if nx >= 2 and ny >= 2 and np.ptp(h) > 0:
+        cs = ax.contourf(xs, ys, h, levels=10, cmap="YlOrBr", alpha=0.3, zorder=0)
+        ax.contour(
+            xs, ys, h, levels=cs.levels, colors="#6b5534", linewidths=0.3, alpha=0.6, zorder=0
+        )
+
+
+def _draw_regions(ax, scene: Scene, roles: Mapping[str, str], axes: tuple[int, int]) -> None:
+    for reg in scene.regions:
+        c = ROLE_COLOURS[roles.get(reg.name, "other")]
+        _rect(ax, reg.box, axes, facecolor=c, edgecolor=c, alpha=0.25, lw=1.5, zorder=3)
+        _rect(ax, reg.box, axes, fill=False, edgecolor=c, lw=1.5, zorder=3)
+        b = reg.box.lifted()
+        i, j = axes
+        ax.text(
+            b.lo[i],
+            b.hi[j],
+            f" {reg.name}",
+            color=c,
+            fontsize=9,
+            fontweight="bold",
+            va="top",
+            ha="left",
+            zorder=6,
+            clip_on=True,
+        )
+
+
+def _draw_cells(ax, robots, cells, axes: tuple[int, int]) -> None:
+    """Dashed outline of every planned cell (projected), labelled with its plan steps."""
+    i, j = axes
+    for ri, r in enumerate(robots):
+        seen: dict[tuple, list[int]] = {}
+        for k, step in enumerate(cells):
+            b = step[r].lifted()
+            seen.setdefault((b.lo[i], b.lo[j], b.hi[i], b.hi[j]), []).append(k)
+        for (x0, y0, x1, y1), ks in seen.items():
+            col = robot_colour(ri)
+            ax.add_patch(
+                Rectangle(
+                    (x0, y0),
+                    x1 - x0,
+                    y1 - y0,
+                    fill=False,
+                    edgecolor=col,
+                    lw=0.9,
+                    ls="--",
+                    alpha=0.8,
+                    zorder=4,
+                )
+            )
+            label = ",".join(map(str, ks)) if len(ks) <= 4 else f"{ks[0]}-{ks[-1]}"
+            ax.text(
+                x0 + 0.02 * (x1 - x0) + ri * 0.0,
+                y1 - 0.02 * (y1 - y0),
+                label,
+                color=col,
+                fontsize=6,
+                ha="left",
+                va="top",
+                alpha=0.9,
+                zorder=5,
+                clip_on=True,
+            )
+
+
+def _draw_paths(ax, report: Mapping, robots, axes: tuple[int, int]) -> None:
+    vt = report.get("violation_tick")
+    for ri, r in enumerate(robots):
+        pts = np.asarray(report["trajectory"].get(r, []), dtype=np.float64)
+        if pts.size == 0:
+            continue
+        if pts.shape[1] == 2:
+            pts = np.column_stack([pts, np.full(len(pts), 0.5)])
+        i, j = axes
+        col = robot_colour(ri)
+        ax.plot(pts[:, i], pts[:, j], color=col, lw=1.6, zorder=7, label=f"{r} flown")
+        ax.plot(pts[0, i], pts[0, j], "o", color=col, ms=5, zorder=8)
+        ax.plot(pts[-1, i], pts[-1, j], "s", color=col, ms=5, zorder=8)
+        if vt is not None and vt < len(pts):
+            ax.plot(pts[vt, i], pts[vt, j], "X", color="#d62728", ms=10, mec="black", zorder=9)
+    for c in report.get("collisions", []):
+        pts = report["trajectory"].get(c["robot"])
+        if pts and c["tick"] < len(pts):
+            p = list(pts[c["tick"]]) + [0.5]
+            ax.plot(p[axes[0]], p[axes[1]], "*", color="black", ms=12, zorder=9)
+
+
+def plot_run(
+    scene: Scene,
+    plan: Mapping | None,
+    report: Mapping,
+    *,
+    roles: Mapping[str, str] | None = None,
+    solids=None,
+    dpi: int = 130,
+):
+    """The figure (matplotlib ``Figure``) of one run; see the module docstring.
+
+    Args:
+        scene: the scene flown.
+        plan: the plan dict (``None``: no cells drawn).
+        report: the run report (trajectory, verdict, violation tick, collisions).
+        roles: region name -> avoid / target / mixed / other.
+        solids: ``planner.shapes.build_solids(scene)`` for mesh and turbine outlines.
+    """
+    from execution.trajectory import parse_cells
+
+    roles = roles or {}
+    robots = [r.name for r in scene.robots]
+    cells = parse_cells(plan, scene.dimensions)[1] if plan else ()
+    views = [("top-down (x, y)", (0, 1))]
+    if scene.dimensions == 3:
+        views.append(("side (x, z)", (0, 2)))
+    b = scene.bounds.lifted()
+    panel_w = 5.4
+    ratio = max(b.size[j] / b.size[i] for _, (i, j) in views)
+    fig, axs = plt.subplots(
+        1,
+        len(views),
+        figsize=(panel_w * len(views) + 0.6, 1.3 + (panel_w - 0.6) * min(ratio, 1.4)),
+        dpi=dpi,
+        squeeze=False,
+    )
+    for ax, (title, axes) in zip(axs[0], views):
+        _draw_obstacles(ax, scene, solids, axes)
+        _draw_regions(ax, scene, roles, axes)
+        if cells:
+            _draw_cells(ax, robots, cells, axes)
+        _draw_paths(ax, report, robots, axes)
+        i, j = axes
+        ax.set_xlim(b.lo[i], b.hi[i])
+        ax.set_ylim(b.lo[j], b.hi[j])
+        ax.set_aspect("equal")
+        ax.set_xlabel("xyz"[i] + " (m)")
+        ax.set_ylabel("xyz"[j] + " (m)")
+        ax.set_title(title, fontsize=10)
+        ax.grid(True, lw=0.3, alpha=0.4)
+    handles, labels = axs[0][0].get_legend_handles_labels()
+    handles += [
+        Rectangle((0, 0), 1, 1, color=ROLE_COLOURS[k], alpha=0.5) for k in ("avoid", "target")
+    ]
+    labels += ["avoid (never be seen)", "target (to see)"]
+    handles += [
+        Line2D([], [], color="black", ls="--", lw=0.9),
+        Line2D([], [], color="black", marker="o", ls=""),
+        Line2D([], [], color="black", marker="s", ls=""),
+    ]
+    labels += ["planned cells (plan steps)", "start", "end"]
+    if report.get("violation_tick") is not None:
+        handles.append(Line2D([], [], color="#d62728", marker="X", ls="", mec="black", ms=9))
+        labels.append("violation")
+    fig.legend(
+        handles, labels, loc="lower center", ncol=min(5, len(labels)), fontsize=8, frameon=False
+    )
+    verdict = report.get("verdict", "?")
+    extra = ""
+    if report.get("violation_tick") is not None:
+        extra = f" at tick {report['violation_tick']} ({', '.join(report.get('violation_atoms') or [])})"
+    fig.suptitle(
+        f"{scene.name}: {verdict}{extra}   sim {report.get('sim_time_s', 0):.1f} s, "
+        f"excursion {report.get('max_cell_excursion_m', 0):.3f} m",
+        fontsize=11,
+    )
+    fig.tight_layout(rect=(0, 0.08, 1, 0.95))
+    return fig
+
+
+def save_plot(path: str | Path, fig) -> None:
+    """Write the figure as PNG atomically (temporary file in the same folder, then rename)."""
+    import io
+
+    from execution.cliutil import write_atomic
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    plt.close(fig)
+    write_atomic(path, buf.getvalue())

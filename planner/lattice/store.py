@@ -1,0 +1,297 @@
+"""Label cache over lattice cells: Proposition 2 inheritance, witness carry-up, pooled labelling.
+
+A label relates a cell to a target: a user region (``Box``) or another cell (robot-robot
+visibility, stored once per unordered pair and re-oriented on ``get``). ``ensure`` fills the
+missing labels in three passes (Algorithm 3):
+
+1. Proposition 2, downwards: if an ancestor of the cell (for cell-cell pairs: an ancestor pair,
+   either side) is FULL or OCCLUDED, the pair gets the same status with proof ``"inherited"``.
+2. Upwards, only where it saves a computation: when the cell (or, for a cell pair, either
+   side) has labelled children, all children FULL (OCCLUDED) make the parent FULL (OCCLUDED),
+   and a verified free segment of one child plus a verified blocked segment of another make
+   it PARTIAL (every segment from a child is a segment from the parent); proof ``"children"``.
+3. The rest through ``planner.visibility.label_pair`` (Algorithm 1), over a
+   ``planner.visibility.pool.LabelPool`` that lives until ``close()``; identical to one worker
+   (each pair's random stream derives from the pair and the seed, never from the batch).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+import weakref
+from collections.abc import Iterable
+from typing import Any
+
+from planner.geometry import Box
+from planner.lattice.octree import Lattice
+from planner.visibility import Label, Status, label_pair
+from planner.visibility.pool import LabelPool, resolve_workers
+from planner.visibility.witness import verify_blocked_segment, verify_free_segment
+
+DECIDED = (Status.FULL, Status.OCCLUDED)
+MIN_POOL_BATCH = 8  # smaller batches are labelled in-process (same results, no IPC)
+
+Target = Box | int
+
+
+def _reverse(label: Label) -> Label:
+    """The same label seen from the other end (witness segments flipped)."""
+    fs, bs = label.free_segment, label.blocked_segment
+    return dataclasses.replace(
+        label,
+        free_segment=None if fs is None else (fs[1], fs[0]),
+        blocked_segment=None if bs is None else (bs[1], bs[0]),
+    )
+
+
+def _segment(p, q) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    return (tuple(float(v) for v in p), tuple(float(v) for v in q))
+
+
+class LabelStore:
+    """Cached visibility labels between lattice cells and targets.
+
+    Args:
+        lattice: the cells.
+        method: ``"fast"`` or ``"paper"`` (``planner.visibility.label_pair``).
+        workers: processes for labelling; 0 = one per core, 1 = in-process.
+        seed, budget: passed to ``label_pair`` for every pair.
+
+    Attributes:
+        label_tests: elementary tests spent by labels computed or carried up here.
+        label_time_s: wall time spent inside ``ensure`` (s).
+        computed, inherited, carried: how many labels each pass produced.
+    """
+
+    def __init__(
+        self,
+        lattice: Lattice,
+        *,
+        method: str = "fast",
+        workers: int = 0,
+        seed: int = 0,
+        budget: int = 64,
+    ) -> None:
+        if method not in ("fast", "paper"):
+            raise ValueError(f"method must be 'fast' or 'paper', got {method!r}")
+        self.lattice = lattice
+        self.world = lattice.world
+        self.method = method
+        self.workers = resolve_workers(workers)
+        self.seed = int(seed)
+        self.budget = int(budget)
+        self.label_tests = 0
+        self.label_time_s = 0.0
+        self.computed = 0
+        self.inherited = 0
+        self.carried = 0
+        self._region: dict[tuple[int, Box], Label] = {}
+        self._pair: dict[tuple[int, int], Label] = {}  # (low id, high id), oriented low -> high
+        self._pool: LabelPool | None = None
+        self._finalizer: weakref.finalize | None = None
+
+    # ------------------------------------------------------------------ lifecycle
+    def close(self) -> None:
+        """Shut the worker pool down (labels stay available)."""
+        if self._finalizer is not None:
+            self._finalizer()
+            self._finalizer = None
+        self._pool = None
+
+    def __enter__(self) -> LabelStore:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # ------------------------------------------------------------------ lookup
+    def _key(self, cid: int, target: Target) -> tuple[int, Any]:
+        if isinstance(target, Box):
+            if target.dims != self.lattice.dimensions:
+                raise ValueError(f"target {target} must have {self.lattice.dimensions} coordinates")
+            return (cid, target)
+        if isinstance(target, int) and not isinstance(target, bool):
+            return (cid, target) if cid <= target else (target, cid)
+        raise TypeError(f"target must be a Box or a cell id, got {target!r}")
+
+    def _lookup(self, key: tuple[int, Any]) -> Label | None:
+        if isinstance(key[1], Box):
+            return self._region.get(key)  # type: ignore[arg-type]
+        return self._pair.get(key)
+
+    def get(self, cid: int, target: Target) -> Label | None:
+        """The cached label of (cell, target), oriented from the cell, or None."""
+        key = self._key(cid, target)
+        label = self._lookup(key)
+        if label is not None and not isinstance(target, Box) and key[0] != cid:
+            return _reverse(label)
+        return label
+
+    def status(self, cid: int, target: Target) -> Status | None:
+        label = self._lookup(self._key(cid, target))
+        return None if label is None else label.status
+
+    def __len__(self) -> int:
+        return len(self._region) + len(self._pair)
+
+    def _put(self, key: tuple[int, Any], label: Label) -> None:
+        if isinstance(key[1], Box):
+            self._region[key] = label  # type: ignore[index]
+        else:
+            self._pair[key] = label
+
+    def _boxes(self, key: tuple[int, Any]) -> tuple[Box, Box]:
+        a, t = key
+        return self.lattice.box(a), t if isinstance(t, Box) else self.lattice.box(t)
+
+    # ------------------------------------------------------------------ ensure
+    def ensure(self, requests: Iterable[tuple[int, Target]]) -> None:
+        """Make ``get`` answer every requested (cell, target); see the module docstring."""
+        t0 = time.perf_counter()
+        todo: dict[tuple[int, Any], None] = {}
+        for cid, target in requests:
+            key = self._key(int(cid), target)
+            if self._lookup(key) is None:
+                todo[key] = None
+        remaining = []
+        for key in todo:
+            label = self._inherit(key)
+            if label is not None:
+                self._put(key, label)
+                self.inherited += 1
+                continue
+            label = self._from_children(key)
+            if label is not None:
+                self._put(key, label)
+                self.carried += 1
+                self.label_tests += label.tests
+                continue
+            remaining.append(key)
+        labels = self._compute([self._boxes(k) for k in remaining])
+        for key, label in zip(remaining, labels):
+            self._put(key, label)
+            self.label_tests += label.tests
+        self.computed += len(remaining)
+        self.label_time_s += time.perf_counter() - t0
+
+    def refine(self, cid: int) -> list[int]:
+        """Subdivide leaf ``cid``; later ``ensure`` calls inherit its FULL/OCCLUDED labels."""
+        return self.lattice.subdivide(cid)
+
+    # ------------------------------------------------------------------ pass 1: Prop. 2
+    def _inherit(self, key: tuple[int, Any]) -> Label | None:
+        a, t = key
+        lat = self.lattice
+        if isinstance(t, Box):
+            for anc in lat.ancestors(a):
+                label = self._region.get((anc, t))
+                if label is not None and label.status in DECIDED:
+                    return Label(status=label.status, proof="inherited", tests=0)
+            return None
+        side_a, side_b = lat.path_of(a), lat.path_of(t)
+        for x in reversed(side_a):  # nearest ancestors first
+            for y in reversed(side_b):
+                if x == a and y == t:
+                    continue
+                label = self._pair.get((x, y) if x <= y else (y, x))
+                if label is not None and label.status in DECIDED:
+                    return Label(status=label.status, proof="inherited", tests=0)
+        return None
+
+    # ------------------------------------------------------------------ pass 2: carry up
+    def _child_labels(self, key: tuple[int, Any]) -> list[list[Label | None]]:
+        """Per split side, the labels of (child, other side) oriented from ``key[0]``."""
+        a, t = key
+        lat = self.lattice
+        groups: list[list[Label | None]] = []
+        if lat.children(a):
+            groups.append([self.get(k, t) for k in lat.children(a)])
+        if not isinstance(t, Box) and lat.children(t):
+            groups.append([self.get(a, k) for k in lat.children(t)])
+        return groups
+
+    def _from_children(self, key: tuple[int, Any]) -> Label | None:
+        groups = self._child_labels(key)
+        if not groups:
+            return None
+        for group in groups:
+            if all(lab is not None for lab in group):
+                statuses = {lab.status for lab in group}  # type: ignore[union-attr]
+                if len(statuses) == 1 and next(iter(statuses)) in DECIDED:
+                    return Label(status=next(iter(statuses)), proof="children", tests=0)
+        labels = [lab for group in groups for lab in group if lab is not None]
+        for lab in labels:
+            if lab.status is Status.PARTIAL and lab.free_segment and lab.blocked_segment:
+                return Label(
+                    status=Status.PARTIAL,
+                    proof="children",
+                    free_segment=lab.free_segment,
+                    blocked_segment=lab.blocked_segment,
+                    tests=0,
+                )
+        free = [lab for lab in labels if lab.status is Status.FULL or lab.free_segment]
+        blocked = [lab for lab in labels if lab.status is Status.OCCLUDED or lab.blocked_segment]
+        if not free or not blocked:
+            return None
+        tests = 0
+        fseg = next((lab.free_segment for lab in free if lab.free_segment), None)
+        bseg = next((lab.blocked_segment for lab in blocked if lab.blocked_segment), None)
+        if fseg is None or bseg is None:
+            pa, pb = self._boxes(key)
+            pieces = self._child_boxes(key)
+            if fseg is None:
+                for box_a, box_b, lab in pieces:
+                    if lab is not None and lab.status is Status.FULL:
+                        seg = _segment(box_a.center, box_b.center)
+                        tests += 1
+                        if verify_free_segment(self.world, pa, pb, *seg):
+                            fseg = seg
+                            break
+            if bseg is None:
+                for box_a, box_b, lab in pieces:
+                    if lab is not None and lab.status is Status.OCCLUDED:
+                        seg = _segment(box_a.center, box_b.center)
+                        tests += 1
+                        if verify_blocked_segment(self.world, pa, pb, *seg):
+                            bseg = seg
+                            break
+        if fseg is None or bseg is None:
+            return None
+        return Label(
+            status=Status.PARTIAL,
+            proof="children",
+            free_segment=fseg,
+            blocked_segment=bseg,
+            tests=tests,
+        )
+
+    def _child_boxes(self, key: tuple[int, Any]) -> list[tuple[Box, Box, Label | None]]:
+        a, t = key
+        lat = self.lattice
+        tb = t if isinstance(t, Box) else lat.box(t)
+        out = [(lat.box(k), tb, self.get(k, t)) for k in lat.children(a)]
+        if not isinstance(t, Box):
+            out += [(lat.box(a), lat.box(k), self.get(a, k)) for k in lat.children(t)]
+        return out
+
+    # ------------------------------------------------------------------ pass 3: compute
+    def _compute(self, pairs: list[tuple[Box, Box]]) -> list[Label]:
+        if not pairs:
+            return []
+        if self.workers == 1 or len(pairs) < MIN_POOL_BATCH:
+            return [
+                label_pair(self.world, a, b, method=self.method, seed=self.seed, budget=self.budget)
+                for a, b in pairs
+            ]
+        if self._pool is None:
+            pool = LabelPool(
+                self.world.scene,
+                workers=self.workers,
+                method=self.method,
+                seed=self.seed,
+                budget=self.budget,
+            )
+            self._pool = pool
+            self._finalizer = weakref.finalize(self, pool.close)
+        return self._pool.map(pairs)

@@ -1,0 +1,429 @@
+"""Symbolic progression automaton of an NNF formula: the engine behind :class:`Monitor`.
+
+A *state* is the obligation on the rest of the trace (which must be non-empty): a monotone
+Boolean function of *markers*, each marker an NNF subformula h meaning "the remaining trace
+satisfies h". It is kept in its unique canonical form, the antichain of minimal clauses
+(``frozenset[frozenset[int]]``, empty set = false, ``{frozenset()}`` = true), so equal
+obligations are equal states and the state space is finite.
+
+Each subformula h has a fixed one-step expansion ``sym(h)``: a positive Boolean expression over
+the current step's literals and markers ``X[g]`` / ``WX[g]`` (strong/weak next):
+``F a = a | X[F a]``, ``G a = a & WX[G a]``, ``a U b = b | (a & X[a U b])``,
+``a R b = b & (a | WX[a R b])``. Reading an observation resolves the literals; if the trace
+ends there ``X[g]`` is false and ``WX[g]`` true (the value "if the trace ended now"), else both
+become the marker g (the next state).
+
+Deciding permanence over all finite continuations, where every atom may be True, False or
+None at every step: every operator is monotone in the literals, so
+
+* the obligation is *valid* iff it holds on the all-None continuations of every length (they
+  make every literal false): a deterministic walk over finitely many states;
+* it is *satisfiable* iff some two-valued continuation satisfies it (None is dominated by
+  either value): a search over the progression graph that picks atom values lazily, only for
+  atoms that occur with both polarities in the current step (an atom occurring with one
+  polarity gets the value that makes that literal true, which dominates), so the 2^n
+  valuations of n atoms are never enumerated for formulas like ``F(AND_r (p_r | q_r))``.
+
+Both answers are exact. The satisfiability search has a work budget; past it the answer is
+"unknown" and the monitor stays INCONCLUSIVE (never a wrong permanent verdict).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Mapping
+
+from planner.ltl.ast import (
+    Always,
+    And,
+    Atom,
+    Const,
+    Eventually,
+    Formula,
+    Next,
+    Not,
+    Or,
+    Release,
+    Until,
+    WeakNext,
+    subformulas,
+)
+
+__all__ = ["DNF_FALSE", "DNF_TRUE", "Automaton"]
+
+State = frozenset[frozenset[int]]
+DNF_TRUE: State = frozenset({frozenset()})
+DNF_FALSE: State = frozenset()
+UNKNOWN = None  # answer of a search that ran out of budget
+
+# Expression kinds (hash-consed, children by id).
+_T, _F, _LIT, _XM, _WXM, _AND, _OR = range(7)
+
+
+def _minimise(clauses: set[frozenset[int]]) -> State:
+    """Keep only the minimal clauses (absorption): the canonical form of a monotone function."""
+    if len(clauses) <= 1:
+        return frozenset(clauses)
+    ordered = sorted(clauses, key=len)
+    kept: list[frozenset[int]] = []
+    for c in ordered:
+        if not any(k <= c for k in kept):
+            kept.append(c)
+    return frozenset(kept)
+
+
+def dnf_or(a: State, b: State) -> State:
+    if a == DNF_TRUE or b == DNF_TRUE:
+        return DNF_TRUE
+    return _minimise(set(a) | set(b))
+
+
+def dnf_and(a: State, b: State) -> State:
+    if not a or not b:
+        return DNF_FALSE
+    if a == DNF_TRUE:
+        return b
+    if b == DNF_TRUE:
+        return a
+    return _minimise({x | y for x in a for y in b})
+
+
+class Automaton:
+    """Progression automaton of one NNF formula (see the module docstring).
+
+    Args:
+        f: a formula in negation normal form (:func:`planner.ltl.nnf`).
+        budget: work units (expression nodes visited) a satisfiability search may spend.
+    """
+
+    def __init__(self, f: Formula, *, budget: int = 200_000) -> None:
+        self.budget = budget
+        self.nodes: list[Formula] = []
+        node_id: dict[Formula, int] = {}
+        atom_id: dict[Atom, int] = {}
+        self.atom_keys: list[str] = []
+        self._kind: list[int] = []
+        self._data: list[object] = []
+        self._index: dict[tuple[int, object], int] = {}
+        self.TRUE = self._mk(_T, None)
+        self.FALSE = self._mk(_F, None)
+        self._lits: dict[int, frozenset[tuple[int, bool]]] = {}
+        self.sym: list[int] = []
+        for node in subformulas(f):
+            node_id[node] = len(self.nodes)
+            self.nodes.append(node)
+            self.sym.append(self._expand(node, node_id, atom_id))
+        self.root = node_id[f]
+        self.initial: State = self.marker_dnf(self.root)
+        self._marker_atoms = [tuple(sorted({a for a, _ in self.lits(e)})) for e in self.sym]
+        self._state_atoms: dict[State, tuple[int, ...]] = {}
+        self._valid: dict[State, bool | None] = {}
+        self._sat: dict[State, tuple[bool | None, list[dict[int, bool]]]] = {}
+        self._work = 0
+
+    # ---- hash-consed positive expressions -------------------------------------------------
+    def _mk(self, kind: int, data: object) -> int:
+        key = (kind, data)
+        found = self._index.get(key)
+        if found is None:
+            found = len(self._kind)
+            self._kind.append(kind)
+            self._data.append(data)
+            self._index[key] = found
+        return found
+
+    def lit(self, atom: int, positive: bool) -> int:
+        return self._mk(_LIT, (atom, positive))
+
+    def conj(self, parts) -> int:  # noqa: ANN001
+        flat: set[int] = set()
+        for p in parts:
+            k = self._kind[p]
+            if k == _F:
+                return self.FALSE
+            if k == _T:
+                continue
+            if k == _AND:
+                flat.update(self._data[p])  # type: ignore[arg-type]
+            else:
+                flat.add(p)
+        for p in flat:  # a literal and its complement cannot both hold at one step
+            if self._kind[p] == _LIT:
+                atom, positive = self._data[p]  # type: ignore[misc]
+                if self._index.get((_LIT, (atom, not positive))) in flat:
+                    return self.FALSE
+        if not flat:
+            return self.TRUE
+        if len(flat) == 1:
+            return next(iter(flat))
+        return self._mk(_AND, frozenset(flat))
+
+    def disj(self, parts) -> int:  # noqa: ANN001
+        flat: set[int] = set()
+        for p in parts:
+            k = self._kind[p]
+            if k == _T:
+                return self.TRUE
+            if k == _F:
+                continue
+            if k == _OR:
+                flat.update(self._data[p])  # type: ignore[arg-type]
+            else:
+                flat.add(p)
+        if not flat:
+            return self.FALSE
+        if len(flat) == 1:
+            return next(iter(flat))
+        return self._mk(_OR, frozenset(flat))
+
+    def _expand(self, node: Formula, node_id: dict[Formula, int], atom_id: dict) -> int:  # noqa: ANN001
+        """One-step expansion of an NNF node (children already expanded)."""
+        if isinstance(node, Const):
+            return self.TRUE if node.value else self.FALSE
+        if isinstance(node, Atom | Not):
+            atom = node if isinstance(node, Atom) else node.arg
+            if not isinstance(atom, Atom):
+                raise ValueError(f"formula is not in NNF: {node}")
+            if atom not in atom_id:
+                atom_id[atom] = len(self.atom_keys)
+                self.atom_keys.append(str(atom))
+            return self.lit(atom_id[atom], isinstance(node, Atom))
+        me = len(self.nodes) - 1
+        if isinstance(node, And):
+            return self.conj((self.sym[node_id[node.left]], self.sym[node_id[node.right]]))
+        if isinstance(node, Or):
+            return self.disj((self.sym[node_id[node.left]], self.sym[node_id[node.right]]))
+        if isinstance(node, Next):
+            return self._mk(_XM, node_id[node.arg])
+        if isinstance(node, WeakNext):
+            return self._mk(_WXM, node_id[node.arg])
+        if isinstance(node, Eventually):
+            return self.disj((self.sym[node_id[node.arg]], self._mk(_XM, me)))
+        if isinstance(node, Always):
+            return self.conj((self.sym[node_id[node.arg]], self._mk(_WXM, me)))
+        if isinstance(node, Until):
+            a, b = self.sym[node_id[node.left]], self.sym[node_id[node.right]]
+            return self.disj((b, self.conj((a, self._mk(_XM, me)))))
+        if isinstance(node, Release):
+            a, b = self.sym[node_id[node.left]], self.sym[node_id[node.right]]
+            return self.conj((b, self.disj((a, self._mk(_WXM, me)))))
+        raise ValueError(f"formula is not in NNF: {node}")
+
+    def lits(self, e: int) -> frozenset[tuple[int, bool]]:
+        """Literals (atom id, positive) occurring in ``e`` outside markers."""
+        found = self._lits.get(e)
+        if found is None:
+            k = self._kind[e]
+            if k == _LIT:
+                found = frozenset({self._data[e]})  # type: ignore[arg-type]
+            elif k in (_AND, _OR):
+                found = frozenset().union(*(self.lits(c) for c in self._data[e]))  # type: ignore[union-attr]
+            else:
+                found = frozenset()
+            self._lits[e] = found
+        return found
+
+    def marker_dnf(self, h: int) -> State:
+        """The state "the rest satisfies node h" (constants folded)."""
+        s = self.sym[h]
+        if s == self.TRUE:
+            return DNF_TRUE
+        if s == self.FALSE:
+            return DNF_FALSE
+        return frozenset({frozenset({h})})
+
+    # ---- one concrete step ----------------------------------------------------------------
+    def state_atoms(self, state: State) -> tuple[int, ...]:
+        """Atom ids whose value at the next step matters for ``state``."""
+        found = self._state_atoms.get(state)
+        if found is None:
+            found = tuple(sorted({a for c in state for h in c for a in self._marker_atoms[h]}))
+            self._state_atoms[state] = found
+        return found
+
+    def _resolve(self, e: int, value, memo: dict) -> tuple[bool, State]:  # noqa: ANN001
+        """(value if the trace ends here, next state otherwise) of expression ``e``.
+
+        ``value(atom id, positive) -> bool`` gives the literals; it is called only for
+        expressions that still contain literals.
+        """
+        got = memo.get(e)
+        if got is not None:
+            return got
+        k = self._kind[e]
+        if k == _T:
+            out = (True, DNF_TRUE)
+        elif k == _F:
+            out = (False, DNF_FALSE)
+        elif k == _LIT:
+            v = value(*self._data[e])  # type: ignore[misc]
+            out = (v, DNF_TRUE if v else DNF_FALSE)
+        elif k in (_XM, _WXM):
+            out = (k == _WXM, self.marker_dnf(self._data[e]))  # type: ignore[arg-type]
+        elif k == _AND:
+            fin, nxt = True, DNF_TRUE
+            for c in self._data[e]:  # type: ignore[union-attr]
+                cf, cn = self._resolve(c, value, memo)
+                fin, nxt = fin and cf, dnf_and(nxt, cn)
+        else:
+            fin, nxt = False, DNF_FALSE
+            for c in self._data[e]:  # type: ignore[union-attr]
+                cf, cn = self._resolve(c, value, memo)
+                fin, nxt = fin or cf, dnf_or(nxt, cn)
+        if k in (_AND, _OR):
+            out = (fin, nxt)
+        memo[e] = out
+        return out
+
+    def step(self, state: State, values: Mapping[int, bool | None]) -> tuple[bool, State]:
+        """Read one observation (atom id -> True/False/None) in ``state``.
+
+        Returns:
+            (whether the trace read so far satisfies the formula if it ends here,
+            the obligation on the rest if it does not end here).
+        """
+
+        def value(atom: int, positive: bool) -> bool:
+            v = values.get(atom)
+            return v is positive  # None satisfies neither literal
+
+        memo: dict = {}
+        fin, nxt = False, DNF_FALSE
+        for clause in state:
+            cf, cn = True, DNF_TRUE
+            for h in clause:
+                hf, hn = self._resolve(self.sym[h], value, memo)
+                cf, cn = cf and hf, dnf_and(cn, hn)
+            fin, nxt = fin or cf, dnf_or(nxt, cn)
+        return fin, nxt
+
+    # ---- validity: the all-None continuations ---------------------------------------------
+    def _none_chain(self, state: State, limit: int) -> tuple[list[tuple[State, bool]], State]:
+        chain: list[tuple[State, bool]] = []
+        seen: set[State] = set()
+        s = state
+        while s not in self._valid and s not in seen and len(chain) < limit:
+            seen.add(s)
+            fin, nxt = self.step(s, {})
+            chain.append((s, fin))
+            s = nxt
+        return chain, s
+
+    def valid(self, state: State, *, limit: int = 10_000) -> bool | None:
+        """Whether every non-empty finite continuation (three-valued) satisfies ``state``."""
+        if state in self._valid:
+            return self._valid[state]
+        chain, end = self._none_chain(state, limit)
+        if end in self._valid:
+            tail = self._valid[end]
+        elif any(s == end for s, _ in chain):
+            start = next(i for i, (s, _) in enumerate(chain) if s == end)
+            tail = all(fin for _, fin in chain[start:])
+        else:
+            return UNKNOWN  # chain longer than the limit (not seen in practice)
+        acc = tail
+        for s, fin in reversed(chain):
+            acc = None if acc is None else (acc and fin)
+            self._valid[s] = acc
+        return acc
+
+    def invalid_witness(self, state: State) -> int | None:
+        """Length of an all-None continuation that falsifies ``state`` (None if valid)."""
+        s = state
+        for length in range(1, 10_001):
+            fin, s = self.step(s, {})
+            if not fin:
+                return length
+            if self.valid(s):
+                return None
+        return None
+
+    # ---- satisfiability: lazy search over the progression graph ---------------------------
+    def _subst(self, e: int, assign: Mapping[int, bool], memo: dict) -> int:
+        got = memo.get(e)
+        if got is not None:
+            return got
+        self._work += 1
+        k = self._kind[e]
+        if k == _LIT:
+            atom, positive = self._data[e]  # type: ignore[misc]
+            out = (
+                e if atom not in assign else (self.TRUE if assign[atom] is positive else self.FALSE)
+            )
+        elif k in (_AND, _OR) and any(a in assign for a, _ in self.lits(e)):
+            parts = [self._subst(c, assign, memo) for c in self._data[e]]  # type: ignore[union-attr]
+            out = self.conj(parts) if k == _AND else self.disj(parts)
+        else:
+            out = e
+        memo[e] = out
+        return out
+
+    def state_expr(self, state: State) -> int:
+        """The one-step expansion of a state: OR over clauses of AND of sym(marker)."""
+        return self.disj(self.conj(self.sym[h] for h in c) for c in state)
+
+    def satisfiable(self, state: State) -> tuple[bool | None, list[dict[int, bool]]]:
+        """Whether some non-empty finite continuation satisfies ``state``.
+
+        Returns:
+            (True, witness) with the witness a list of observations (atom id -> bool; atoms not
+            listed may take any value), (False, []) when unsatisfiable, or (None, []) when the
+            work budget ran out.
+        """
+        if state in self._sat:
+            return self._sat[state]
+        result = self._search(state)
+        self._sat[state] = result
+        return result
+
+    def _search(self, start: State) -> tuple[bool | None, list[dict[int, bool]]]:
+        if not start:
+            return False, []
+        if start == DNF_TRUE:
+            return True, [{}]
+        parent: dict[State, tuple[State | None, dict[int, bool]]] = {start: (None, {})}
+        queue = deque([start])
+        done_exprs: set[int] = set()
+        self._work = 0
+
+        def path_to(state: State, last: dict[int, bool]) -> list[dict[int, bool]]:
+            steps = [last]
+            while True:
+                prev, assign = parent[state]
+                if prev is None:
+                    break
+                steps.append(assign)
+                state = prev
+            return steps[::-1]
+
+        while queue:
+            state = queue.popleft()
+            stack: list[tuple[int, dict[int, bool]]] = [(self.state_expr(state), {})]
+            while stack:
+                e, assign = stack.pop()
+                self._work += 1
+                if self._work > self.budget:
+                    return UNKNOWN, []
+                if e in done_exprs or e == self.FALSE:
+                    continue
+                done_exprs.add(e)
+                lits = self.lits(e)
+                if not lits:  # only markers left: a leaf
+                    fin, nxt = self._resolve(e, lambda a, p: False, {})
+                    if fin:
+                        return True, path_to(state, assign)
+                    if nxt and nxt not in parent:
+                        parent[nxt] = (state, assign)
+                        queue.append(nxt)
+                    continue
+                polarity: dict[int, set[bool]] = {}
+                for atom, positive in lits:
+                    polarity.setdefault(atom, set()).add(positive)
+                pure = {a: next(iter(p)) for a, p in polarity.items() if len(p) == 1}
+                if pure:  # one polarity only: making that literal true dominates
+                    stack.append((self._subst(e, pure, {}), {**assign, **pure}))
+                    continue
+                atom = min(polarity)
+                for v in (False, True):
+                    stack.append((self._subst(e, {atom: v}, {}), {**assign, atom: v}))
+        return False, []

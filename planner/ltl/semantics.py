@@ -1,0 +1,133 @@
+"""Finite-trace (LTLf) semantics with three-valued atoms, by dynamic programming over the trace.
+
+A trace is a non-empty sequence of observations ``{atom text: True | False | None}`` keyed by
+canonical atom text (``visible(x,R)``); a missing key means False. The formula is first put in
+negation normal form; a positive literal holds where the atom is True, a negative literal where
+it is False (None satisfies neither). Every subformula then gets one boolean numpy array over
+the positions, computed from its children's arrays with suffix scans, so the cost is
+O(len(trace) * |subformulas|) with numpy doing the inner loop.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from planner.ltl.ast import (
+    Always,
+    And,
+    Atom,
+    Const,
+    Eventually,
+    Formula,
+    Next,
+    Not,
+    Or,
+    Release,
+    Until,
+    WeakNext,
+    subformulas,
+)
+from planner.ltl.nnf import nnf
+
+__all__ = ["atom_columns", "evaluate", "evaluate_all"]
+
+Observation = Mapping[str, bool | None]
+
+
+def atom_columns(
+    keys: Sequence[str], trace: Sequence[Observation]
+) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Per atom text: ((n,) bool "is True", (n,) bool "is False"); a missing key is False."""
+    out = {}
+    for key in keys:
+        column = np.array([obs.get(key, False) for obs in trace], dtype=object)
+        # Elementwise ==, so numpy booleans and 0/1 work too; None equals neither.
+        out[key] = (
+            np.asarray(column == True, dtype=bool),  # noqa: E712
+            np.asarray(column == False, dtype=bool),  # noqa: E712
+        )
+    return out
+
+
+def _next_index(mask: np.ndarray, n: int) -> np.ndarray:
+    """(n,) int: the first j >= i with mask[j], or n when there is none."""
+    idx = np.where(mask, np.arange(n), n)
+    return np.minimum.accumulate(idx[::-1])[::-1]
+
+
+def _suffix_any(v: np.ndarray) -> np.ndarray:
+    return np.logical_or.accumulate(v[::-1])[::-1]
+
+
+def _suffix_all(v: np.ndarray) -> np.ndarray:
+    return np.logical_and.accumulate(v[::-1])[::-1]
+
+
+def _until(a: np.ndarray, b: np.ndarray, n: int) -> np.ndarray:
+    """a U b at every i: some j >= i has b, and a holds on i..j-1 (first b before first !a)."""
+    nb = _next_index(b, n)
+    return (nb < n) & (nb <= _next_index(~a, n))
+
+
+def evaluate_all(f: Formula, trace: Sequence[Observation]) -> np.ndarray:
+    """(len(trace),) bool: the value of ``f`` on every suffix ``trace[i:]``."""
+    if isinstance(trace, Mapping) or not isinstance(trace, Sequence):
+        raise TypeError("trace must be a sequence of observations (dicts)")
+    n = len(trace)
+    if n == 0:
+        raise ValueError("LTLf is defined on non-empty traces only; got an empty trace")
+    for i, obs in enumerate(trace):
+        if not isinstance(obs, Mapping):
+            raise TypeError(f"trace[{i}] must be a mapping of atom text to bool/None")
+    g = nnf(f)
+    nodes = subformulas(g)
+    columns = atom_columns(sorted({str(a) for a in nodes if isinstance(a, Atom)}), trace)
+    val: dict[Formula, np.ndarray] = {}
+    for node in nodes:
+        if isinstance(node, Const):
+            v = np.full(n, node.value, dtype=bool)
+        elif isinstance(node, Atom):
+            v = columns[str(node)][0]
+        elif isinstance(node, Not):  # NNF: the argument is an atom
+            v = columns[str(node.arg)][1]
+        elif isinstance(node, And):
+            v = val[node.left] & val[node.right]
+        elif isinstance(node, Or):
+            v = val[node.left] | val[node.right]
+        elif isinstance(node, Next | WeakNext):
+            v = np.empty(n, dtype=bool)
+            v[:-1] = val[node.arg][1:]
+            v[-1] = isinstance(node, WeakNext)
+        elif isinstance(node, Eventually):
+            v = _suffix_any(val[node.arg])
+        elif isinstance(node, Always):
+            v = _suffix_all(val[node.arg])
+        elif isinstance(node, Until):
+            v = _until(val[node.left], val[node.right], n)
+        elif isinstance(node, Release):  # a R b = !(!a U !b)
+            v = ~_until(~val[node.left], ~val[node.right], n)
+        else:  # pragma: no cover - nnf() returns only the types above
+            raise TypeError(f"unexpected node in NNF: {node!r}")
+        val[node] = v
+    return val[g]
+
+
+def evaluate(f: Formula, trace: Sequence[Observation]) -> bool:
+    """Whether the finite trace satisfies ``f`` (at position 0).
+
+    Args:
+        f: any formula (put in NNF internally).
+        trace: non-empty sequence of observations ``{atom text: True | False | None}``.
+
+    Raises:
+        ValueError: empty trace. TypeError: not a sequence of mappings.
+
+    >>> from planner.ltl.parser import parse
+    >>> evaluate(parse("X visible(x,R)"), [{"visible(x,R)": True}])
+    False
+    >>> evaluate(parse("WX visible(x,R)"), [{"visible(x,R)": True}])
+    True
+    """
+    return bool(evaluate_all(f, trace)[0])

@@ -1,0 +1,358 @@
+"""The planning problem handed to an SMT encoding, its outcome, and pure trace helpers.
+
+Nothing here imports z3: the helpers (reachability, literal collection, NNF evaluation, the
+safe-between-steps condition) are shared by both encodings, by the decoder and by tests.
+
+States. A plan of K steps has the step states ``(k, 0)`` for k = 0..K. Between steps k and
+k+1 the executor moves the robots one at a time in the order of ``Problem.robots``; the
+intermediate state ``(k, j)`` (0 < j < n) has the first j robots at their step-(k+1) cells and
+the others still at their step-k cells. ``(k, n)`` would be step k+1 itself.
+
+Safe between steps. Literals are the NNF literals of the formula (an atom or a negated atom).
+State m *dominates* state s when every literal true in s is true in m. A transition k -> k+1 is
+safe when some split p in 0..n-1 has the intermediate states (k, 1..p) dominating step k and
+(k, p+1..n-1) dominating step k+1. Then the executed trace is, literal by literal, at least as
+good as a stutter of the plan's trace, so every X-free NNF formula that holds on the plan holds
+during execution (NNF is monotone, X-free LTLf is stutter-invariant). ``X``/``WX`` count plan
+steps; at run time ticks and sub-moves differ, so for formulas with X the condition is only the
+plan-level guarantee.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+
+from planner.ltl.ast import (
+    Always,
+    And,
+    Atom,
+    Const,
+    Eventually,
+    Formula,
+    Next,
+    Not,
+    Or,
+    Release,
+    Until,
+    WeakNext,
+)
+
+Literal = tuple[Atom, bool]  # (atom, positive)
+State = tuple[int, int]  # (step k, robots moved j); j = 0 is the step state itself
+Value = bool | None
+
+STATUSES = ("found", "infeasible", "unknown")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Problem:
+    """A finite-horizon multi-robot planning problem over a cell graph.
+
+    Attributes:
+        robots: robot names; their order is the executor's move order within a step.
+        horizon: maximum number of steps (transitions) H >= 1.
+        formula: NNF formula (Const, Atom, Not(Atom), And, Or, X, WX, F, G, U, R).
+        start: robot -> start cell id, or a tuple of admissible start cells (the start point
+            lies on a boundary shared by several cells); the plan picks one.
+        cells: robot -> allowed cells (free for the robot's radius; in optimistic problems also
+            still-refinable mixed cells).
+        neighbors: face-adjacent cells of a cell (filtered to each robot's allowed cells).
+        atom_value: three-valued value of an atom given the cells of the robots it mentions
+            (``{robot: cell}``); None = undetermined.
+        pair_values: optional, for atoms over two robots: the labelled cell pairs
+            ``{(cell_a, cell_b): value}``. Pairs not listed are undetermined (not labelled yet),
+            which keeps robot-robot labelling lazy. Without it, atom_value is asked for every
+            co-reachable pair.
+        fixed: optional, for optimistic solving: True when an undetermined value can never be
+            decided by refinement (both literals then stay false, as pessimistically).
+        safe_between_steps: require the one-robot-at-a-time condition (module docstring).
+    """
+
+    robots: tuple[str, ...]
+    horizon: int
+    formula: Formula
+    start: Mapping[str, int | tuple[int, ...]]
+    cells: Mapping[str, Sequence[int]]
+    neighbors: Callable[[int], Iterable[int]]
+    atom_value: Callable[[Atom, Mapping[str, int]], Value]
+    pair_values: Callable[[Atom], Mapping[tuple[int, int], Value]] | None = None
+    fixed: Callable[[Atom, Mapping[str, int]], bool] | None = None
+    safe_between_steps: bool = True
+
+    def __post_init__(self) -> None:
+        if not self.robots or len(set(self.robots)) != len(self.robots):
+            raise ValueError(f"robots must be distinct and non-empty, got {self.robots}")
+        if self.horizon < 1:
+            raise ValueError(f"horizon must be >= 1, got {self.horizon}")
+        for r in self.robots:
+            if r not in self.start or r not in self.cells:
+                raise ValueError(f"robot {r!r} needs a start and allowed cells")
+
+    def starts(self, robot: str) -> tuple[int, ...]:
+        s = self.start[robot]
+        return (s,) if isinstance(s, int) else tuple(s)
+
+    def atom_robots(self, atom: Atom) -> tuple[str, ...]:
+        """Robots an atom depends on: (a,) or (a, b) for robot-robot visibility."""
+        if atom.pred == "visible" and atom.b in self.robots and atom.b != atom.a:
+            return (atom.a, atom.b)
+        return (atom.a,)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Use:
+    """An undetermined literal an optimistic plan assumed true, at one state."""
+
+    state: State
+    atom: Atom
+    positive: bool
+    cells: tuple[tuple[str, int], ...]  # (robot, cell) of the robots the atom mentions
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Outcome:
+    """Result of one SMT solve.
+
+    Attributes:
+        status: "found", "infeasible" (no plan of 1..H steps) or "unknown" (time limit).
+        steps: robot -> cell for steps 0..K of the plan found (K = its length).
+        used: undetermined literals the (optimistic) plan relies on, greedily minimised.
+        horizon_tried: the last horizon checked.
+        cells_in_smt: distinct cells that got an SMT position variable.
+        time_s: wall time spent building and solving.
+    """
+
+    status: str
+    steps: list[dict[str, int]] = field(default_factory=list)
+    used: list[Use] = field(default_factory=list)
+    horizon_tried: int = 0
+    cells_in_smt: int = 0
+    time_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.status not in STATUSES:
+            raise ValueError(f"status must be one of {STATUSES}, got {self.status!r}")
+
+
+# ---------------------------------------------------------------------------------------------
+# pure helpers
+
+
+def reach_distances(problem: Problem, robot: str) -> dict[int, int]:
+    """BFS distance (steps) from the robot's start cells through its allowed cells."""
+    allowed = set(problem.cells[robot])
+    dist: dict[int, int] = {}
+    queue: deque[int] = deque()
+    for s in problem.starts(robot):
+        if s in allowed and s not in dist:
+            dist[s] = 0
+            queue.append(s)
+    while queue:
+        c = queue.popleft()
+        d = dist[c]
+        if d >= problem.horizon:
+            continue
+        for n in problem.neighbors(c):
+            if n in allowed and n not in dist:
+                dist[n] = d + 1
+                queue.append(n)
+    return dist
+
+
+def literals(f: Formula) -> list[Literal]:
+    """The NNF literals of ``f`` in a stable order (first occurrence)."""
+    out: list[Literal] = []
+    seen: set[Literal] = set()
+
+    def visit(g: Formula) -> None:
+        if isinstance(g, Atom):
+            lit = (g, True)
+        elif isinstance(g, Not):
+            if not isinstance(g.arg, Atom):
+                raise ValueError(f"formula is not in NNF: {g}")
+            lit = (g.arg, False)
+        else:
+            for c in g.children():
+                visit(c)
+            return
+        if lit not in seen:
+            seen.add(lit)
+            out.append(lit)
+
+    visit(f)
+    return out
+
+
+def state_positions(steps: Sequence[Mapping[str, int]], robots: Sequence[str], state: State):
+    """Cells of every robot in a state: robots[:j] at step k+1, the rest at step k."""
+    k, j = state
+    return {r: steps[k + 1][r] if i < j else steps[k][r] for i, r in enumerate(robots)}
+
+
+def cross_states(problem: Problem, atom: Atom) -> list[int]:
+    """The j (0 < j < n) whose intermediate state mixes old and new cells of the atom's robots."""
+    rs = problem.atom_robots(atom)
+    if len(rs) < 2:
+        return []
+    i1, i2 = sorted(problem.robots.index(r) for r in rs)
+    return list(range(i1 + 1, i2 + 1))
+
+
+def state_source(problem: Problem, atom: Atom, j: int) -> int | None:
+    """Where an atom's value comes from in intermediate state j: 0 = step k, 1 = step k+1,
+    None = a genuinely mixed state (only for atoms over two robots)."""
+    idx = [problem.robots.index(r) for r in problem.atom_robots(atom)]
+    moved = [i < j for i in idx]
+    if all(moved):
+        return 1
+    if not any(moved):
+        return 0
+    return None
+
+
+def holds(f: Formula, n: int, lit: Callable[[Atom, bool, int], bool]) -> bool:
+    """Evaluate an NNF formula on positions 0..n-1, ``lit(atom, positive, i)`` giving literals.
+
+    LTLf: X strong, WX weak, F/G/U/R over i..n-1 (as in planner.ltl.ast).
+    """
+    memo: dict[tuple[Formula, int], bool] = {}
+
+    def ev(g: Formula, i: int) -> bool:
+        key = (g, i)
+        if key in memo:
+            return memo[key]
+        if isinstance(g, Const):
+            v = g.value
+        elif isinstance(g, Atom):
+            v = lit(g, True, i)
+        elif isinstance(g, Not):
+            v = lit(g.arg, False, i)
+        elif isinstance(g, And):
+            v = ev(g.left, i) and ev(g.right, i)
+        elif isinstance(g, Or):
+            v = ev(g.left, i) or ev(g.right, i)
+        elif isinstance(g, Next):
+            v = i + 1 < n and ev(g.arg, i + 1)
+        elif isinstance(g, WeakNext):
+            v = i + 1 >= n or ev(g.arg, i + 1)
+        elif isinstance(g, Eventually):
+            v = any(ev(g.arg, m) for m in range(i, n))
+        elif isinstance(g, Always):
+            v = all(ev(g.arg, m) for m in range(i, n))
+        elif isinstance(g, Until):
+            v = False
+            for m in range(i, n):
+                if ev(g.right, m):
+                    v = True
+                    break
+                if not ev(g.left, m):
+                    break
+        elif isinstance(g, Release):
+            v = True
+            for m in range(i, n):
+                if not ev(g.right, m):
+                    v = False
+                    break
+                if ev(g.left, m):
+                    break
+        else:
+            raise ValueError(f"not an NNF node: {type(g).__name__}")
+        memo[key] = v
+        return v
+
+    return ev(f, 0)
+
+
+def transition_safe(n_robots: int, lits: Sequence[Literal], val: Callable[[Literal, State], bool],
+                    k: int) -> bool:
+    """Whether the transition k -> k+1 satisfies the split condition (module docstring).
+
+    ``val(literal, state)`` is the literal's truth in a state; step k+1 is state (k+1, 0).
+    """
+    for p in range(n_robots):
+        ok = True
+        for j in range(1, n_robots):
+            ref = (k, 0) if j <= p else (k + 1, 0)
+            if any(val(L, ref) and not val(L, (k, j)) for L in lits):
+                ok = False
+                break
+        if ok:
+            return True
+    return False
+
+
+def literal_truth(value: Value, positive: bool) -> bool:
+    """Three-valued atom value -> literal truth (positive needs True, negative needs False)."""
+    return value is True if positive else value is False
+
+
+def check_plan(problem: Problem, steps: Sequence[Mapping[str, int]],
+               val: Callable[[Literal, State], bool]) -> bool:
+    """Formula and (if required) safe transitions on a decoded plan with literal truths val."""
+    n = len(steps)
+    if not holds(problem.formula, n, lambda a, pos, i: val((a, pos), (i, 0))):
+        return False
+    if problem.safe_between_steps and len(problem.robots) > 1:
+        lits = literals(problem.formula)
+        for k in range(n - 1):
+            if not transition_safe(len(problem.robots), lits, val, k):
+                return False
+    return True
+
+
+def pessimistic_truth(problem: Problem, steps: Sequence[Mapping[str, int]]):
+    """literal truth function of a decoded plan under the problem's (pessimistic) values."""
+    cache: dict[tuple[Atom, tuple[int, ...]], Value] = {}
+
+    def value(atom: Atom, state: State) -> Value:
+        pos = state_positions(steps, problem.robots, state)
+        rs = problem.atom_robots(atom)
+        key = (atom, tuple(pos[r] for r in rs))
+        if key not in cache:
+            if len(rs) == 2 and problem.pair_values is not None:
+                cache[key] = problem.pair_values(atom).get((pos[rs[0]], pos[rs[1]]))
+            else:
+                cache[key] = problem.atom_value(atom, {r: pos[r] for r in rs})
+        return cache[key]
+
+    def val(L: Literal, state: State) -> bool:
+        return literal_truth(value(L[0], state), L[1])
+
+    return val, value
+
+
+def minimise_uses(problem: Problem, steps: Sequence[Mapping[str, int]],
+                  chosen: Mapping[tuple[Literal, State], bool]) -> list[Use]:
+    """Greedy minimal set of open (undetermined) literals that must be true for the plan.
+
+    ``chosen`` holds the model's truth of every open literal occurrence (state-normalised: a
+    single-robot atom in an intermediate state is looked up at its source step state).
+    """
+    base, _ = pessimistic_truth(problem, steps)
+    on = {key for key, v in chosen.items() if v}
+
+    def norm(L: Literal, state: State) -> State:
+        k, j = state
+        if j == 0:
+            return state
+        src = state_source(problem, L[0], j)
+        return (k, 0) if src == 0 else (k + 1, 0) if src == 1 else state
+
+    def val(L: Literal, state: State) -> bool:
+        s = norm(L, state)
+        return base(L, s) or (L, s) in on
+
+    if not check_plan(problem, steps, val):
+        raise AssertionError("decoded optimistic plan does not satisfy its own encoding")
+    for key in sorted(on, key=lambda kv: (kv[1], str(kv[0][0]), kv[0][1])):
+        on.discard(key)
+        if not check_plan(problem, steps, val):
+            on.add(key)
+    out = []
+    for (L, state) in sorted(on, key=lambda kv: (kv[1], str(kv[0][0]), kv[0][1])):
+        pos = state_positions(steps, problem.robots, state)
+        cells = tuple((r, pos[r]) for r in problem.atom_robots(L[0]))
+        out.append(Use(state=state, atom=L[0], positive=L[1], cells=cells))
+    return out

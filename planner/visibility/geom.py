@@ -1,0 +1,201 @@
+"""Float64 primitives for the visibility tests: shafts, segment clipping, triangle overlap.
+
+Every predicate here is *conservative in a stated direction*: the name says which answer is a
+proof (``*_blocks`` / ``*_inside`` return True only when proven with a margin; ``maybe_*`` return
+False only when the contact is excluded with a margin). Shapes: points (n, 3) float64, planes
+(k, 4) rows (nx, ny, nz, d) meaning ``n·x <= d`` with unit n.
+"""
+
+from __future__ import annotations
+
+import hashlib
+
+import numpy as np
+from scipy.spatial import ConvexHull, QhullError
+
+from planner.geometry import Box
+
+# Absolute geometric margin in metres: far above float64 round-off for coordinates up to ~1e4 m,
+# far below any feature that matters.
+EPS = 1e-6
+
+
+def lift_box(box: Box) -> tuple[np.ndarray, np.ndarray]:
+    """(3,), (3,) float64 corners of the box in 3D (2D boxes lifted to z in [0, 1])."""
+    b = box.lifted()
+    return b.lo_arr, b.hi_arr
+
+
+def corners3(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """(8, 3) corners of [lo, hi]."""
+    idx = np.array([[i >> 2 & 1, i >> 1 & 1, i & 1] for i in range(8)], dtype=bool)
+    return np.where(idx, hi, lo)
+
+
+def box_planes(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """(6, 4) outward planes of the box [lo, hi]."""
+    eye = np.eye(3)
+    return np.concatenate([np.c_[-eye, -lo], np.c_[eye, hi]])
+
+
+def pair_seed(a: Box, b: Box, seed: int) -> int:
+    """A 64-bit seed derived from the pair itself (not from call order)."""
+    text = repr((a.lo, a.hi, b.lo, b.hi, int(seed))).encode()
+    return int.from_bytes(hashlib.blake2b(text, digest_size=8).digest(), "little")
+
+
+def hull_planes(points: np.ndarray, *, grow: float = 0.0) -> np.ndarray:
+    """(k, 4) facet planes of conv(points), each pushed outward by ``grow``.
+
+    The points are first spread by ``max(grow, EPS)`` along every axis so degenerate inputs
+    (points, flat boxes) still give a full-dimensional hull *containing* conv(points).
+    """
+    pts = np.asarray(points, dtype=np.float64)
+    g = max(grow, EPS)
+    spread = (corners3(-np.full(3, g), np.full(3, g))[:, None, :] + pts[None, :, :]).reshape(-1, 3)
+    try:
+        hull = ConvexHull(spread)
+    except QhullError:  # pragma: no cover - spread points are never coplanar
+        hull = ConvexHull(spread, qhull_options="QJ")
+    eq = hull.equations
+    planes = np.c_[eq[:, :3], -eq[:, 3]]
+    planes = planes[np.unique(np.round(planes, 9), axis=0, return_index=True)[1]]
+    planes[:, 3] += 1e-12 * (1.0 + np.abs(planes[:, 3]))  # round-off of the facet fit
+    return planes
+
+
+def clip_params(p: np.ndarray, q: np.ndarray, planes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Parameter interval [t0, t1] of each segment p + t (q - p), t in [0, 1], inside the planes.
+
+    Args:
+        p, q: (s, 3) segment endpoints.
+        planes: (..., k, 4) planes; leading dimensions broadcast against the segments as
+            (..., k, s).
+    Returns:
+        t0, t1 of shape (..., s); the segment meets the polytope iff t0 <= t1.
+    """
+    n = planes[..., :3]
+    d = planes[..., 3]
+    num = d[..., None] - np.einsum("...kj,sj->...ks", n, p)
+    den = np.einsum("...kj,sj->...ks", n, q - p)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = num / den
+    pos = den > 0
+    neg = den < 0
+    hi = np.where(pos, r, np.inf)
+    lo = np.where(neg, r, -np.inf)
+    # parallel to the plane and outside: empty
+    outside = (den == 0) & (num < 0)
+    t1 = np.minimum(hi.min(axis=-2), 1.0)
+    t0 = np.maximum(lo.max(axis=-2), 0.0)
+    t1 = np.where(outside.any(axis=-2), -np.inf, t1)
+    return t0, t1
+
+
+def segments_meet(p: np.ndarray, q: np.ndarray, planes: np.ndarray, *, shrink: float) -> np.ndarray:
+    """(..., s) bool: segment meets the polytope shrunk by ``shrink`` (proof of contact)."""
+    pl = np.array(planes, dtype=np.float64, copy=True)
+    pl[..., 3] -= shrink
+    t0, t1 = clip_params(p, q, pl)
+    return t0 <= t1
+
+
+def segments_maybe_meet(p: np.ndarray, q: np.ndarray, planes: np.ndarray, *, grow: float) -> np.ndarray:
+    """(..., s) bool: False only if the segment misses the polytope grown by ``grow``."""
+    pl = np.array(planes, dtype=np.float64, copy=True)
+    pl[..., 3] += grow
+    t0, t1 = clip_params(p, q, pl)
+    return t0 <= t1
+
+
+def tris_maybe_meet_box(tris: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """(n,) bool separating-axis test of (n, 3, 3) triangles against the closed box [lo, hi].
+
+    False only when a separating axis with a gap above round-off exists (callers grow the box by
+    their margin first).
+    """
+    c = (lo + hi) / 2.0
+    h = (hi - lo) / 2.0
+    v = tris - c
+    e = np.stack([v[:, 1] - v[:, 0], v[:, 2] - v[:, 1], v[:, 0] - v[:, 2]], axis=1)  # (n, 3, 3)
+    tol = 1e-12 * (1.0 + np.abs(v).max(axis=(1, 2)))
+    sep = np.zeros(len(tris), dtype=bool)
+    # box face normals
+    sep |= np.any((v.min(axis=1) > h + tol[:, None]) | (v.max(axis=1) < -h - tol[:, None]), axis=1)
+    # triangle normal
+    nrm = np.cross(e[:, 0], e[:, 1])
+    dist = np.einsum("ij,ij->i", nrm, v[:, 0])
+    rad = np.abs(nrm) @ h
+    sep |= np.abs(dist) > rad + tol * (1.0 + np.abs(nrm).sum(axis=1))
+    # nine edge cross products
+    eye = np.eye(3)
+    for i in range(3):
+        for j in range(3):
+            ax = np.cross(eye[i][None, :], e[:, j])  # (n, 3)
+            pr = np.einsum("nkj,nj->nk", v, ax)
+            r = np.abs(ax) @ h
+            slack = tol * (1.0 + np.abs(ax).sum(axis=1))
+            sep |= (pr.min(axis=1) > r + slack) | (pr.max(axis=1) < -r - slack)
+    return ~sep
+
+
+def tris_maybe_meet_hull(tris: np.ndarray, planes: np.ndarray, hull_pts: np.ndarray) -> np.ndarray:
+    """(n,) bool: False only if a facet plane of the hull or the triangle's plane separates them.
+
+    Args:
+        tris: (n, 3, 3) triangles.
+        planes: (k, 4) facet planes of the (already grown) hull.
+        hull_pts: (m, 3) points whose convex hull is inside the planes (the hull's vertices).
+    """
+    s = np.einsum("nvj,kj->nkv", tris, planes[:, :3]) - planes[None, :, 3, None]
+    out = np.any(np.all(s > 0, axis=2), axis=1)
+    nrm = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
+    nn = np.linalg.norm(nrm, axis=1)
+    ok = nn > 0
+    nrm[ok] /= nn[ok, None]
+    d = np.einsum("nj,nj->n", nrm, tris[:, 0])
+    side = hull_pts @ nrm.T - d  # (m, n)
+    tol = 1e-9
+    out |= ok & (np.all(side > tol, axis=0) | np.all(side < -tol, axis=0))
+    return ~out
+
+
+def segment_crossings(p: np.ndarray, q: np.ndarray, tris: np.ndarray) -> np.ndarray | None:
+    """Crossings of the segment p→q with each (n, 3, 3) triangle: (n,) bool, or None if any
+    triangle is too close to call (segment near an edge, a vertex or the triangle's plane at an
+    endpoint, or nearly parallel and near the plane)."""
+    d = q - p
+    e1 = tris[:, 1] - tris[:, 0]
+    e2 = tris[:, 2] - tris[:, 0]
+    h = np.cross(d[None, :], e2)
+    det = np.einsum("ij,ij->i", e1, h)
+    scale = np.linalg.norm(e1, axis=1) * np.linalg.norm(e2, axis=1) * np.linalg.norm(d)
+    par = np.abs(det) <= 1e-9 * np.maximum(scale, 1e-300)
+    s = p[None, :] - tris[:, 0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = 1.0 / det
+        u = np.einsum("ij,ij->i", s, h) * inv
+        qv = np.cross(s, e1)
+        v = (qv @ d) * inv
+        t = np.einsum("ij,ij->i", e2, qv) * inv
+    tau = 1e-7
+    hit = (u > tau) & (v > tau) & (u + v < 1 - tau) & (t > tau) & (t < 1 - tau)
+    miss = (u < -tau) | (v < -tau) | (u + v > 1 + tau) | (t < -tau) | (t > 1 + tau)
+    # nearly parallel: a miss only if both endpoints are clearly on one side of the plane
+    nrm = np.cross(e1, e2)
+    nn = np.linalg.norm(nrm, axis=1)
+    sp = np.einsum("ij,ij->i", nrm, p[None, :] - tris[:, 0]) / np.maximum(nn, 1e-300)
+    sq = np.einsum("ij,ij->i", nrm, q[None, :] - tris[:, 0]) / np.maximum(nn, 1e-300)
+    same_side = ((sp > EPS) & (sq > EPS)) | ((sp < -EPS) & (sq < -EPS))
+    hit = np.where(par, False, hit) & ~same_side
+    miss = np.where(par, same_side, miss | same_side)
+    if not np.all(hit | miss):
+        return None
+    return hit
+
+
+def unit_planes(planes: np.ndarray) -> np.ndarray:
+    """Rows scaled to unit normals (zero rows left alone)."""
+    n = np.linalg.norm(planes[:, :3], axis=1, keepdims=True)
+    n[n == 0] = 1.0
+    return planes / n

@@ -1,0 +1,90 @@
+"""Labels over a process pool: one World per worker process, results identical to one worker.
+
+FCL and embree objects do not pickle, so each worker rebuilds ``World(scene)`` once in its
+initializer; only the scene (frozen dataclasses and arrays) and the boxes cross the process
+boundary. Every pair's random stream derives from the pair and the seed
+(:func:`planner.visibility.geom.pair_seed`), never from the order or the worker, so the labels
+do not depend on ``workers`` or on chunking.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor
+
+from planner.geometry import Box
+from planner.visibility.labels import Label
+
+# The World of this worker process (set by the pool initializer; never used in the parent).
+_WORKER: dict = {}
+
+
+def _init(scene) -> None:
+    from planner.world import World
+
+    _WORKER["world"] = World(scene)
+
+
+def _work(job: tuple) -> list[Label]:
+    from planner.visibility import label_pair
+
+    chunk, method, seed, budget = job
+    w = _WORKER["world"]
+    return [label_pair(w, a, b, method=method, seed=seed, budget=budget) for a, b in chunk]
+
+
+def resolve_workers(workers: int) -> int:
+    """0 = one per core; negative is an error."""
+    if workers < 0:
+        raise ValueError(f"workers: must be >= 0, got {workers}")
+    return workers or os.cpu_count() or 1
+
+
+class LabelPool:
+    """A reusable pool of labelling processes for one scene (use as a context manager).
+
+    >>> # with LabelPool(world.scene, workers=2) as pool: labels = pool.map(pairs)
+    """
+
+    def __init__(self, scene, *, workers: int = 0, method: str = "fast", seed: int = 0,
+                 budget: int = 64) -> None:
+        self.workers = resolve_workers(workers)
+        self.method, self.seed, self.budget = method, seed, budget
+        self._ex = ProcessPoolExecutor(max_workers=self.workers, mp_context=mp.get_context("spawn"),
+                                       initializer=_init, initargs=(scene,))
+
+    def map(self, pairs: Sequence[tuple[Box, Box]]) -> list[Label]:
+        pairs = list(pairs)
+        if not pairs:
+            return []
+        size = max(1, min(64, -(-len(pairs) // (4 * self.workers))))
+        jobs = [(pairs[i : i + size], self.method, self.seed, self.budget)
+                for i in range(0, len(pairs), size)]
+        out: list[Label] = []
+        for labels in self._ex.map(_work, jobs):
+            out.extend(labels)
+        return out
+
+    def close(self) -> None:
+        self._ex.shutdown(wait=True, cancel_futures=True)
+
+    def __enter__(self) -> LabelPool:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def run_pairs(world, pairs: Sequence[tuple[Box, Box]], *, method: str = "fast", workers: int = 0,
+              seed: int = 0, budget: int = 64) -> list[Label]:
+    """Label every pair; in this process when one worker suffices, else over a LabelPool."""
+    from planner.visibility import label_pair
+
+    pairs = list(pairs)
+    n = min(resolve_workers(workers), len(pairs))
+    if n <= 1:
+        return [label_pair(world, a, b, method=method, seed=seed, budget=budget) for a, b in pairs]
+    with LabelPool(world.scene, workers=n, method=method, seed=seed, budget=budget) as pool:
+        return pool.map(pairs)

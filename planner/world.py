@@ -1,0 +1,364 @@
+"""Obstacles as geometry, built once per scene: collision, containment, exact segment tests,
+batched rays.
+
+Every method takes points and boxes in scene dimensions (2 or 3) and lifts 2D input
+(``planner.geometry``). Obstacles are closed sets: touching counts as meeting.
+
+Exactness: segment tests clip in float64 against the exact convex pieces (boxes, terrain
+prisms, turbine parts) and against every triangle of the other solids (meshes), each as a
+zero-thickness slab; ``verify_free`` / ``verify_blocked`` repeat this with the cells grown /
+shrunk by the margin, so they never contradict ``segment_blocked``. Hull and box collision
+use python-fcl (GJK, ``GST_LIBCCD``) on the solids' triangles with the query grown by
+``World.delta``, plus a containment check (a query that touches no triangle may lie wholly
+inside a solid).
+"""
+
+from __future__ import annotations
+
+import enum
+
+import fcl
+import numpy as np
+from scipy.spatial import ConvexHull
+
+from planner.geometry import Box, ConvexPiece, Solid, lift_points
+from planner.raycast import RayCaster
+from planner.scene import Scene
+from planner.segments import (
+    PlaneSet,
+    clip_segment,
+    clip_segments,
+    points_in_cells,
+    triangle_slabs,
+    winding_numbers,
+)
+from planner.shapes import Heightfield, build_heightfields, build_solids
+
+MESH_INSIDE = 0.05  # |winding number| above this counts as inside a mesh (faces give 0.5)
+
+
+class Occupancy(enum.Enum):
+    FREE = "free"
+    BLOCKED = "blocked"
+    MIXED = "mixed"
+
+
+class World:
+    """Geometry queries over a scene's obstacles.
+
+    Attributes:
+        scene, dimensions: the scene and its dimension (2 or 3).
+        solids: one Solid per obstacle (3D).
+        pieces: every convex piece of the exact solids (``piece.solid`` = solid index).
+        vertices, faces, face_solid: all triangles merged: (n, 3) float64, (m, 3) int64, (m,)
+            int64 solid index per face.
+        heightfields: the Heightfield of every heightmap obstacle.
+        bounds: the world bounds in 3D (2D bounds lifted like a cell).
+        delta: growth (m) applied to FCL queries so that touching reads as contact.
+    """
+
+    def __init__(self, scene: Scene) -> None:
+        self.scene = scene
+        self.dimensions = scene.dimensions
+        self.solids: tuple[Solid, ...] = build_solids(scene)
+        self.heightfields: list[Heightfield] = list(build_heightfields(scene).values())
+        self.bounds: Box = scene.bounds.lifted()
+        diag = float(np.linalg.norm(self.bounds.size))
+        self.delta = 1e-6 * max(diag, 10.0)
+        self.pieces: tuple[ConvexPiece, ...] = tuple(
+            p for s in self.solids if s.exact_pieces for p in s.pieces
+        )
+        offs = np.cumsum([0] + [len(s.vertices) for s in self.solids])
+        if self.solids:
+            self.vertices = np.concatenate([s.vertices for s in self.solids]).astype(np.float64)
+            self.faces = np.concatenate(
+                [s.faces + o for s, o in zip(self.solids, offs)]).astype(np.int64)
+            self.face_solid = np.concatenate(
+                [np.full(len(s.faces), s.index, dtype=np.int64) for s in self.solids])
+        else:
+            self.vertices = np.zeros((0, 3))
+            self.faces = np.zeros((0, 3), dtype=np.int64)
+            self.face_solid = np.zeros(0, dtype=np.int64)
+        self._solid_lo = np.array([s.lo for s in self.solids]).reshape(-1, 3)
+        self._solid_hi = np.array([s.hi for s in self.solids]).reshape(-1, 3)
+        # exact cells: all pieces (clipping); non-terrain pieces (containment, box inside)
+        self._cells = PlaneSet.of_pieces(self.pieces)
+        hm = {s.index for s in self.solids if s.kind == "heightmap"}
+        self._solid_cells = PlaneSet.of_pieces([p for p in self.pieces if p.solid not in hm])
+        self._meshes = [s for s in self.solids if not s.exact_pieces]
+        self._slabs = PlaneSet.concat(
+            [triangle_slabs(s.vertices, s.faces, s.index) for s in self._meshes])
+        self._fcl = [self._fcl_object(s) for s in self.solids]
+        self._request = fcl.CollisionRequest(
+            num_max_contacts=1, enable_contact=False,
+            gjk_solver_type=fcl.GJKSolverType.GST_LIBCCD)
+        self._caster = RayCaster(self.vertices, self.faces)
+
+    # ------------------------------------------------------------------ building blocks
+
+    @staticmethod
+    def _fcl_object(s: Solid) -> fcl.CollisionObject:
+        m = fcl.BVHModel()
+        m.beginModel(len(s.vertices), len(s.faces))
+        m.addSubModel(np.asarray(s.vertices, np.float64), np.asarray(s.faces, np.int64))
+        m.endModel()
+        return fcl.CollisionObject(m, fcl.Transform())
+
+    def _lift(self, points) -> np.ndarray:
+        pts = np.asarray(points, dtype=np.float64)
+        if pts.shape[-1] != self.dimensions and not (self.dimensions == 2 and pts.shape[-1] == 3):
+            raise ValueError(f"expected points with {self.dimensions} coordinates, got {pts.shape}")
+        return lift_points(pts)
+
+    def _lift_box(self, box: Box) -> Box:
+        if box.dims not in (self.dimensions, 3):
+            raise ValueError(f"expected a {self.dimensions}D box, got {box}")
+        return box.lifted()
+
+    def _near_solids(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        m = np.all(self._solid_lo <= hi, axis=1) & np.all(self._solid_hi >= lo, axis=1)
+        return np.flatnonzero(m)
+
+    def _touches(self, geom: fcl.CollisionGeometry, tf: fcl.Transform, lo, hi) -> bool:
+        """Whether the FCL geometry (placed by tf, bounds [lo, hi]) meets any solid's triangles."""
+        near = self._near_solids(lo, hi)
+        if len(near) == 0:
+            return False
+        obj = fcl.CollisionObject(geom, tf)
+        for k in near:
+            res = fcl.CollisionResult()
+            fcl.collide(obj, self._fcl[k], self._request, res)
+            if res.is_collision:
+                return True
+        return False
+
+    # ------------------------------------------------------------------ containment
+
+    def contains(self, points) -> np.ndarray:
+        """(n,) bool: each point lies in (the closure of) some obstacle.
+
+        Exact for convex pieces (planes) and terrain (surface height); meshes by the generalized
+        winding number (points on a face or an edge count as inside).
+        """
+        pts = self._lift(points).reshape(-1, 3)
+        out = np.zeros(len(pts), dtype=bool)
+        if len(pts) == 0:
+            return out
+        cells = self._solid_cells
+        if len(cells):
+            if len(pts) <= 16:
+                lo, hi = pts.min(axis=0), pts.max(axis=0)
+                idx = cells.near(lo, hi)
+                if len(idx):
+                    out |= points_in_cells(pts, cells.planes[idx]).any(axis=1)
+            elif len(pts) * len(cells) * cells.planes.shape[1] <= 1_000_000:
+                out |= points_in_cells(pts, cells.planes).any(axis=1)
+            else:
+                order = np.argsort(pts[:, 0], kind="stable")
+                xs = pts[order, 0]
+                i0 = np.searchsorted(xs, cells.lo[:, 0], side="left")
+                i1 = np.searchsorted(xs, cells.hi[:, 0], side="right")
+                for j in np.flatnonzero(i1 > i0):
+                    cand = order[i0[j] : i1[j]]
+                    c = pts[cand]
+                    m = (np.all(c[:, 1:] >= cells.lo[j, 1:], axis=1)
+                         & np.all(c[:, 1:] <= cells.hi[j, 1:], axis=1) & ~out[cand])
+                    if m.any():
+                        sel = cand[m]
+                        out[sel] = points_in_cells(pts[sel], cells.planes[j : j + 1])[:, 0]
+        for hf in self.heightfields:
+            out |= hf.contains(pts)
+        for s in self._meshes:
+            m = ~out & np.all(pts >= s.lo, axis=1) & np.all(pts <= s.hi, axis=1)
+            if m.any():
+                w = winding_numbers(pts[m], s.vertices, s.faces)
+                out[np.flatnonzero(m)[np.abs(w) > MESH_INSIDE]] = True
+        return out
+
+    # ------------------------------------------------------------------ boxes and hulls
+
+    def box_occupancy(self, box: Box, *, radius: float = 0.0) -> Occupancy:
+        """FREE: the box grown by ``radius`` misses every obstacle (touching is not free);
+        BLOCKED: the box itself lies inside obstacles; else MIXED. Sound both ways."""
+        b = self._lift_box(box)
+        grown = b.grown(radius + self.delta)
+        if not self._box_touches(grown):
+            return Occupancy.BLOCKED if self.contains(b.center[None])[0] else Occupancy.FREE
+        if self._box_inside(b):
+            return Occupancy.BLOCKED
+        if radius > 0 and not self._box_touches(b.grown(self.delta)) and self.contains(
+                b.center[None])[0]:
+            return Occupancy.BLOCKED
+        return Occupancy.MIXED
+
+    def _box_touches(self, g: Box) -> bool:
+        size = g.size
+        return self._touches(fcl.Box(*size), fcl.Transform(g.center), g.lo_arr, g.hi_arr)
+
+    def _box_inside(self, b: Box) -> bool:
+        """Sufficient: all corners in one convex piece, or under the terrain's minimum."""
+        lo, hi = b.lo_arr, b.hi_arr
+        cells = self._solid_cells
+        idx = np.flatnonzero(np.all(cells.lo <= lo, axis=1) & np.all(cells.hi >= hi, axis=1))
+        if len(idx) and points_in_cells(b.corners(), cells.planes[idx]).all(axis=0).any():
+            return True
+        return any(lo[2] >= hf.zbot and hi[2] <= hf.min_under(lo, hi) for hf in self.heightfields)
+
+    def hull_points(self, a: Box, b: Box) -> np.ndarray:
+        """(16, 3) corners of a and b (lifted) grown by ``delta``: their hull is the FULL test's
+        query, always full-dimensional."""
+        return np.concatenate([self._lift_box(a).grown(self.delta).corners(),
+                               self._lift_box(b).grown(self.delta).corners()])
+
+    def hull_free(self, a: Box, b: Box) -> bool:
+        """FULL test: conv(a ∪ b) grown by ``delta`` misses every obstacle, including the case of
+        a hull wholly inside a solid. True only if proven (up to FCL's GJK)."""
+        pts = self.hull_points(a, b)
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
+        if len(self._near_solids(lo, hi)) == 0:
+            return True
+        if self.contains(pts[:1])[0]:
+            return False
+        hull = ConvexHull(pts, qhull_options="Qt")
+        verts = pts[hull.vertices]
+        remap = np.full(len(pts), -1, dtype=np.int64)
+        remap[hull.vertices] = np.arange(len(hull.vertices))
+        tri = remap[hull.simplices]  # valid indices (orientation is irrelevant to GJK)
+        flat = np.concatenate([np.full((len(tri), 1), 3), tri], axis=1).ravel()
+        geom = fcl.Convex(verts, len(tri), flat.tolist())
+        return not self._touches(geom, fcl.Transform(), lo, hi)
+
+    # ------------------------------------------------------------------ exact segments
+
+    def _first_hit(self, p: np.ndarray, q: np.ndarray, offset: float) -> tuple[float, int] | None:
+        """(t, solid) of the earliest contact of p->q with the cells grown by ``offset``."""
+        lo, hi = np.minimum(p, q), np.maximum(p, q)
+        pad = max(offset, 0.0)
+        best: tuple[float, int] | None = None
+        for cells in (self._cells, self._slabs):
+            if not len(cells):
+                continue
+            idx = cells.near(lo, hi, pad)
+            if len(idx) == 0:
+                continue
+            hit, t0, _ = clip_segment(p, q, cells.planes[idx], offset)
+            if hit.any():
+                j = int(np.argmin(np.where(hit, t0, np.inf)))
+                if best is None or t0[j] < best[0]:
+                    best = (float(t0[j]), int(cells.solid[idx[j]]))
+        if best is None or best[0] > 0:
+            for s in self._meshes:
+                if np.all(p >= s.lo) and np.all(p <= s.hi) and abs(
+                        winding_numbers(p[None], s.vertices, s.faces)[0]) > MESH_INSIDE:
+                    return 0.0, s.index
+        return best
+
+    def solid_at_segment(self, p, q) -> int | None:
+        """Index of the obstacle the closed segment p->q meets first, or None (float64)."""
+        p3, q3 = self._lift(p).reshape(3), self._lift(q).reshape(3)
+        hit = self._first_hit(p3, q3, 0.0)
+        return None if hit is None else hit[1]
+
+    def segment_blocked(self, p, q) -> bool:
+        """Exact float64 reference: the closed segment p->q meets an obstacle (including a
+        segment wholly inside a solid)."""
+        return self.solid_at_segment(p, q) is not None
+
+    def segments_blocked_exact(self, P, Q) -> np.ndarray:
+        """(n,) bool: ``segment_blocked`` for each row (float64, one segment at a time)."""
+        P3, Q3 = self._lift(P).reshape(-1, 3), self._lift(Q).reshape(-1, 3)
+        out = np.zeros(len(P3), dtype=bool)
+        step = 512
+        for s in range(0, len(P3), step):
+            p, q = P3[s : s + step], Q3[s : s + step]
+            out[s : s + step] = self._batch_hits(p, q)
+        return out
+
+    def _batch_hits(self, p: np.ndarray, q: np.ndarray) -> np.ndarray:
+        lo = np.minimum(p, q).min(axis=0)
+        hi = np.maximum(p, q).max(axis=0)
+        seg_lo, seg_hi = np.minimum(p, q), np.maximum(p, q)
+        out = np.zeros(len(p), dtype=bool)
+        for cells in (self._cells, self._slabs):
+            if not len(cells):
+                continue
+            idx = cells.near(lo, hi)
+            for k in range(0, len(idx), 256):
+                j = idx[k : k + 256]
+                box = (np.all(cells.lo[j][None] <= seg_hi[:, None], axis=2)
+                       & np.all(cells.hi[j][None] >= seg_lo[:, None], axis=2))
+                rows = np.flatnonzero(box.any(axis=1) & ~out)
+                if len(rows):
+                    hit = clip_segments(p[rows], q[rows] - p[rows], cells.planes[j]) & box[rows]
+                    out[rows] |= hit.any(axis=1)
+        for s in self._meshes:
+            m = ~out & np.all(p >= s.lo, axis=1) & np.all(p <= s.hi, axis=1)
+            if m.any():
+                w = winding_numbers(p[m], s.vertices, s.faces)
+                out[np.flatnonzero(m)[np.abs(w) > MESH_INSIDE]] = True
+        return out
+
+    def verify_free(self, p, q, *, margin: float = 1e-6) -> bool:
+        """Proof that every point of p->q is farther than ``margin`` from every obstacle."""
+        p3, q3 = self._lift(p).reshape(3), self._lift(q).reshape(3)
+        return self._first_hit(p3, q3, float(margin)) is None
+
+    def verify_blocked(self, p, q, *, margin: float = 1e-6) -> bool:
+        """Proof that p->q meets an obstacle's interior: a point of the segment whose
+        ``margin``-ball lies inside one obstacle."""
+        p3, q3 = self._lift(p).reshape(3), self._lift(q).reshape(3)
+        lo, hi = np.minimum(p3, q3), np.maximum(p3, q3)
+        if len(self._cells):
+            idx = self._cells.near(lo, hi)
+            if len(idx) and clip_segment(p3, q3, self._cells.planes[idx], -float(margin))[0].any():
+                return True
+        for hf in self.heightfields:
+            if self._terrain_deep_point(hf, p3, q3, float(margin)):
+                return True
+        for s in self._meshes:
+            if not (np.all(s.lo <= hi) and np.all(s.hi >= lo)):
+                continue
+            if self._mesh_deep_point(s, p3, q3, float(margin)):
+                return True
+        return False
+
+    @staticmethod
+    def _terrain_deep_point(hf: Heightfield, p: np.ndarray, q: np.ndarray, margin: float) -> bool:
+        """A sampled point x of p->q with the box x ± margin under the terrain's cell minima
+        (covers segments along the shared faces of terrain prisms)."""
+        for t in np.linspace(0.0, 1.0, 17):
+            x = p + t * (q - p)
+            if x[2] - margin >= hf.zbot and x[2] + margin <= hf.min_under(x - margin, x + margin):
+                return True
+        return False
+
+    def _mesh_deep_point(self, s: Solid, p: np.ndarray, q: np.ndarray, margin: float) -> bool:
+        """A point of p->q between two surface crossings, inside the mesh, margin-far from it."""
+        own = self._slabs.solid == s.index
+        planes = self._slabs.planes[own]
+        hit, t0, _ = clip_segment(p, q, planes, 0.0)
+        ts = np.unique(np.concatenate([[0.0, 1.0], t0[hit]]))
+        cand = np.concatenate([ts, (ts[:-1] + ts[1:]) / 2])
+        x = p + cand[:, None] * (q - p)
+        w = np.abs(winding_numbers(x, s.vertices, s.faces))
+        x = x[w > 0.75]
+        if len(x) == 0:
+            return False
+        close = np.zeros(len(x), dtype=bool)
+        for k in range(0, len(planes), 4096):
+            close |= points_in_cells(x, planes[k : k + 4096], margin).any(axis=1)
+        return bool((~close).any())
+
+    # ------------------------------------------------------------------ batched rays
+
+    def segments_blocked(self, P, Q) -> np.ndarray:
+        """(n,) bool guess (embree, float32): segment P[i]->Q[i] meets a triangle, or lies wholly
+        inside a solid (float64 ``contains`` of the start of every missed segment). Near-grazing segments may read either way: confirm with
+        ``verify_free`` / ``verify_blocked`` before relying on an answer."""
+        P3, Q3 = self._lift(P).reshape(-1, 3), self._lift(Q).reshape(-1, 3)
+        D = Q3 - P3
+        hit = self._caster.occluded(P3, D)
+        miss = np.flatnonzero(~hit)
+        if len(miss):  # a segment that meets no triangle lies wholly inside or outside
+            hit[miss] = self.contains(P3[miss])
+        return hit

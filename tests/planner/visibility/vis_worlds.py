@@ -1,0 +1,60 @@
+"""Scenes built in code for the visibility tests (no scene files needed)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from planner.geometry import Box
+from planner.scene import (
+    BoxObstacle,
+    HeightmapObstacle,
+    MeshObstacle,
+    PlannerOptions,
+    Scene,
+    Spec,
+)
+from planner.world import World
+
+
+def B(lo, hi) -> Box:
+    return Box.of(lo, hi)
+
+
+def scene(obstacles, *, dims: int = 3, bounds=None) -> Scene:
+    if bounds is None:
+        bounds = B([0, 0, 0], [40, 40, 20]) if dims == 3 else B([0, 0], [40, 40])
+    obs = []
+    for k, o in enumerate(obstacles):
+        if isinstance(o, Box):
+            obs.append(BoxObstacle(index=k, box=o))
+        elif isinstance(o, tuple) and o[0] == "heights":
+            _, lo, hi, h = o
+            obs.append(HeightmapObstacle(index=k, footprint=B(lo, hi), heights=np.asarray(h, float)))
+        elif isinstance(o, tuple) and o[0] == "mesh":
+            _, v, f = o
+            obs.append(MeshObstacle(index=k, file="", vertices=np.asarray(v, float),
+                                    faces=np.asarray(f, np.int64)))
+        else:
+            raise TypeError(o)
+    return Scene(path="", name="t", description="", dimensions=dims, bounds=bounds,
+                 spec=Spec(formula="true", horizon=1), planner=PlannerOptions(), robots=(),
+                 regions=(), obstacles=tuple(obs))
+
+
+def world(obstacles, **kw) -> World:
+    return World(scene(obstacles, **kw))
+
+
+def icosphere_mesh(centre, radius, subdiv: int = 1):
+    import trimesh
+
+    m = trimesh.creation.icosphere(subdivisions=subdiv, radius=radius)
+    return ("mesh", m.vertices + np.asarray(centre, float), m.faces)
+
+
+def box_mesh(lo, hi):
+    import trimesh
+
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    m = trimesh.creation.box(extents=hi - lo)
+    return ("mesh", m.vertices + (lo + hi) / 2, m.faces)

@@ -14,6 +14,7 @@ from pettingzoo.utils import wrappers
 from pettingzoo.utils.conversions import parallel_to_aec
 
 from envs.parallel import ParkRangersParallelEnv
+from planner.errors import InputError
 
 GYM_ID = "parkrangers/Drones-v0"
 
@@ -23,9 +24,14 @@ DronesEnv = ParkRangersParallelEnv
 def parallel_env(scene=None, **options) -> ParkRangersParallelEnv:
     """The PettingZoo ``ParallelEnv`` for a scene (path or ``planner.scene.Scene``)."""
     if scene is None:
-        from envs.gym_env import default_scene_path
+        from envs.gym_env import DEFAULT_SCENE, default_scene_path
 
         scene = default_scene_path()
+        if scene is None:
+            raise InputError(
+                f"no scene given and the default scenes/{DEFAULT_SCENE} was not found",
+                field="scene",
+            )
     return ParkRangersParallelEnv(scene, **options)
 
 

@@ -67,11 +67,11 @@ class PIDController:
             thrust[:2] *= max_h / horiz
         scalar = max(0.0, float(np.dot(thrust, state.rot[:, 2])))
         base_pwm = (np.sqrt(scalar / (4.0 * KF)) - PWM2RPM_CONST) / PWM2RPM_SCALE
-        z_ax = thrust / np.linalg.norm(thrust)
+        z_ax = thrust / np.sqrt(thrust @ thrust)
         x_c = np.array([np.cos(target_yaw), np.sin(target_yaw), 0.0])
-        y_ax = np.cross(z_ax, x_c)
-        y_ax /= np.linalg.norm(y_ax)
-        x_ax = np.cross(y_ax, z_ax)
+        y_ax = _cross(z_ax, x_c)
+        y_ax /= np.sqrt(y_ax @ y_ax)
+        x_ax = _cross(y_ax, z_ax)
         target_rot = np.column_stack([x_ax, y_ax, z_ax])
         return self._attitude(state, base_pwm, target_rot)
 
@@ -128,6 +128,13 @@ class Reference:
             return
         speed = min(vmax, gain * dist, dist / self.dt)
         self.velocity(d / dist * speed, drone_pos)
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross product of two (3,) vectors (np.cross is slow on single vectors)."""
+    return np.array(
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    )
 
 
 def clip_rpm(rpm) -> np.ndarray:

@@ -135,6 +135,32 @@ class DronesGymEnv(gym.Env):
             "positions": {a: [float(v) for v in q] for a, q in par.positions().items()},
         }
 
+    # hooks for execution/ (same meaning as on the parallel env)
+    @property
+    def world(self):
+        return self.par.world
+
+    @property
+    def monitor(self):
+        return self.par.monitor
+
+    @property
+    def atom_values(self) -> dict[str, bool | None]:
+        return self.par.atom_values
+
+    @property
+    def sim_time(self) -> float:
+        return self.par.sim_time
+
+    def positions(self) -> dict[str, np.ndarray]:
+        return self.par.positions()
+
+    def set_position(self, agent: str, position) -> None:
+        self.par.set_position(agent, position)
+
+    def push(self, agent: str, displacement) -> None:
+        self.par.push(agent, displacement)
+
     def render(self):
         return self.par.render()
 

@@ -2,14 +2,23 @@
 
 | atom | True | False | None (neither) |
 |---|---|---|---|
-| ``visible(x, R)`` | ``world.hull_free(point, R)``: the exact cone test, every segment free | every sampled ray x -> R blocked, each confirmed by the exact ``segment_blocked`` | otherwise |
+| ``visible(x, R)`` | proven FULL: ``world.hull_free`` of the point (or of a small box around it) and R | every sampled ray x -> R exactly blocked | otherwise, e.g. a free and a blocked segment are known |
 | ``visible(x, y)`` | the segment between the drones is free (exact) | it is blocked (exact) | never |
 | ``in(x, R)`` | inside R by more than ``BOUNDARY_TOL`` | outside R by more than it | on the boundary |
 
-The sampled rays for ``visible(x, R)`` go to the 8 corners of R (4 in 2D) inset by
-``INSET`` times R's size, plus uniformly random points of R drawn from a seeded
-``np.random.Generator`` (fresh points every tick). A False reading is therefore a sampled
-judgement (no proof that *every* segment is blocked); True is always proven.
+The ``monitor_rays`` sampled rays for ``visible(x, R)`` go to the 8 corners of R (4 in 2D)
+inset by ``INSET`` times R's size, plus uniformly random points of R from a seeded
+``np.random.Generator`` (fresh points at every full evaluation). Every ray is decided by the
+exact float64 segment test (:class:`ExactSegments`, equal to ``World.segment_blocked`` row by
+row and 30-40x faster; in scenes with meshes the embree cast ``World.segments_blocked`` goes
+first and only its hits are confirmed). True is always proven; False is a sampled judgement,
+proven when one convex obstacle piece blocks the segments to R's 8 corners (the points c
+whose segment x -> c meets a convex set form a convex set, so the corners decide).
+
+Proofs are remembered per (robot, region) and re-checked exactly at the next position before
+use: the blocking piece (8 segment tests), the free box (a containment test), or a free and
+a blocked witness segment (2 tests, a proven PARTIAL reads None). Only when the remembered
+proof fails is the full evaluation run again.
 """
 
 from __future__ import annotations
@@ -26,6 +35,8 @@ from planner.world import World
 
 BOUNDARY_TOL = 1e-9
 INSET = 1e-3
+SMALL_PIECE = 8.0  # m, pieces at most this wide in x are found through the sorted index
+FREE_BOX = 0.15  # m, half-size of the box around a drone whose hull to R is tried first
 
 
 def atom_text(atom: Atom) -> str:
@@ -72,25 +83,41 @@ class AtomMonitor:
         self.texts = tuple(atom_text(a) for a in self.atoms)
         corners = 2**self.dims
         if int(rays) < corners:
-            raise InputError(f"must be at least {corners} (the region corners), got {rays}",
-                             field="monitor_rays")
+            raise InputError(
+                f"must be at least {corners} (the region corners), got {rays}", field="monitor_rays"
+            )
         self.rays = int(rays)
         robots = {r.name for r in scene.robots}
         regions = {r.name: r.box for r in scene.regions}
         self._regions = regions
         for atom in self.atoms:
             if atom.a not in robots:
-                raise InputError(f"{atom_text(atom)}: {atom.a!r} is not a robot of the scene",
-                                 file=scene.path, field="spec.formula")
+                raise InputError(
+                    f"{atom_text(atom)}: {atom.a!r} is not a robot of the scene",
+                    file=scene.path,
+                    field="spec.formula",
+                )
             if atom.pred == "in" and atom.b not in regions:
-                raise InputError(f"{atom_text(atom)}: {atom.b!r} is not a region of the scene",
-                                 file=scene.path, field="spec.formula")
+                raise InputError(
+                    f"{atom_text(atom)}: {atom.b!r} is not a region of the scene",
+                    file=scene.path,
+                    field="spec.formula",
+                )
             if atom.pred == "visible" and atom.b not in regions and atom.b not in robots:
-                raise InputError(f"{atom_text(atom)}: {atom.b!r} is neither a robot nor a region",
-                                 file=scene.path, field="spec.formula")
-        self._corners = {name: self._inset_corners(box) for name, box in regions.items()}
+                raise InputError(
+                    f"{atom_text(atom)}: {atom.b!r} is neither a robot nor a region",
+                    file=scene.path,
+                    field="spec.formula",
+                )
+        self._corners = {box: self._inset_corners(box) for box in regions.values()}
         self.exact = ExactSegments(world)
         self.reset(seed)
+
+    def _inset(self, box: Box) -> np.ndarray:
+        c = self._corners.get(box)
+        if c is None:
+            c = self._corners[box] = self._inset_corners(box)
+        return c
 
     @staticmethod
     def _inset_corners(box: Box) -> np.ndarray:
@@ -99,14 +126,15 @@ class AtomMonitor:
         return Box.of(lo + margin, hi - margin).corners()
 
     def reset(self, seed: int) -> None:
-        """Restart the ray sampler from ``seed`` and forget remembered occluders."""
+        """Restart the ray sampler from ``seed`` and forget remembered proofs."""
         self.rng = np.random.default_rng(seed)
-        self._occluder: dict[str, int] = {}
+        self._memo: dict[tuple[str, str], dict] = {}
 
     def mentions(self, agent: str) -> tuple[int, ...]:
         """Indices (into ``atoms``) of the atoms naming ``agent``."""
         return tuple(
-            i for i, a in enumerate(self.atoms)
+            i
+            for i, a in enumerate(self.atoms)
             if a.a == agent or (a.pred == "visible" and a.b == agent)
         )
 
@@ -122,48 +150,68 @@ class AtomMonitor:
             if atom.pred == "in":
                 out[text] = in_region(p, self._regions[atom.b])
             elif atom.b in self._regions:
-                out[text] = self.visible_region(p, atom.b)
+                out[text] = self.visible_region(p, atom.b, key=atom.a)
             else:
                 out[text] = not self.exact.blocked(p[None], positions[atom.b][None])[0]
         return out
 
     def sample_targets(self, region: str) -> np.ndarray:
         """(rays, dims) float64: inset corners of the region, then random points in it."""
-        box = self._regions[region]
-        corners = self._corners[region]
+        return self.sample_targets_box(self._regions[region])
+
+    def sample_targets_box(self, box: Box) -> np.ndarray:
+        corners = self._inset(box)
         n = self.rays - len(corners)
         rand = box.lo_arr + self.rng.random((n, self.dims)) * box.size
         return np.concatenate([corners, rand], axis=0)
 
-    def visible_region(self, point, region: str) -> bool | None:
+    def visible_region(self, point, region: str, *, key: str = "") -> bool | None:
         """Three-valued ``visible(point, region)``; see the module docstring.
 
-        Same values as "hull test, else all rays blocked", in a cheaper order. A single convex
-        obstacle piece that blocks the segments to R's 8 corners blocks every segment to R
-        (the set of points c whose segment p->c meets a convex set is convex), so False is
-        then proven with 8 exact tests; the piece is remembered for the next tick. Otherwise
-        the batched cast runs first, and an exactly confirmed blocked ray rules out True
-        without the hull test.
+        ``key`` names the caller (the robot) whose proofs are remembered between ticks; each
+        remembered proof is re-checked exactly against the current position before use.
         """
         box = self._regions[region]
         p = np.asarray(point, dtype=np.float64)
-        if self.exact.occluder_blocks(p, box, self._occluder.get(region)):
+        memo = self._memo.setdefault((key, region), {})
+        # 1. remembered convex occluder: blocks every segment to R (False, proven)
+        if self.exact.occluder_blocks(p, box, memo.get("occluder")):
             return False
-        targets = self.sample_targets(region)
-        starts = np.repeat(p[None, :], len(targets), axis=0)
-        guess = np.asarray(self.world.segments_blocked(starts, targets), dtype=bool)
-        if guess.any():
-            if guess.all():
-                piece = self.exact.find_occluder(p, box)
-                if piece is not None:
-                    self._occluder[region] = piece
-                    return False
-            idx = np.flatnonzero(guess)
-            confirmed = self.exact.blocked(starts[idx], targets[idx])
-            if confirmed.all() and len(idx) == len(targets):
-                return False
-            if confirmed.any():
+        # 2. remembered free box around an earlier position: conv(B u R) free (True, proven)
+        free_box = memo.get("free_box")
+        if free_box is not None and np.all(p >= free_box[0]) and np.all(p <= free_box[1]):
+            return True
+        # 3. remembered witnesses: one free and one blocked segment (PARTIAL, proven)
+        wit = memo.get("witness")
+        if wit is not None:
+            got = self.exact.blocked(np.stack([p, p]), np.stack(wit))
+            if not got[0] and got[1]:
                 return None
+        memo.clear()
+        return self._evaluate_region(p, box, memo)
+
+    def _evaluate_region(self, p: np.ndarray, box: Box, memo: dict) -> bool | None:
+        targets = self.sample_targets_box(box)
+        starts = np.repeat(p[None, :], len(targets), axis=0)
+        if self.exact.has_meshes:  # fast float32 guess first, exact confirmation after
+            blocked = np.asarray(self.world.segments_blocked(starts, targets), dtype=bool)
+            idx = np.flatnonzero(blocked)
+            blocked[idx] = self.exact.blocked(starts[idx], targets[idx])
+        else:
+            blocked = self.exact.blocked(starts, targets)
+        if blocked.all():
+            piece = self.exact.find_occluder(p, box)
+            if piece is not None:
+                memo["occluder"] = piece
+            return False
+        if blocked.any():
+            free = targets[np.flatnonzero(~blocked)[0]]
+            memo["witness"] = (free, targets[np.flatnonzero(blocked)[0]])
+            return None
+        grown = Box.of(p - FREE_BOX, p + FREE_BOX)
+        if self.world.hull_free(grown, box):
+            memo["free_box"] = (grown.lo_arr, grown.hi_arr)
+            return True
         return True if self.world.hull_free(Box.point(p), box) else None
 
 
@@ -189,24 +237,50 @@ class ExactSegments:
         self.lo = np.array([pc.vertices.min(0) for pc in pieces]).reshape(-1, 3)
         self.hi = np.array([pc.vertices.max(0) for pc in pieces]).reshape(-1, 3)
         others = [s for s in world.solids if not s.exact_pieces]
+        self.has_meshes = bool(others)
         self.other_lo = np.array([s.lo for s in others]).reshape(-1, 3)
         self.other_hi = np.array([s.hi for s in others]).reshape(-1, 3)
+        self._corner_cache: dict[Box, np.ndarray] = {}
+        self._index()
+
+    def _index(self) -> None:
+        """Sort the small pieces by min x so that a query scans a slab, not every piece."""
+        ext = self.hi[:, 0] - self.lo[:, 0]
+        small = ext <= SMALL_PIECE
+        self._big = np.flatnonzero(~small)
+        order = np.flatnonzero(small)[np.argsort(self.lo[small, 0], kind="stable")]
+        self._order = order
+        self._order_lo_x = self.lo[order, 0]
 
     def _near(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-        """Indices of the pieces whose bounds meet the closed box [lo, hi] (3D)."""
-        return np.flatnonzero(np.all(self.lo <= hi, axis=1) & np.all(self.hi >= lo, axis=1))
+        """Indices of the pieces whose bounds meet the closed box [lo, hi] (3D), ascending."""
+        i0 = np.searchsorted(self._order_lo_x, lo[0] - SMALL_PIECE, side="left")
+        i1 = np.searchsorted(self._order_lo_x, hi[0], side="right")
+        idx = np.concatenate([self._big, self._order[i0:i1]])
+        keep = np.all(self.lo[idx] <= hi, axis=1) & np.all(self.hi[idx] >= lo, axis=1)
+        return np.sort(idx[keep])
+
+    def _corners(self, box: Box) -> np.ndarray:
+        c = self._corner_cache.get(box)
+        if c is None:
+            c = self._corner_cache[box] = lift_points(box.corners())
+        return c
 
     def occluder_blocks(self, p: np.ndarray, box: Box, piece: int | None) -> bool:
         """Exact: piece ``piece`` meets the segments from p to every corner of ``box``."""
         if piece is None:
             return False
-        c = lift_points(box.corners())
-        p3 = np.repeat(lift_points(p[None, :]), len(c), axis=0)
-        return bool(_clip_hits(p3, c, np.repeat(self.planes[piece][None], len(c), 0)).all())
+        c = self._corners(box)
+        p3 = np.broadcast_to(lift_points(p[None, :]), c.shape)
+        return bool(
+            _clip_hits(
+                p3, c, np.broadcast_to(self.planes[piece], (len(c),) + self.planes.shape[1:])
+            ).all()
+        )
 
     def find_occluder(self, p: np.ndarray, box: Box) -> int | None:
         """A convex piece blocking every segment from p to ``box`` (exact), or None."""
-        c = lift_points(box.corners())
+        c = self._corners(box)
         p3 = lift_points(p[None, :])
         cand = self._near(np.minimum(p3[0], c.min(0)), np.maximum(p3[0], c.max(0)))
         if len(cand) == 0:
@@ -231,7 +305,9 @@ class ExactSegments:
         cand = self._near(slo.min(0), shi.max(0)) if len(self.planes) else []
         if len(cand):
             lo, hi = self.lo[cand], self.hi[cand]
-            near = np.all(lo[None] <= shi[:, None], axis=2) & np.all(hi[None] >= slo[:, None], axis=2)
+            near = np.all(lo[None] <= shi[:, None], axis=2) & np.all(
+                hi[None] >= slo[:, None], axis=2
+            )
             si, pj = np.nonzero(near)
             pj = cand[pj]
             if len(si):

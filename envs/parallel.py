@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import logging
-import os
-import sys
+import contextlib
 from pathlib import Path
 from typing import Any
 
@@ -16,8 +14,8 @@ from pettingzoo import ParallelEnv
 
 from envs.control import PIDController, Reference, clip_rpm
 from envs.monitoring import AtomMonitor, encode_value
-from envs.quadrotor import HOVER_RPM, MAX_RPM, DroneState, Quadrotor
-from envs.world_bodies import build_bodies
+from envs.quadrotor import HOVER_RPM, MASS, MAX_RPM, DroneState, Quadrotor
+from envs.world_bodies import build_bodies, camera_image, connect
 from planner.errors import InputError
 from planner.geometry import lift_points
 from planner.ltl import Monitor, Verdict, parse
@@ -30,7 +28,6 @@ VERDICTS = ("SATISFIED", "VIOLATED", "INCONCLUSIVE")
 VEL_LIMIT = 20.0  # m/s, observation bound
 ANG_LIMIT = 100.0  # rad/s, observation bound
 POS_MARGIN = 1.0  # m, observation bound beyond the scene bounds
-_log = logging.getLogger(__name__)
 
 
 class ParkRangersParallelEnv(ParallelEnv):
@@ -112,15 +109,36 @@ class ParkRangersParallelEnv(ParallelEnv):
         "is_parallelizable": True,
     }
 
-    def __init__(self, scene: str | Path | Scene, *, action_type: str = "velocity",
-                 control_hz: int = 48, physics_hz: int = 240, max_steps: int = 2400,
-                 monitor_rays: int = 64, terminate_on_verdict: bool = False, wind: float = 0.0,
-                 start_noise: float = 0.0, vmax: float = 2.0, render_mode: str | None = None,
-                 render_size: tuple[int, int] = (320, 240), camera: str = "overview",
-                 seed: int | None = None) -> None:
+    def __init__(
+        self,
+        scene: str | Path | Scene,
+        *,
+        action_type: str = "velocity",
+        control_hz: int = 48,
+        physics_hz: int = 240,
+        max_steps: int = 2400,
+        monitor_rays: int = 64,
+        terminate_on_verdict: bool = False,
+        wind: float = 0.0,
+        start_noise: float = 0.0,
+        vmax: float = 2.0,
+        render_mode: str | None = None,
+        render_size: tuple[int, int] = (320, 240),
+        camera: str = "overview",
+        seed: int | None = None,
+    ) -> None:
         self.scene = scene if isinstance(scene, Scene) else load_scene(scene)
-        _check_options(action_type, control_hz, physics_hz, max_steps, wind, start_noise, vmax,
-                       render_mode, camera)
+        _check_options(
+            action_type,
+            control_hz,
+            physics_hz,
+            max_steps,
+            wind,
+            start_noise,
+            vmax,
+            render_mode,
+            camera,
+        )
         self.action_type = action_type
         self.control_hz, self.physics_hz = int(control_hz), int(physics_hz)
         self.control_dt = 1.0 / self.control_hz
@@ -142,7 +160,7 @@ class ParkRangersParallelEnv(ParallelEnv):
         self._obs_spaces = {a: self._make_obs_space(a) for a in self.possible_agents}
         act = self._make_action_space()
         self._act_spaces = {a: act for a in self.possible_agents}
-        self._client = _connect(render_mode == "human")
+        self._client = connect(gui=render_mode == "human")
         p.setGravity(0.0, 0.0, -9.8, physicsClientId=self._client)
         p.setTimeStep(1.0 / self.physics_hz, physicsClientId=self._client)
         self._obstacles = build_bodies(self._client, self.world.solids, visual=True)
@@ -165,22 +183,45 @@ class ParkRangersParallelEnv(ParallelEnv):
 
     def _make_obs_space(self, agent: str) -> spaces.Box:
         k = len(self._mentions[agent])
-        lo = np.concatenate([self.bounds_lo - POS_MARGIN, np.full(3, -VEL_LIMIT), -np.ones(4),
-                             np.full(3, -ANG_LIMIT), np.zeros(k + 3)])
-        hi = np.concatenate([self.bounds_hi + POS_MARGIN, np.full(3, VEL_LIMIT), np.ones(4),
-                             np.full(3, ANG_LIMIT), np.ones(k + 3)])
+        lo = np.concatenate(
+            [
+                self.bounds_lo - POS_MARGIN,
+                np.full(3, -VEL_LIMIT),
+                -np.ones(4),
+                np.full(3, -ANG_LIMIT),
+                np.zeros(k + 3),
+            ]
+        )
+        hi = np.concatenate(
+            [
+                self.bounds_hi + POS_MARGIN,
+                np.full(3, VEL_LIMIT),
+                np.ones(4),
+                np.full(3, ANG_LIMIT),
+                np.ones(k + 3),
+            ]
+        )
         return spaces.Box(lo.astype(np.float32), hi.astype(np.float32), dtype=np.float32)
 
     def _make_action_space(self) -> spaces.Box:
         if self.action_type == "velocity":
             return spaces.Box(-self.vmax, self.vmax, (3,), dtype=np.float32)
         if self.action_type == "waypoint":
-            return spaces.Box(self.bounds_lo.astype(np.float32), self.bounds_hi.astype(np.float32),
-                              dtype=np.float32)
+            return spaces.Box(
+                self.bounds_lo.astype(np.float32),
+                self.bounds_hi.astype(np.float32),
+                dtype=np.float32,
+            )
         return spaces.Box(0.0, MAX_RPM, (4,), dtype=np.float32)
 
     # ------------------------------------------------------------------ reset
     def reset(self, seed: int | None = None, options: dict | None = None):
+        """Start an episode: ``(observations, infos)`` for every agent.
+
+        Args:
+            seed: reseeds the env's ``np.random.Generator`` (start jitter, gusts, monitor rays).
+            options: ``{"start": {agent: position}}`` overrides scene starts (scene dims).
+        """
         if seed is None and self._np_random is None:
             seed = self._seed
         if seed is not None or self._np_random is None:
@@ -213,8 +254,10 @@ class ParkRangersParallelEnv(ParallelEnv):
     def _start(self, agent: str, start, rng: np.random.Generator) -> np.ndarray:
         base = np.asarray(start, dtype=np.float64)
         if base.shape != (self.dims,) or not np.all(np.isfinite(base)):
-            raise InputError(f"start of {agent!r} must be {self.dims} finite numbers, got {start}",
-                             field="options.start")
+            raise InputError(
+                f"start of {agent!r} must be {self.dims} finite numbers, got {start}",
+                field="options.start",
+            )
         pos = lift_points(base[None, :])[0]
         if self.start_noise > 0.0:
             jitter = pos + rng.uniform(-self.start_noise, self.start_noise, 3)
@@ -227,15 +270,22 @@ class ParkRangersParallelEnv(ParallelEnv):
 
     # ------------------------------------------------------------------- step
     def step(self, actions: dict[str, Any]):
+        """One control step (``physics_hz / control_hz`` physics steps) and one monitor tick.
+
+        Returns ``(observations, rewards, terminations, truncations, infos)`` keyed by the
+        agents live before the step; finished agents leave ``agents``.
+        """
         for name in actions:
             if name not in self.possible_agents:
-                raise InputError(f"unknown agent {name!r} (agents: {self.possible_agents})",
-                                 field="actions")
+                raise InputError(
+                    f"unknown agent {name!r} (agents: {self.possible_agents})", field="actions"
+                )
         live = list(self.agents)
         if not live:
             return {}, {}, {}, {}, {}
+        checked = {a: self._check_action(a, actions.get(a)) for a in live}  # all before any
         for a in live:
-            self._command(a, self._check_action(a, actions.get(a)))
+            self._command(a, checked[a])
         forces = self._wind_forces(live)
         prev = {a: self._state[a].pos for a in live}
         hits: dict[str, str] = {}
@@ -243,11 +293,7 @@ class ParkRangersParallelEnv(ParallelEnv):
             for a in live:
                 self._drones[a].apply_forces(forces.get(a))
             p.stepSimulation(physicsClientId=self._client)
-            for a in live:
-                if a not in hits:
-                    hit = self._contact(a)
-                    if hit is not None:
-                        hits[a] = hit
+            self._contacts(hits)
         self.sim_time = (self.steps + 1) * self.control_dt
         self.steps += 1
         for a in live:
@@ -270,7 +316,9 @@ class ParkRangersParallelEnv(ParallelEnv):
             trunc[a] = truncate and not term[a]
             infos[a] = self._info(a)
         for a in hits:
-            self._drones.pop(a).remove()
+            drone = self._drones.pop(a)
+            del self._bodies[drone.body]
+            drone.remove()
         self.agents = [a for a in live if not (term[a] or trunc[a])]
         return obs, rew, term, trunc, infos
 
@@ -281,14 +329,18 @@ class ParkRangersParallelEnv(ParallelEnv):
         try:
             arr = np.asarray(action, dtype=np.float64)
         except (TypeError, ValueError) as exc:
-            raise InputError(f"action of {agent!r} is not numeric: {action!r}",
-                             field="actions") from exc
+            raise InputError(
+                f"action of {agent!r} is not numeric: {action!r}", field="actions"
+            ) from exc
         if arr.shape != space.shape:
-            raise InputError(f"action of {agent!r} must have shape {space.shape}, got {arr.shape}",
-                             field="actions")
+            raise InputError(
+                f"action of {agent!r} must have shape {space.shape}, got {arr.shape}",
+                field="actions",
+            )
         if not np.all(np.isfinite(arr)):
-            raise InputError(f"action of {agent!r} must be finite, got {arr.tolist()}",
-                             field="actions")
+            raise InputError(
+                f"action of {agent!r} must be finite, got {arr.tolist()}", field="actions"
+            )
         return np.clip(arr, space.low.astype(np.float64), space.high.astype(np.float64))
 
     def _command(self, agent: str, action: np.ndarray | None) -> None:
@@ -313,18 +365,20 @@ class ParkRangersParallelEnv(ParallelEnv):
         for a in self.possible_agents:  # fixed draw order: seeded, independent of deaths
             self._gust[a] = self._gust[a] * decay + kick * self._np_random.standard_normal(3)
             if a in live:
-                out[a] = self._gust[a] * 0.027
+                out[a] = self._gust[a] * MASS
         return out
 
-    def _contact(self, agent: str) -> str | None:
-        body = self._drones[agent].body
-        for c in p.getContactPoints(bodyA=body, physicsClientId=self._client):
-            other = c[2]
-            if other in self._obstacles:
-                return self._obstacles[other]
-            if other in self._bodies:
-                return f"drone {self._bodies[other]}"
-        return None
+    def _contacts(self, hits: dict[str, str]) -> None:
+        """Record the first contact of every drone in the last physics step (one query)."""
+        for c in p.getContactPoints(physicsClientId=self._client):
+            for me, other in ((c[1], c[2]), (c[2], c[1])):
+                agent = self._bodies.get(me)
+                if agent is None or agent in hits:
+                    continue
+                if other in self._obstacles:
+                    hits[agent] = self._obstacles[other]
+                elif other in self._bodies:
+                    hits[agent] = f"drone {self._bodies[other]}"
 
     def _check_paths(self, live: list[str], prev: dict[str, np.ndarray], hits: dict) -> None:
         for a in live:
@@ -349,8 +403,10 @@ class ParkRangersParallelEnv(ParallelEnv):
 
     def _observe(self, agent: str) -> np.ndarray:
         st = self._state[agent]
-        vals = [encode_value(self.atom_values[self.atom_monitor.texts[i]])
-                for i in self._mentions[agent]]
+        vals = [
+            encode_value(self.atom_values[self.atom_monitor.texts[i]])
+            for i in self._mentions[agent]
+        ]
         onehot = [1.0 if self.monitor.verdict.value == v else 0.0 for v in VERDICTS]
         raw = np.concatenate([st.pos, st.vel, st.quat, st.ang_vel, vals, onehot])
         space = self._obs_spaces[agent]
@@ -379,12 +435,13 @@ class ParkRangersParallelEnv(ParallelEnv):
         """Teleport a live drone (keeps attitude and velocity; the controller's reference moves
         with it). Takes effect in the physics now and in the monitor at the next tick."""
         if agent not in self.agents:
-            raise InputError(f"{agent!r} is not a live agent (live: {self.agents})",
-                             field="agent")
+            raise InputError(f"{agent!r} is not a live agent (live: {self.agents})", field="agent")
         q = np.asarray(position, dtype=np.float64)
         if q.shape != (self.dims,) or not np.all(np.isfinite(q)):
-            raise InputError(f"position of {agent!r} must be {self.dims} finite numbers, got "
-                             f"{position}", field="position")
+            raise InputError(
+                f"position of {agent!r} must be {self.dims} finite numbers, got {position}",
+                field="position",
+            )
         pos = lift_points(q[None, :])[0] if self.dims == 2 else q
         self._drones[agent].teleport(pos)
         self._ref[agent].reset(pos)
@@ -399,57 +456,33 @@ class ParkRangersParallelEnv(ParallelEnv):
     def render(self):
         if self.render_mode != "rgb_array":
             return None
-        w, h = self.render_size
         lo, hi = self.bounds_lo, self.bounds_hi
-        diag = float(np.linalg.norm(hi - lo))
         if self.camera == "chase" and self.agents:
             target, dist = self._state[self.agents[0]].pos, 1.5
         else:
-            target, dist = (lo + hi) / 2.0, 0.9 * diag
-        view = p.computeViewMatrixFromYawPitchRoll(
-            target.tolist(), dist, 45.0, -35.0, 0.0, 2, physicsClientId=self._client)
-        proj = p.computeProjectionMatrixFOV(60.0, w / h, 0.05, 4.0 * diag + 10.0,
-                                            physicsClientId=self._client)
-        img = p.getCameraImage(w, h, view, proj, renderer=p.ER_TINY_RENDERER,
-                               physicsClientId=self._client)
-        rgba = np.asarray(img[2], dtype=np.uint8).reshape(h, w, 4)
-        return np.ascontiguousarray(rgba[:, :, :3])
+            target, dist = (lo + hi) / 2.0, 0.9 * float(np.linalg.norm(hi - lo))
+        return camera_image(self._client, target, dist, size=self.render_size, far=4 * dist + 10)
 
     def close(self) -> None:
         if getattr(self, "_client", None) is not None:
-            try:
+            with contextlib.suppress(p.error):
                 p.disconnect(physicsClientId=self._client)
-            except p.error:
-                pass
             self._client = None
 
 
-def _connect(gui: bool) -> int:
-    """A new PyBullet client: the GUI when asked and a display exists, else DIRECT (PyBullet
-    ends the whole process when the GUI cannot reach an X server)."""
-    headless = sys.platform.startswith("linux") and not (
-        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
-    )
-    if gui and not headless:
-        client = p.connect(p.GUI)
-        if client >= 0:
-            return client
-        _log.info("PyBullet GUI unavailable (one per process); using DIRECT")
-    elif gui:
-        _log.info("no display for render_mode='human'; using PyBullet DIRECT")
-    return p.connect(p.DIRECT)
-
-
-def _check_options(action_type, control_hz, physics_hz, max_steps, wind, start_noise, vmax,
-                   render_mode, camera) -> None:
+def _check_options(
+    action_type, control_hz, physics_hz, max_steps, wind, start_noise, vmax, render_mode, camera
+) -> None:
     def bad(field: str, what: str) -> None:
         raise InputError(what, field=field)
 
     if action_type not in ACTION_TYPES:
         bad("action_type", f"must be one of {ACTION_TYPES}, got {action_type!r}")
     if int(control_hz) <= 0 or int(physics_hz) <= 0 or int(physics_hz) % int(control_hz):
-        bad("control_hz", f"physics_hz ({physics_hz}) must be a positive multiple of "
-                          f"control_hz ({control_hz})")
+        bad(
+            "control_hz",
+            f"physics_hz ({physics_hz}) must be a positive multiple of control_hz ({control_hz})",
+        )
     if int(max_steps) <= 0:
         bad("max_steps", f"must be positive, got {max_steps}")
     for field, v in (("wind", wind), ("start_noise", start_noise)):

@@ -89,7 +89,9 @@ class Quadrotor:
             p.getQuaternionFromEuler([0.0, 0.0, yaw]),
             physicsClientId=self.client,
         )
-        p.resetBaseVelocity(self.body, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], physicsClientId=self.client)
+        p.resetBaseVelocity(
+            self.body, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], physicsClientId=self.client
+        )
         self.rpm = np.zeros(4)
 
     def teleport(self, position) -> None:
@@ -132,7 +134,9 @@ class Quadrotor:
                 physicsClientId=self.client,
             )
         yaw = float(np.dot(YAW_SIGNS, sq) * KM)
-        p.applyExternalTorque(self.body, -1, [0.0, 0.0, yaw], p.LINK_FRAME, physicsClientId=self.client)
+        p.applyExternalTorque(
+            self.body, -1, [0.0, 0.0, yaw], p.LINK_FRAME, physicsClientId=self.client
+        )
         if external_force is not None:
             pos, _ = p.getBasePositionAndOrientation(self.body, physicsClientId=self.client)
             p.applyExternalForce(

@@ -1,4 +1,6 @@
-"""Scene obstacles as static PyBullet collision bodies (mass 0), built from planner solids.
+"""The PyBullet side of a scene: the client, the obstacles as static bodies, the camera.
+
+Obstacles are static collision bodies (mass 0) built from the planner's solids.
 
 Boxes become ``GEOM_BOX`` shapes; every other solid (terrain, meshes, turbines) becomes one
 static concave triangle mesh (``GEOM_MESH`` with ``vertices=``/``indices=`` and
@@ -8,12 +10,17 @@ the same surfaces the planner reasons about.
 
 from __future__ import annotations
 
+import logging
+import os
+import sys
 from collections.abc import Sequence
 
 import numpy as np
 import pybullet as p
 
 from planner.geometry import Solid
+
+_log = logging.getLogger(__name__)
 
 COLORS = {
     "box": (0.62, 0.62, 0.66, 1.0),
@@ -59,7 +66,9 @@ def _body(client: int, solid: Solid, *, visual: bool) -> int:
         centre = ((hi + lo) / 2.0).tolist()
         col = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=client)
         vis = (
-            p.createVisualShape(p.GEOM_BOX, halfExtents=half, rgbaColor=color, physicsClientId=client)
+            p.createVisualShape(
+                p.GEOM_BOX, halfExtents=half, rgbaColor=color, physicsClientId=client
+            )
             if visual
             else -1
         )
@@ -94,3 +103,32 @@ def _body(client: int, solid: Solid, *, visual: bool) -> int:
         basePosition=centre.tolist(),
         physicsClientId=client,
     )
+
+
+def connect(*, gui: bool = False) -> int:
+    """A new PyBullet client: the GUI when asked and a display exists, else DIRECT (PyBullet
+    ends the whole process when its GUI cannot reach an X server; one GUI per process)."""
+    headless = sys.platform.startswith("linux") and not (
+        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+    )
+    if gui and not headless:
+        client = p.connect(p.GUI)
+        if client >= 0:
+            return client
+        _log.info("PyBullet GUI unavailable (one per process); using DIRECT")
+    elif gui:
+        _log.info("no display for the PyBullet GUI; using DIRECT")
+    return p.connect(p.DIRECT)
+
+
+def camera_image(client: int, target, dist: float, *, size=(320, 240), far: float = 100.0):
+    """(H, W, 3) uint8 TinyRenderer image looking at ``target`` (3,) m from ``dist`` m,
+    yaw 45 deg, pitch -35 deg, 60 deg vertical field of view; ``size`` is (W, H)."""
+    w, h = int(size[0]), int(size[1])
+    view = p.computeViewMatrixFromYawPitchRoll(
+        [float(v) for v in target], float(dist), 45.0, -35.0, 0.0, 2, physicsClientId=client
+    )
+    proj = p.computeProjectionMatrixFOV(60.0, w / h, 0.05, float(far), physicsClientId=client)
+    img = p.getCameraImage(w, h, view, proj, renderer=p.ER_TINY_RENDERER, physicsClientId=client)
+    rgba = np.asarray(img[2], dtype=np.uint8).reshape(h, w, 4)
+    return np.ascontiguousarray(rgba[:, :, :3])

@@ -76,7 +76,7 @@ def _draw_terrain(ax, scene: Scene, obs: HeightmapObstacle, *, side: bool) -> No
         ax.plot(xs, h.max(axis=0), color="#6b5534", lw=0.8, zorder=1)
         return
     if nx >= 2 and ny >= 2 and np.ptp(h) > 0:
-        cs = ax.contourf(xs, ys, h, levels=10, cmap="YlOrBr", alpha=0.3, zorder=0)
+        cs = ax.contourf(xs, ys, h, levels=10, cmap="Greys", alpha=0.3, zorder=0)
         ax.contour(
             xs, ys, h, levels=cs.levels, colors="#6b5534", linewidths=0.3, alpha=0.6, zorder=0
         )
@@ -90,14 +90,14 @@ def _draw_regions(ax, scene: Scene, roles: Mapping[str, str], axes: tuple[int, i
         b = reg.box.lifted()
         i, j = axes
         ax.text(
-            b.lo[i],
+            b.hi[i],
             b.hi[j],
-            f" {reg.name}",
+            f"{reg.name} ",
             color=c,
             fontsize=9,
             fontweight="bold",
             va="top",
-            ha="left",
+            ha="right",
             zorder=6,
             clip_on=True,
         )
@@ -217,7 +217,7 @@ def plot_run(
     handles += [
         Rectangle((0, 0), 1, 1, color=ROLE_COLOURS[k], alpha=0.5) for k in ("avoid", "target")
     ]
-    labels += ["avoid (never be seen)", "target (to see)"]
+    labels += ["avoid (never be seen)", "target (to see / reach)"]
     handles += [
         Line2D([], [], color="black", ls="--", lw=0.9),
         Line2D([], [], color="black", marker="o", ls=""),
@@ -228,7 +228,12 @@ def plot_run(
         handles.append(Line2D([], [], color="#d62728", marker="X", ls="", mec="black", ms=9))
         labels.append("violation")
     fig.legend(
-        handles, labels, loc="lower center", ncol=min(5, len(labels)), fontsize=8, frameon=False
+        handles,
+        labels,
+        loc="lower center",
+        ncol=min(8 if len(views) > 1 else 4, len(labels)),
+        fontsize=8,
+        frameon=False,
     )
     verdict = report.get("verdict", "?")
     extra = ""
@@ -239,7 +244,7 @@ def plot_run(
         f"excursion {report.get('max_cell_excursion_m', 0):.3f} m",
         fontsize=11,
     )
-    fig.tight_layout(rect=(0, 0.08, 1, 0.95))
+    fig.tight_layout(rect=(0, 0.07 if len(views) > 1 else 0.11, 1, 0.95))
     return fig
 
 

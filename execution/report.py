@@ -153,10 +153,11 @@ def blame(
 ) -> list[str]:
     """Atoms whose value at ``tick`` made the verdict VIOLATED.
 
-    An atom is blamed when another value at ``tick`` only (its value of the previous tick
-    first, then the other truth values) avoids the violation: the monitor stays undecided or
-    satisfied at ``tick`` or, with ``final`` (the violation is the finite-trace value of the
-    whole trace, ``tick`` its last tick), the trace's value becomes true.
+    First the atoms that changed at ``tick``: those whose previous value, restored at ``tick``
+    alone, avoids the violation. When no change explains it (e.g. an ``F`` never met by the end
+    of the trace), every atom that some other value at ``tick`` would have saved. "Avoids" means
+    the monitor stays undecided or satisfied at ``tick`` or, with ``final`` (the violation is the
+    finite-trace value of the whole trace, ``tick`` its last tick), the trace's value is true.
 
     Args:
         formula: a parsed :class:`planner.ltl.ast.Formula`.
@@ -171,21 +172,19 @@ def blame(
         base.step(obs)
     obs = dict(trace[tick])
     prev = trace[tick - 1] if tick > 0 else {}
-    culprits = []
-    for atom in sorted(obs):
-        alts = []
-        if tick > 0 and prev.get(atom) != obs[atom]:
-            alts.append(prev.get(atom))
-        alts += [v for v in (True, False, None) if v != obs[atom] and v not in alts]
-        for alt in alts:
-            m = copy.deepcopy(base)
-            v = m.step({**obs, atom: alt})
-            if final:
-                v = m.finish()
-            if v != Verdict.VIOLATED:
-                culprits.append(atom)
-                break
-    return culprits
+
+    def saves(atom: str, alt: bool | None) -> bool:
+        m = copy.deepcopy(base)
+        v = m.step({**obs, atom: alt})
+        if final:
+            v = m.finish()
+        return v != Verdict.VIOLATED
+
+    changed = [a for a in sorted(obs) if tick > 0 and prev.get(a) != obs[a]]
+    culprits = [a for a in changed if saves(a, prev.get(a))]
+    if culprits:
+        return culprits
+    return [a for a in sorted(obs) if any(saves(a, v) for v in (True, False, None) if v != obs[a])]
 
 
 def _is_num(v) -> bool:
@@ -329,3 +328,13 @@ def region_roles(formula, regions: Sequence[str]) -> dict[str, str]:
         frozenset({True, False}): "mixed",
     }
     return {r: names.get(frozenset(pol.get(r, set())), "other") for r in regions}
+
+
+def dumps_report(rep: Mapping) -> str:
+    """The report as JSON text: one top-level field per line, each value compact."""
+    import json
+
+    body = ",\n".join(
+        f"  {json.dumps(k)}: {json.dumps(v, separators=(', ', ': '))}" for k, v in rep.items()
+    )
+    return "{\n" + body + "\n}\n"

@@ -116,7 +116,7 @@ def rollout(
     control_hz: int = 48,
     cruise: float = 2.0,
     kp: float = 0.3,
-    accel: float = 2.0,
+    accel: float = 1.5,
     monitor_rays: int = 64,
     timeout_s: float = 30.0,
     progress: Callable[[float, float], None] | None = None,
@@ -134,6 +134,7 @@ def rollout(
         control_hz: control and monitor rate in Hz.
         cruise: cruise speed in m/s.
         kp: position gain of the velocity law in 1/s.
+        accel: acceleration limit of the reference in m/s^2.
         monitor_rays: sampled rays per ``visible(x, R)`` evaluation.
         timeout_s: sim seconds allowed beyond the trajectory's duration.
         progress: called as ``progress(sim_time, duration)`` now and then.

@@ -49,7 +49,7 @@ def read_png_heights(path: Path) -> np.ndarray:
             mode = im.mode
             arr = np.asarray(im)
     except (OSError, UnidentifiedImageError, ValueError, SyntaxError) as exc:
-        raise AssetError(f"cannot read the image {str(path)!r}: {exc}") from None
+        raise AssetError(f"cannot read the image: {exc}") from None
     if mode == "L":
         maxval = 255.0
     elif mode in ("I;16", "I;16B", "I;16L", "I"):

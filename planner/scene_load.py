@@ -141,13 +141,13 @@ class Loader:
             raise self.err(f"must have {n} coordinates ({what}), got {_fmt(v)}", where)
         return tuple(self.number(x, f"{where}[{i}]") for i, x in enumerate(arr))
 
-    def box(self, d: Mapping, where: str, n: int) -> Box:
-        lo = self.vector(d["min"], f"{where}.min", n)
-        hi = self.vector(d["max"], f"{where}.max", n)
+    def box(self, d: Mapping, where: str, n: int, *, keys: tuple[str, str] = (".min", ".max")):
+        """Box from ``d["min"]``, ``d["max"]``; fields named ``where + keys[0|1]``."""
+        lo = self.vector(d["min"], f"{where}{keys[0]}", n)
+        hi = self.vector(d["max"], f"{where}{keys[1]}", n)
         if any(a >= b for a, b in zip(lo, hi)):
-            raise self.err(
-                f"must exceed min {_fmt(lo)} in every coordinate, got {_fmt(hi)}", f"{where}.max"
-            )
+            what = f"must exceed min {_fmt(lo)} in every coordinate, got {_fmt(hi)}"
+            raise self.err(what, f"{where}{keys[1]}")
         return Box(lo, hi)
 
     def name(self, v: Any, where: str) -> str:
@@ -195,7 +195,9 @@ class Loader:
         corners = self.array(world["bounds"], "world.bounds")
         if len(corners) != 2:
             raise self.err(f"must be [min, max], got {_fmt(corners)}", "world.bounds")
-        bounds = self.box({"min": corners[0], "max": corners[1]}, "world.bounds", dims)
+        bounds = self.box(
+            {"min": corners[0], "max": corners[1]}, "world.bounds", dims, keys=("[0]", "[1]")
+        )
         spec_t = self.table(data["spec"], "spec", required=("formula", "horizon"), optional=())
         formula = self.string(spec_t["formula"], "spec.formula")
         if not formula.strip():
@@ -365,7 +367,7 @@ class Loader:
             raise self.err("must not be empty", where)
         p = self.base_dir / rel
         if not p.is_file():
-            raise self.err(f"file not found: {_fmt(str(p))}", where)
+            raise self.err(f"file not found: {str(p)!r}", where)
         return p
 
     def png_heights(self, rel: str, where: str) -> np.ndarray:
@@ -425,11 +427,9 @@ class Loader:
     # -- cross checks -------------------------------------------------------------------------
 
     def check_formula(self, scene: Scene) -> None:
-        """Parse the formula and check its names (skipped if planner.ltl is not available)."""
-        try:
-            from planner.ltl import check_names, parse
-        except ImportError:  # the LTL parser is not available in this checkout
-            return
+        """Parse the formula and check its names against the scene's robots and regions."""
+        from planner.ltl import check_names, parse
+
         text = scene.spec.formula
         robots = [r.name for r in scene.robots]
         regions = [r.name for r in scene.regions]
@@ -452,10 +452,8 @@ class Loader:
         """Every robot's start, grown by its radius, must miss every obstacle."""
         if not scene.obstacles:
             return
-        try:
-            from planner.world import Occupancy, World
-        except ImportError:  # world geometry is not available in this checkout yet
-            return
+        from planner.world import Occupancy, World
+
         world = World(scene)
         for i, r in enumerate(scene.robots):
             occ = world.box_occupancy(Box.point(r.start), radius=r.radius)

@@ -56,13 +56,13 @@ def windfarm(
     seed: int = 0,
     *,
     spacing: float = 32.0,
-    height: float = 128.0,
+    height: float | None = None,
     hub_height: float = 22.0,
     rotor_radius: float = 8.0,
     tower_radius: float = 1.2,
     jitter: float = 5.0,
     relief: float = 5.0,
-    start_altitude: float = 60.0,
+    start_altitude: float | None = None,
     horizon: int = 10,
 ) -> dict[str, Any]:
     """A wind farm scene document: turbines on rolling hills, two survey regions per turbine.
@@ -73,15 +73,18 @@ def windfarm(
     rotor angle. Each turbine gets two 3 m cube regions at hub height on its rotor axis: one
     in front of the hub (8 m from the tower axis), one behind the nacelle (4.5 m); both clear
     of every part. The formula asks for one step at which every region is fully seen by some
-    drone (paper eq. 10). Drones start at ``start_altitude``: x at the west edge, y at the east
-    edge, further drones around the farm.
+    drone (paper eq. 10). Drones start above the turbines at ``start_altitude``: x and y over
+    the south edge at a quarter and three quarters of its length, further drones over the
+    north edge, then the west/east/south/north edge middles.
 
     Args:
         n_turbines: number of turbines (>= 1).
         n_drones: number of drones (1..8).
         seed: seed of the ``np.random.Generator`` for jitter, turbine angles and terrain.
-        spacing, height, hub_height, rotor_radius, tower_radius, jitter, relief,
-            start_altitude: sizes in metres (``relief``: terrain height range).
+        spacing, hub_height, rotor_radius, tower_radius, jitter, relief: sizes in metres
+            (``relief``: terrain height range).
+        height: world height (default: the side, a cube).
+        start_altitude: drones' start z (default: 0.40625 x side, 52 m for 16 turbines).
         horizon: plan steps.
 
     Returns:
@@ -89,11 +92,14 @@ def windfarm(
         :func:`planner.scene.scene_from_dict`.
     """
     if n_turbines < 1 or not 1 <= n_drones <= len(DRONE_NAMES):
-        raise ValueError(f"need n_turbines >= 1 and 1 <= n_drones <= 8, got {n_turbines}, "
-                         f"{n_drones}")
+        raise ValueError(
+            f"need n_turbines >= 1 and 1 <= n_drones <= 8, got {n_turbines}, {n_drones}"
+        )
     rng = np.random.default_rng(seed)
     cols, rows = grid_shape(n_turbines)
     side = cols * spacing
+    height = float(side if height is None else height)
+    start_z = round(0.40625 * side, 2) if start_altitude is None else float(start_altitude)
     step = 4.0
     heights = _terrain(rng, side, step, relief)
     turbines, regions = [], []
@@ -106,41 +112,64 @@ def windfarm(
         yaw = rng.uniform(-20.0, 20.0)
         rotor = rng.uniform(0.0, 120.0)
         pos = [round(x, 2), round(y, 2), round(base_z, 2)]
-        turbines.append({
-            "type": "turbine", "position": pos, "hub_height": round(hub, 2),
-            "rotor_radius": rotor_radius, "yaw_deg": round(yaw, 1), "rotor_deg": round(rotor, 1),
-            "tower_radius": tower_radius, "blade_width": 1.2, "blade_thickness": 0.4,
-        })
-        u = np.array([math.cos(math.radians(round(yaw, 1))), math.sin(math.radians(round(yaw, 1))),
-                      0.0])
+        turbines.append(
+            {
+                "type": "turbine",
+                "position": pos,
+                "hub_height": round(hub, 2),
+                "rotor_radius": rotor_radius,
+                "yaw_deg": round(yaw, 1),
+                "rotor_deg": round(rotor, 1),
+                "tower_radius": tower_radius,
+                "blade_width": 1.2,
+                "blade_thickness": 0.4,
+            }
+        )
+        u = np.array(
+            [math.cos(math.radians(round(yaw, 1))), math.sin(math.radians(round(yaw, 1))), 0.0]
+        )
         hub_pt = np.array(pos) + np.array([0.0, 0.0, round(hub, 2)])
         for label, offset in (("front", 8.0), ("back", -4.5)):
             lo, hi = _region_box(hub_pt + offset * u, 1.5)
             regions.append({"name": f"t{k + 1:02d}_{label}", "min": lo, "max": hi})
     drones = DRONE_NAMES[:n_drones]
-    spots = [(0.06, 0.5), (0.94, 0.5), (0.5, 0.06), (0.5, 0.94),
-             (0.06, 0.06), (0.94, 0.94), (0.06, 0.94), (0.94, 0.06)]
-    robots = [{"name": d, "start": [round(fx * side, 2), round(fy * side, 2), start_altitude],
-               "radius": 0.2} for d, (fx, fy) in zip(drones, spots)]
-    terms = [
-        "(" + " | ".join(f"visible({d}, {r['name']})" for d in drones) + ")" for r in regions
+    spots = [
+        (0.25, 0.05),
+        (0.75, 0.05),
+        (0.25, 0.95),
+        (0.75, 0.95),
+        (0.05, 0.5),
+        (0.95, 0.5),
+        (0.5, 0.05),
+        (0.5, 0.95),
     ]
+    robots = [
+        {"name": d, "start": [round(fx * side, 2), round(fy * side, 2), start_z], "radius": 0.2}
+        for d, (fx, fy) in zip(drones, spots)
+    ]
+    terms = ["(" + " | ".join(f"visible({d}, {r['name']})" for d in drones) + ")" for r in regions]
     depth = max(1, int(math.ceil(math.log2(side / 8.0))))
     return {
         "version": 1,
-        "name": "industrial-survey" if (n_turbines, n_drones, seed) == (16, 2, 0)
+        "name": "industrial-survey"
+        if (n_turbines, n_drones, seed) == (16, 2, 0)
         else f"windfarm-{n_turbines}t-{n_drones}d-s{seed}",
         "description": f"{len(drones)} drones survey {n_turbines} wind turbines on rolling hills: "
         "at one step every region around every turbine must be fully seen by some drone",
         "world": {"dimensions": 3, "bounds": [[0, 0, 0], [side, side, height]]},
         "spec": {"formula": "F (" + " & ".join(terms) + ")", "horizon": horizon},
-        "planner": {"method": "fast", "encoding": "linear", "max_depth": depth + 2,
-                    "base_depth": depth, "time_limit_s": 600, "workers": 0},
+        "planner": {
+            "method": "fast",
+            "encoding": "linear",
+            "max_depth": depth + 2,
+            "base_depth": depth,
+            "time_limit_s": 600,
+            "workers": 0,
+        },
         "robots": robots,
         "regions": regions,
         "obstacles": [
-            {"type": "heightmap", "min": [0, 0], "max": [side, side],
-             "heights": heights.tolist()},
+            {"type": "heightmap", "min": [0, 0], "max": [side, side], "heights": heights.tolist()},
             *turbines,
         ],
     }
@@ -192,3 +221,109 @@ def to_toml(doc: dict[str, Any], *, header: str = "") -> str:
 
 def _is_table_array(v: Any) -> bool:
     return isinstance(v, list) and bool(v) and all(isinstance(x, dict) for x in v)
+
+
+# ---------------------------------------------------------------------------------------------
+# Solvability witness for survey scenes
+
+
+def base_cells_reachable(world: Any, start: Any, radius: float, steps: int) -> dict:
+    """BFS over the free cells of the uniform base lattice from the cell holding ``start``.
+
+    Returns:
+        ``{(i, j, k): distance}`` for every free base cell reachable in <= ``steps`` moves
+        between face-adjacent free base cells (a path of leaves in any refinement).
+    """
+    from collections import deque
+
+    from planner.geometry import Box
+    from planner.world import Occupancy
+
+    scene = world.scene
+    n = 2**scene.planner.base_depth
+    lo, size = scene.bounds.lo_arr, scene.bounds.size / n
+
+    def box(c: tuple[int, ...]) -> Box:
+        return Box(tuple(lo + np.array(c) * size), tuple(lo + (np.array(c) + 1) * size))
+
+    first = tuple(min(int((p - a) // s), n - 1) for p, a, s in zip(start, lo, size))
+    free: dict[tuple[int, ...], bool] = {}
+
+    def is_free(c: tuple[int, ...]) -> bool:
+        if c not in free:
+            free[c] = world.box_occupancy(box(c), radius=radius) == Occupancy.FREE
+        return free[c]
+
+    if not is_free(first):
+        return {}
+    dist = {first: 0}
+    queue = deque([first])
+    while queue:
+        c = queue.popleft()
+        if dist[c] == steps:
+            continue
+        for axis in range(len(c)):
+            for d in (-1, 1):
+                nb = tuple(v + d if i == axis else v for i, v in enumerate(c))
+                if 0 <= nb[axis] < n and nb not in dist and is_free(nb):
+                    dist[nb] = dist[c] + 1
+                    queue.append(nb)
+    return {c: (d, box(c)) for c, d in dist.items()}
+
+
+def survey_witness(scene: Any, world: Any = None) -> dict[str, Any] | None:
+    """Certificate that a survey scene (``F (AND_r OR_d visible(d, r))``) has a plan.
+
+    Looks for one free base-lattice cell per drone, reachable within the horizon, such that
+    every region is FULL (``World.hull_free``) from at least one drone's cell. Such cells make
+    a plan: each drone flies its BFS path and waits; at the last arrival every region is seen.
+
+    Returns:
+        ``{"steps": k, "cells": {drone: {"cell": box json, "steps": d, "sees": [...]}}}`` or
+        None when no assignment exists on the base lattice (the scene may still be solvable
+        after refinement).
+    """
+    from planner.world import World
+
+    world = World(scene) if world is None else world
+    names = [r.name for r in scene.regions]
+    options: list[list[tuple[int, frozenset[str], Any]]] = []
+    for robot in scene.robots:
+        reach = base_cells_reachable(world, robot.start, robot.radius, scene.spec.horizon)
+        best: dict[frozenset[str], tuple[int, Any]] = {}
+        for _c, (d, box) in sorted(reach.items(), key=lambda kv: kv[1][0]):
+            seen = frozenset(n for n, r in zip(names, scene.regions) if world.hull_free(box, r.box))
+            if seen and seen not in best:
+                best[seen] = (d, box)
+        # keep only sets not dominated by a superset reachable as fast
+        opts = [(d, s, b) for s, (d, b) in best.items()]
+        opts = [o for o in opts if not any(p[1] > o[1] and p[0] <= o[0] for p in opts)]
+        options.append(sorted(opts, key=lambda o: (o[0], -len(o[1]))))
+    everything = frozenset(names)
+    found: list[Any] = []
+    rest = [
+        frozenset().union(*(o[1] for opts in options[k:] for o in opts))
+        for k in range(len(options) + 1)
+    ]
+
+    def search(k: int, seen: frozenset[str], chosen: list, worst: int) -> None:
+        if found and worst >= found[0][0] or seen | rest[k] != everything:
+            return
+        if k == len(options):
+            if seen == everything:
+                found[:] = [(worst, list(chosen))]
+            return
+        for d, s, b in options[k]:
+            search(k + 1, seen | s, [*chosen, (d, s, b)], max(worst, d))
+
+    search(0, frozenset(), [], 0)
+    if not found:
+        return None
+    worst, chosen = found[0]
+    return {
+        "steps": worst,
+        "cells": {
+            r.name: {"cell": b.to_json(), "steps": d, "sees": sorted(s)}
+            for r, (d, s, b) in zip(scene.robots, chosen)
+        },
+    }

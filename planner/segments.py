@@ -34,8 +34,12 @@ class PlaneSet:
 
     @classmethod
     def empty(cls) -> PlaneSet:
-        return cls(planes=np.zeros((0, 1, 4)), lo=np.zeros((0, 3)), hi=np.zeros((0, 3)),
-                   solid=np.zeros(0, dtype=np.int64))
+        return cls(
+            planes=np.zeros((0, 1, 4)),
+            lo=np.zeros((0, 3)),
+            hi=np.zeros((0, 3)),
+            solid=np.zeros(0, dtype=np.int64),
+        )
 
     @classmethod
     def of_pieces(cls, pieces: tuple[ConvexPiece, ...] | list[ConvexPiece]) -> PlaneSet:
@@ -62,9 +66,12 @@ class PlaneSet:
             extra = np.zeros((len(s), k - s.planes.shape[1], 4))
             extra[:, :, 3] = PAD_D
             padded.append(np.concatenate([s.planes, extra], axis=1))
-        return cls(planes=np.concatenate(padded), lo=np.concatenate([s.lo for s in sets]),
-                   hi=np.concatenate([s.hi for s in sets]),
-                   solid=np.concatenate([s.solid for s in sets]))
+        return cls(
+            planes=np.concatenate(padded),
+            lo=np.concatenate([s.lo for s in sets]),
+            hi=np.concatenate([s.hi for s in sets]),
+            solid=np.concatenate([s.solid for s in sets]),
+        )
 
     def near(self, lo: np.ndarray, hi: np.ndarray, pad: float = 0.0) -> np.ndarray:
         """Indices of cells whose bounds (grown by ``pad``) meet the closed box [lo, hi]."""
@@ -96,8 +103,9 @@ def triangle_slabs(vertices: np.ndarray, faces: np.ndarray, solid: int) -> Plane
         rows.append(np.concatenate([e, np.einsum("ij,ij->i", e, p)[:, None]], 1))
     planes = np.stack(rows, axis=1)
     t = tri[ok]
-    return PlaneSet(planes=planes, lo=t.min(1), hi=t.max(1),
-                    solid=np.full(len(planes), solid, dtype=np.int64))
+    return PlaneSet(
+        planes=planes, lo=t.min(1), hi=t.max(1), solid=np.full(len(planes), solid, dtype=np.int64)
+    )
 
 
 def clip_segment(p: np.ndarray, q: np.ndarray, planes: np.ndarray, offset: float = 0.0):
@@ -131,8 +139,9 @@ def points_in_cells(points: np.ndarray, planes: np.ndarray, offset: float = 0.0)
     return np.all(val <= offset, axis=-1)
 
 
-def winding_numbers(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray,
-                    *, chunk: int = 2_000_000) -> np.ndarray:
+def winding_numbers(
+    points: np.ndarray, vertices: np.ndarray, faces: np.ndarray, *, chunk: int = 2_000_000
+) -> np.ndarray:
     """(n,) float64 generalized winding numbers (Jacobson et al. 2013) of (n, 3) points.
 
     1 inside a closed outward mesh, 0 outside, 1/2 on a face (-1 if inward-oriented).
@@ -149,14 +158,19 @@ def winding_numbers(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray,
         a, b, c = v[:, :, 0], v[:, :, 1], v[:, :, 2]
         la, lb, lc = (np.linalg.norm(w, axis=-1) for w in (a, b, c))
         det = np.einsum("...i,...i->...", a, np.cross(b, c))
-        den = (la * lb * lc + np.einsum("...i,...i->...", a, b) * lc
-               + np.einsum("...i,...i->...", b, c) * la + np.einsum("...i,...i->...", c, a) * lb)
+        den = (
+            la * lb * lc
+            + np.einsum("...i,...i->...", a, b) * lc
+            + np.einsum("...i,...i->...", b, c) * la
+            + np.einsum("...i,...i->...", c, a) * lb
+        )
         out[s : s + step] = np.arctan2(det, den).sum(axis=1) / (2 * np.pi)
     return out
 
 
-def clip_segments(P: np.ndarray, D: np.ndarray, planes: np.ndarray,
-                  offset: float = 0.0) -> np.ndarray:
+def clip_segments(
+    P: np.ndarray, D: np.ndarray, planes: np.ndarray, offset: float = 0.0
+) -> np.ndarray:
     """(n, m) bool: segment P[i] + t D[i], t in [0, 1], meets closed cell j (``clip_segment``
     for many segments at once; keep n*m*k moderate)."""
     num = planes[None, :, :, 3] + offset - np.einsum("nd,mkd->nmk", P, planes[..., :3])

@@ -43,12 +43,18 @@ from planner.scene import (
 # Outward triangles of the 8 corners of a box ordered as Box.corners() (index = 4x + 2y + z).
 _BOX_FACES = np.array(
     [
-        [0, 1, 3], [0, 3, 2],  # x = lo
-        [4, 6, 7], [4, 7, 5],  # x = hi
-        [0, 4, 5], [0, 5, 1],  # y = lo
-        [2, 3, 7], [2, 7, 6],  # y = hi
-        [0, 2, 6], [0, 6, 4],  # z = lo
-        [1, 5, 7], [1, 7, 3],  # z = hi
+        [0, 1, 3],
+        [0, 3, 2],  # x = lo
+        [4, 6, 7],
+        [4, 7, 5],  # x = hi
+        [0, 4, 5],
+        [0, 5, 1],  # y = lo
+        [2, 3, 7],
+        [2, 7, 6],  # y = hi
+        [0, 2, 6],
+        [0, 6, 4],  # z = lo
+        [1, 5, 7],
+        [1, 7, 3],  # z = hi
     ],
     dtype=np.int64,
 )
@@ -184,8 +190,14 @@ def box_planes(lo, hi) -> np.ndarray:
     lo = np.asarray(lo, dtype=np.float64)
     hi = np.asarray(hi, dtype=np.float64)
     return np.array(
-        [[-1, 0, 0, -lo[0]], [1, 0, 0, hi[0]], [0, -1, 0, -lo[1]],
-         [0, 1, 0, hi[1]], [0, 0, -1, -lo[2]], [0, 0, 1, hi[2]]],
+        [
+            [-1, 0, 0, -lo[0]],
+            [1, 0, 0, hi[0]],
+            [0, -1, 0, -lo[1]],
+            [0, 1, 0, hi[1]],
+            [0, 0, -1, -lo[2]],
+            [0, 0, 1, hi[2]],
+        ],
         dtype=np.float64,
     )
 
@@ -218,8 +230,14 @@ def box_solid(index: int, box: Box, *, kind: str = "box") -> Solid:
     verts = box.corners()
     piece = ConvexPiece(vertices=verts, planes=box_planes(box.lo, box.hi), solid=index)
     return Solid(
-        index=index, kind=kind, vertices=verts, faces=_BOX_FACES.copy(), pieces=(piece,),
-        exact_pieces=True, lo=box.lo_arr.copy(), hi=box.hi_arr.copy(),
+        index=index,
+        kind=kind,
+        vertices=verts,
+        faces=_BOX_FACES.copy(),
+        pieces=(piece,),
+        exact_pieces=True,
+        lo=box.lo_arr.copy(),
+        hi=box.hi_arr.copy(),
     )
 
 
@@ -228,14 +246,22 @@ def heightfield_of(obs: HeightmapObstacle, zmin_world: float) -> Heightfield:
     h = np.asarray(obs.heights, dtype=np.float64)
     ny, nx = h.shape
     if nx < 2 or ny < 2:
-        raise ValueError(f"obstacles[{obs.index}].heights: need at least 2x2 samples, got {h.shape}")
+        raise ValueError(
+            f"obstacles[{obs.index}].heights: need at least 2x2 samples, got {h.shape}"
+        )
     fp = obs.footprint
     dx = (fp.hi[0] - fp.lo[0]) / (nx - 1)
     dy = (fp.hi[1] - fp.lo[1]) / (ny - 1)
     quad = np.stack([h[:-1, :-1], h[:-1, 1:], h[1:, :-1], h[1:, 1:]])
     return Heightfield(
-        solid=obs.index, x0=float(fp.lo[0]), y0=float(fp.lo[1]), dx=float(dx), dy=float(dy),
-        heights=h, cell_min=quad.min(axis=0), cell_max=quad.max(axis=0),
+        solid=obs.index,
+        x0=float(fp.lo[0]),
+        y0=float(fp.lo[1]),
+        dx=float(dx),
+        dy=float(dy),
+        heights=h,
+        cell_min=quad.min(axis=0),
+        cell_max=quad.max(axis=0),
         zbot=float(min(zmin_world, h.min()) - 1.0),
     )
 
@@ -254,9 +280,14 @@ def heightmap_solid(obs: HeightmapObstacle, hf: Heightfield) -> Solid:
     upper = np.stack([v00, v11, v01], axis=1)
     top_faces = np.stack([lower, upper], axis=1).reshape(-1, 3)  # per square: lower, upper
     # boundary ring (counter-clockwise seen from above) of top vertex ids
-    ring = np.concatenate([
-        vid[0, :], vid[1:, -1], vid[-1, -2::-1], vid[-2:0:-1, 0],
-    ])
+    ring = np.concatenate(
+        [
+            vid[0, :],
+            vid[1:, -1],
+            vid[-1, -2::-1],
+            vid[-2:0:-1, 0],
+        ]
+    )
     nb = len(ring)
     bottom = top[ring].copy()
     bottom[:, 2] = zb
@@ -275,8 +306,16 @@ def heightmap_solid(obs: HeightmapObstacle, hf: Heightfield) -> Solid:
     pieces = _prisms(top[top_faces], zb, obs.index)
     lo = np.array([hf.x0, hf.y0, zb])
     hi = np.array([xs[-1], ys[-1], h.max()])
-    return Solid(index=obs.index, kind="heightmap", vertices=verts, faces=faces, pieces=pieces,
-                 exact_pieces=True, lo=lo, hi=hi)
+    return Solid(
+        index=obs.index,
+        kind="heightmap",
+        vertices=verts,
+        faces=faces,
+        pieces=pieces,
+        exact_pieces=True,
+        lo=lo,
+        hi=hi,
+    )
 
 
 def _prisms(tris: np.ndarray, zb: float, solid: int) -> tuple[ConvexPiece, ...]:
@@ -342,8 +381,16 @@ def turbine_solid(obs: TurbineObstacle) -> Solid:
         faces.append(f + off)
         off += len(piece.vertices)
     v = np.concatenate(verts)
-    return Solid(index=obs.index, kind="turbine", vertices=v, faces=np.concatenate(faces),
-                 pieces=tuple(pieces), exact_pieces=True, lo=v.min(0), hi=v.max(0))
+    return Solid(
+        index=obs.index,
+        kind="turbine",
+        vertices=v,
+        faces=np.concatenate(faces),
+        pieces=tuple(pieces),
+        exact_pieces=True,
+        lo=v.min(0),
+        hi=v.max(0),
+    )
 
 
 def mesh_solid(obs: MeshObstacle) -> Solid:
@@ -352,10 +399,20 @@ def mesh_solid(obs: MeshObstacle) -> Solid:
     faces = np.asarray(obs.faces, dtype=np.int64)
     uniq, inverse = np.unique(verts, axis=0, return_inverse=True)
     faces = inverse.reshape(-1)[faces]
-    keep = (faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (faces[:, 0] != faces[:, 2])
+    keep = (
+        (faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (faces[:, 0] != faces[:, 2])
+    )
     faces = faces[keep]
-    return Solid(index=obs.index, kind="mesh", vertices=uniq, faces=faces, pieces=(),
-                 exact_pieces=False, lo=uniq.min(0), hi=uniq.max(0))
+    return Solid(
+        index=obs.index,
+        kind="mesh",
+        vertices=uniq,
+        faces=faces,
+        pieces=(),
+        exact_pieces=False,
+        lo=uniq.min(0),
+        hi=uniq.max(0),
+    )
 
 
 def build_solids(scene: Scene) -> tuple[Solid, ...]:
@@ -397,11 +454,28 @@ def build_heightfields(scene: Scene) -> dict[int, Heightfield]:
 def _hf_reindexed(hf: Heightfield, k: int) -> Heightfield:
     if hf.solid == k:
         return hf
-    return Heightfield(solid=k, x0=hf.x0, y0=hf.y0, dx=hf.dx, dy=hf.dy, heights=hf.heights,
-                       cell_min=hf.cell_min, cell_max=hf.cell_max, zbot=hf.zbot)
+    return Heightfield(
+        solid=k,
+        x0=hf.x0,
+        y0=hf.y0,
+        dx=hf.dx,
+        dy=hf.dy,
+        heights=hf.heights,
+        cell_min=hf.cell_min,
+        cell_max=hf.cell_max,
+        zbot=hf.zbot,
+    )
 
 
 def _reindexed(s: Solid, k: int) -> Solid:
     pieces = tuple(ConvexPiece(vertices=p.vertices, planes=p.planes, solid=k) for p in s.pieces)
-    return Solid(index=k, kind=s.kind, vertices=s.vertices, faces=s.faces, pieces=pieces,
-                 exact_pieces=s.exact_pieces, lo=s.lo, hi=s.hi)
+    return Solid(
+        index=k,
+        kind=s.kind,
+        vertices=s.vertices,
+        faces=s.faces,
+        pieces=pieces,
+        exact_pieces=s.exact_pieces,
+        lo=s.lo,
+        hi=s.hi,
+    )

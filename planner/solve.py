@@ -212,7 +212,7 @@ class _Planner:
                     label.append((c1, c2))
                     continue
             split |= {c for c in cells.values() if lat.depth(c) < maxd}
-        for k, step in enumerate(out.steps):
+        for step in out.steps:
             for r, c in step.items():
                 if not lat.is_free(c, self.radius[r]):
                     split.add(c)

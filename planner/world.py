@@ -34,6 +34,7 @@ from planner.segments import (
 )
 from planner.shapes import Heightfield, build_heightfields, build_solids
 
+_CORNER_SIGNS = np.array([[i >> 2 & 1, i >> 1 & 1, i & 1] for i in range(8)], dtype=bool)
 MESH_INSIDE = 0.05  # |winding number| above this counts as inside a mesh (faces give 0.5)
 
 
@@ -71,10 +72,12 @@ class World:
         offs = np.cumsum([0] + [len(s.vertices) for s in self.solids])
         if self.solids:
             self.vertices = np.concatenate([s.vertices for s in self.solids]).astype(np.float64)
-            self.faces = np.concatenate(
-                [s.faces + o for s, o in zip(self.solids, offs)]).astype(np.int64)
+            self.faces = np.concatenate([s.faces + o for s, o in zip(self.solids, offs)]).astype(
+                np.int64
+            )
             self.face_solid = np.concatenate(
-                [np.full(len(s.faces), s.index, dtype=np.int64) for s in self.solids])
+                [np.full(len(s.faces), s.index, dtype=np.int64) for s in self.solids]
+            )
         else:
             self.vertices = np.zeros((0, 3))
             self.faces = np.zeros((0, 3), dtype=np.int64)
@@ -85,14 +88,21 @@ class World:
         self._cells = PlaneSet.of_pieces(self.pieces)
         hm = {s.index for s in self.solids if s.kind == "heightmap"}
         self._solid_cells = PlaneSet.of_pieces([p for p in self.pieces if p.solid not in hm])
+        self._mask = None  # voxel prefilter of _solid_cells, built on first bulk contains()
+        by_index = {s.index: s for s in self.solids}
+        self._terrain = [
+            (hf, PlaneSet.of_pieces(by_index[hf.solid].pieces)) for hf in self.heightfields
+        ]
         self._meshes = [s for s in self.solids if not s.exact_pieces]
         self._slabs = PlaneSet.concat(
-            [triangle_slabs(s.vertices, s.faces, s.index) for s in self._meshes])
+            [triangle_slabs(s.vertices, s.faces, s.index) for s in self._meshes]
+        )
         self._fcl = [self._fcl_object(s) for s in self.solids]
         self._request = fcl.CollisionRequest(
-            num_max_contacts=1, enable_contact=False,
-            gjk_solver_type=fcl.GJKSolverType.GST_LIBCCD)
+            num_max_contacts=1, enable_contact=False, gjk_solver_type=fcl.GJKSolverType.GST_LIBCCD
+        )
         self._caster = RayCaster(self.vertices, self.faces)
+        self._mesh_casters = [RayCaster(s.vertices, s.faces) for s in self._meshes]
 
     # ------------------------------------------------------------------ building blocks
 
@@ -134,11 +144,12 @@ class World:
 
     # ------------------------------------------------------------------ containment
 
-    def contains(self, points) -> np.ndarray:
+    def contains(self, points, *, fast_meshes: bool = False) -> np.ndarray:
         """(n,) bool: each point lies in (the closure of) some obstacle.
 
         Exact for convex pieces (planes) and terrain (surface height); meshes by the generalized
-        winding number (points on a face or an edge count as inside).
+        winding number (points on a face or an edge count as inside), or with ``fast_meshes`` by
+        a float32 embree guess (first triangle hit along +z faces away from the point).
         """
         pts = self._lift(points).reshape(-1, 3)
         out = np.zeros(len(pts), dtype=bool)
@@ -154,25 +165,60 @@ class World:
             elif len(pts) * len(cells) * cells.planes.shape[1] <= 1_000_000:
                 out |= points_in_cells(pts, cells.planes).any(axis=1)
             else:
-                order = np.argsort(pts[:, 0], kind="stable")
-                xs = pts[order, 0]
-                i0 = np.searchsorted(xs, cells.lo[:, 0], side="left")
-                i1 = np.searchsorted(xs, cells.hi[:, 0], side="right")
-                for j in np.flatnonzero(i1 > i0):
-                    cand = order[i0[j] : i1[j]]
-                    c = pts[cand]
-                    m = (np.all(c[:, 1:] >= cells.lo[j, 1:], axis=1)
-                         & np.all(c[:, 1:] <= cells.hi[j, 1:], axis=1) & ~out[cand])
-                    if m.any():
-                        sel = cand[m]
-                        out[sel] = points_in_cells(pts[sel], cells.planes[j : j + 1])[:, 0]
+                out |= self._contains_cells(pts, cells)
         for hf in self.heightfields:
             out |= hf.contains(pts)
-        for s in self._meshes:
+        for s, caster in zip(self._meshes, self._mesh_casters):
             m = ~out & np.all(pts >= s.lo, axis=1) & np.all(pts <= s.hi, axis=1)
+            if not m.any():
+                continue
+            rows = np.flatnonzero(m)
+            if fast_meshes:
+                up = np.tile([0.0, 0.0, 1.0], (len(rows), 1))
+                out[rows[caster.inside(pts[rows], up)]] = True
+            else:
+                w = winding_numbers(pts[rows], s.vertices, s.faces)
+                out[rows[np.abs(w) > MESH_INSIDE]] = True
+        return out
+
+    def _voxel_mask(self, cells: PlaneSet, res: int = 64):
+        """(origin, step, mask): a res^3 grid over the cells' bounds marking every voxel that a
+        cell's bounding box meets (a point in an unmarked voxel is in no cell)."""
+        glo, ghi = cells.lo.min(axis=0), cells.hi.max(axis=0)
+        step = np.maximum(ghi - glo, 1e-9) / res
+        mask = np.zeros((res, res, res), dtype=bool)
+        i0 = np.clip(np.floor((cells.lo - glo) / step).astype(np.int64), 0, res - 1)
+        i1 = np.clip(np.floor((cells.hi - glo) / step).astype(np.int64), 0, res - 1)
+        for a, b in zip(i0, i1):
+            mask[a[0] : b[0] + 1, a[1] : b[1] + 1, a[2] : b[2] + 1] = True
+        return glo, ghi, step, mask
+
+    def _contains_cells(self, pts: np.ndarray, cells: PlaneSet) -> np.ndarray:
+        """Many points against many cells: voxel prefilter, sort by x, then per cell test only
+        the points in its x-slab."""
+        out = np.zeros(len(pts), dtype=bool)
+        if self._mask is None:
+            self._mask = self._voxel_mask(cells)
+        glo, ghi, step, mask = self._mask
+        inb = np.flatnonzero(np.all(pts >= glo, axis=1) & np.all(pts <= ghi, axis=1))
+        if len(inb):
+            v = np.clip(np.floor((pts[inb] - glo) / step).astype(np.int64), 0, mask.shape[0] - 1)
+            inb = inb[mask[v[:, 0], v[:, 1], v[:, 2]]]
+        if len(inb) == 0:
+            return out
+        order = inb[np.argsort(pts[inb, 0])]
+        xs, ys, zs = pts[order, 0], pts[order, 1], pts[order, 2]
+        i0 = np.searchsorted(xs, cells.lo[:, 0], side="left")
+        i1 = np.searchsorted(xs, cells.hi[:, 0], side="right")
+        for j in np.flatnonzero(i1 > i0):
+            a, b = i0[j], i1[j]
+            lo, hi = cells.lo[j], cells.hi[j]
+            y, z = ys[a:b], zs[a:b]
+            m = (y >= lo[1]) & (y <= hi[1]) & (z >= lo[2]) & (z <= hi[2])
             if m.any():
-                w = winding_numbers(pts[m], s.vertices, s.faces)
-                out[np.flatnonzero(m)[np.abs(w) > MESH_INSIDE]] = True
+                sel = order[a:b][m]
+                sel = sel[~out[sel]]
+                out[sel] = points_in_cells(pts[sel], cells.planes[j : j + 1])[:, 0]
         return out
 
     # ------------------------------------------------------------------ boxes and hulls
@@ -186,8 +232,11 @@ class World:
             return Occupancy.BLOCKED if self.contains(b.center[None])[0] else Occupancy.FREE
         if self._box_inside(b):
             return Occupancy.BLOCKED
-        if radius > 0 and not self._box_touches(b.grown(self.delta)) and self.contains(
-                b.center[None])[0]:
+        if (
+            radius > 0
+            and not self._box_touches(b.grown(self.delta))
+            and self.contains(b.center[None])[0]
+        ):
             return Occupancy.BLOCKED
         return Occupancy.MIXED
 
@@ -207,8 +256,12 @@ class World:
     def hull_points(self, a: Box, b: Box) -> np.ndarray:
         """(16, 3) corners of a and b (lifted) grown by ``delta``: their hull is the FULL test's
         query, always full-dimensional."""
-        return np.concatenate([self._lift_box(a).grown(self.delta).corners(),
-                               self._lift_box(b).grown(self.delta).corners()])
+        out = np.empty((16, 3))
+        for k, bx in enumerate((self._lift_box(a), self._lift_box(b))):
+            lo = np.asarray(bx.lo) - self.delta
+            hi = np.asarray(bx.hi) + self.delta
+            out[8 * k : 8 * k + 8] = np.where(_CORNER_SIGNS, hi, lo)
+        return out
 
     def hull_free(self, a: Box, b: Box) -> bool:
         """FULL test: conv(a ∪ b) grown by ``delta`` misses every obstacle, including the case of
@@ -219,26 +272,30 @@ class World:
             return True
         if self.contains(pts[:1])[0]:
             return False
-        hull = ConvexHull(pts, qhull_options="Qt")
-        verts = pts[hull.vertices]
-        remap = np.full(len(pts), -1, dtype=np.int64)
-        remap[hull.vertices] = np.arange(len(hull.vertices))
-        tri = remap[hull.simplices]  # valid indices (orientation is irrelevant to GJK)
-        flat = np.concatenate([np.full((len(tri), 1), 3), tri], axis=1).ravel()
-        geom = fcl.Convex(verts, len(tri), flat.tolist())
+        hull = ConvexHull(pts, qhull_options="QJ Pp")  # joggled: always simplicial, fast
+        # faces index the 16 points (non-hull points are interior: they never change GJK's
+        # support function); every index is valid, so FCL cannot read out of bounds
+        flat = np.empty((len(hull.simplices), 4), dtype=np.int64)
+        flat[:, 0] = 3
+        flat[:, 1:] = hull.simplices
+        geom = fcl.Convex(pts, len(flat), flat.ravel().tolist())
         return not self._touches(geom, fcl.Transform(), lo, hi)
 
     # ------------------------------------------------------------------ exact segments
 
+    def _candidates(self, p: np.ndarray, q: np.ndarray, pad: float):
+        """(cells, indices) to clip p->q against: every cell that may lie within ``pad``."""
+        lo, hi = np.minimum(p, q), np.maximum(p, q)
+        for cells in (self._solid_cells, self._slabs):
+            if len(cells):
+                yield cells, cells.near(lo, hi, pad)
+        for hf, cells in self._terrain:
+            yield cells, _terrain_prisms(hf, p, q, pad)
+
     def _first_hit(self, p: np.ndarray, q: np.ndarray, offset: float) -> tuple[float, int] | None:
         """(t, solid) of the earliest contact of p->q with the cells grown by ``offset``."""
-        lo, hi = np.minimum(p, q), np.maximum(p, q)
-        pad = max(offset, 0.0)
         best: tuple[float, int] | None = None
-        for cells in (self._cells, self._slabs):
-            if not len(cells):
-                continue
-            idx = cells.near(lo, hi, pad)
+        for cells, idx in self._candidates(p, q, max(offset, 0.0)):
             if len(idx) == 0:
                 continue
             hit, t0, _ = clip_segment(p, q, cells.planes[idx], offset)
@@ -248,8 +305,11 @@ class World:
                     best = (float(t0[j]), int(cells.solid[idx[j]]))
         if best is None or best[0] > 0:
             for s in self._meshes:
-                if np.all(p >= s.lo) and np.all(p <= s.hi) and abs(
-                        winding_numbers(p[None], s.vertices, s.faces)[0]) > MESH_INSIDE:
+                if (
+                    np.all(p >= s.lo)
+                    and np.all(p <= s.hi)
+                    and abs(winding_numbers(p[None], s.vertices, s.faces)[0]) > MESH_INSIDE
+                ):
                     return 0.0, s.index
         return best
 
@@ -271,7 +331,12 @@ class World:
         step = 512
         for s in range(0, len(P3), step):
             p, q = P3[s : s + step], Q3[s : s + step]
-            out[s : s + step] = self._batch_hits(p, q)
+            lo, hi = np.minimum(p, q).min(axis=0), np.maximum(p, q).max(axis=0)
+            near = len(self._cells.near(lo, hi)) + len(self._slabs.near(lo, hi))
+            if near <= 512:  # a compact bundle (e.g. between two boxes): clip all at once
+                out[s : s + step] = self._batch_hits(p, q)
+            else:
+                out[s : s + step] = [self._first_hit(a, b, 0.0) is not None for a, b in zip(p, q)]
         return out
 
     def _batch_hits(self, p: np.ndarray, q: np.ndarray) -> np.ndarray:
@@ -285,8 +350,9 @@ class World:
             idx = cells.near(lo, hi)
             for k in range(0, len(idx), 256):
                 j = idx[k : k + 256]
-                box = (np.all(cells.lo[j][None] <= seg_hi[:, None], axis=2)
-                       & np.all(cells.hi[j][None] >= seg_lo[:, None], axis=2))
+                box = np.all(cells.lo[j][None] <= seg_hi[:, None], axis=2) & np.all(
+                    cells.hi[j][None] >= seg_lo[:, None], axis=2
+                )
                 rows = np.flatnonzero(box.any(axis=1) & ~out)
                 if len(rows):
                     hit = clip_segments(p[rows], q[rows] - p[rows], cells.planes[j]) & box[rows]
@@ -308,9 +374,10 @@ class World:
         ``margin``-ball lies inside one obstacle."""
         p3, q3 = self._lift(p).reshape(3), self._lift(q).reshape(3)
         lo, hi = np.minimum(p3, q3), np.maximum(p3, q3)
-        if len(self._cells):
-            idx = self._cells.near(lo, hi)
-            if len(idx) and clip_segment(p3, q3, self._cells.planes[idx], -float(margin))[0].any():
+        for cells, idx in self._candidates(p3, q3, 0.0):
+            if cells is self._slabs or len(idx) == 0:
+                continue
+            if clip_segment(p3, q3, cells.planes[idx], -float(margin))[0].any():
                 return True
         for hf in self.heightfields:
             if self._terrain_deep_point(hf, p3, q3, float(margin)):
@@ -360,5 +427,33 @@ class World:
         hit = self._caster.occluded(P3, D)
         miss = np.flatnonzero(~hit)
         if len(miss):  # a segment that meets no triangle lies wholly inside or outside
-            hit[miss] = self.contains(P3[miss])
+            hit[miss] = self.contains(P3[miss], fast_meshes=True)
         return hit
+
+
+def _terrain_prisms(hf: Heightfield, p: np.ndarray, q: np.ndarray, pad: float) -> np.ndarray:
+    """Indices of the terrain prisms (2 per grid square, row-major, lower triangle first) that
+    p->q may come within ``pad`` of: squares its xy projection crosses (grown by pad) where the
+    segment's lowest z over the square is at most the square's max height + pad."""
+    lo, hi = np.minimum(p, q) - pad, np.maximum(p, q) + pad
+    sl = hf.cells_overlapping(lo, hi)
+    if sl is None or lo[2] > hf.cell_max[sl].max():
+        return np.zeros(0, dtype=np.int64)
+    jj, ii = np.mgrid[sl[0], sl[1]]
+    jj, ii = jj.ravel(), ii.ravel()
+    d = q - p
+    t0, t1 = np.zeros(len(ii)), np.ones(len(ii))
+    for axis, k, step, origin in ((0, ii, hf.dx, hf.x0), (1, jj, hf.dy, hf.y0)):
+        a = origin + k * step - pad
+        b = origin + (k + 1) * step + pad
+        if d[axis] != 0:
+            ta, tb = (a - p[axis]) / d[axis], (b - p[axis]) / d[axis]
+            t0 = np.maximum(t0, np.minimum(ta, tb))
+            t1 = np.minimum(t1, np.maximum(ta, tb))
+        else:
+            out = (p[axis] < a) | (p[axis] > b)
+            t1 = np.where(out, -1.0, t1)
+    zlow = np.minimum(p[2] + t0 * d[2], p[2] + t1 * d[2])
+    keep = (t0 <= t1) & (zlow <= hf.cell_max[jj, ii] + pad)
+    sq = jj[keep] * (hf.nx - 1) + ii[keep]
+    return np.stack([2 * sq, 2 * sq + 1], axis=1).ravel()

@@ -347,6 +347,7 @@ class Lattice:
             k_hi = min(bisect_right(col, x) - 1, n - 1)
             k_lo = max(bisect_left(col, x) - 1, 0)
             ranges.append((k_lo, k_hi))  # grid cells k with col[k] <= x <= col[k+1]
+        d = self.dimensions
         found: list[int] = []
         stack = [0]
         while stack:
@@ -355,10 +356,14 @@ class Lattice:
             if kids is None:
                 found.append(c)
                 continue
-            for k in kids:
-                lo, hi = self._ilo[k], self._ihi[k]
-                if all(lo[i] <= r[1] and r[0] < hi[i] for i, r in enumerate(ranges)):
-                    stack.append(k)
+            lo, hi = self._ilo[c], self._ihi[c]
+            index = [0]
+            for i in range(d):  # children are in product((0, 1), repeat=d) order
+                mid = (lo[i] + hi[i]) >> 1
+                k_lo, k_hi = ranges[i]
+                bits = (0,) * (k_lo < mid) + (1,) * (k_hi >= mid)
+                index = [2 * j + b for j in index for b in bits]
+            stack.extend(kids[j] for j in index)
         return min(found)
 
     def leaves_meeting(self, box: Box) -> list[int]:

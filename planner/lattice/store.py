@@ -18,9 +18,10 @@ missing labels in three passes (Algorithm 3):
 from __future__ import annotations
 
 import dataclasses
+import numbers
 import time
 import weakref
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
 from typing import Any
 
 from planner.geometry import Box
@@ -111,8 +112,9 @@ class LabelStore:
             if target.dims != self.lattice.dimensions:
                 raise ValueError(f"target {target} must have {self.lattice.dimensions} coordinates")
             return (cid, target)
-        if isinstance(target, int) and not isinstance(target, bool):
-            return (cid, target) if cid <= target else (target, cid)
+        if isinstance(target, numbers.Integral) and not isinstance(target, bool):
+            t = int(target)
+            return (cid, t) if cid <= t else (t, cid)
         raise TypeError(f"target must be a Box or a cell id, got {target!r}")
 
     def _lookup(self, key: tuple[int, Any]) -> Label | None:
@@ -122,6 +124,7 @@ class LabelStore:
 
     def get(self, cid: int, target: Target) -> Label | None:
         """The cached label of (cell, target), oriented from the cell, or None."""
+        cid = int(cid)
         key = self._key(cid, target)
         label = self._lookup(key)
         if label is not None and not isinstance(target, Box) and key[0] != cid:
@@ -129,8 +132,14 @@ class LabelStore:
         return label
 
     def status(self, cid: int, target: Target) -> Status | None:
-        label = self._lookup(self._key(cid, target))
+        """The cached status of (cell, target), or None."""
+        label = self._lookup(self._key(int(cid), target))
         return None if label is None else label.status
+
+    def items(self) -> Iterator[tuple[tuple[int, Target], Label]]:
+        """Every stored ((cell, target), label); cell pairs once, as (low id, high id)."""
+        yield from self._region.items()
+        yield from self._pair.items()
 
     def __len__(self) -> int:
         return len(self._region) + len(self._pair)

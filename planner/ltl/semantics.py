@@ -11,6 +11,8 @@ O(len(trace) * |subformulas|) with numpy doing the inner loop.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from itertools import chain
+from operator import itemgetter
 
 import numpy as np
 
@@ -39,16 +41,26 @@ Observation = Mapping[str, bool | None]
 def atom_columns(
     keys: Sequence[str], trace: Sequence[Observation]
 ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """Per atom text: ((n,) bool "is True", (n,) bool "is False"); a missing key is False."""
-    out = {}
-    for key in keys:
-        column = np.array([obs.get(key, False) for obs in trace], dtype=object)
-        # Elementwise ==, so numpy booleans and 0/1 work too; None equals neither.
-        out[key] = (
-            np.asarray(column == True, dtype=bool),  # noqa: E712
-            np.asarray(column == False, dtype=bool),  # noqa: E712
-        )
-    return out
+    """Per atom text: ((n,) bool "is True", (n,) bool "is False"); a missing key is False.
+
+    Values are read with ``==``, so numpy booleans and 1/0 work too; None (or anything equal
+    to neither True nor False) is "neither".
+    """
+    if not keys:
+        return {}
+    get = itemgetter(*keys) if len(keys) > 1 else (lambda obs: (obs[keys[0]],))
+    try:
+        rows = [get(obs) for obs in trace]
+    except KeyError:  # some observation misses a key: read them one by one
+        rows = [tuple(obs.get(k, False) for k in keys) for obs in trace]
+    # Observations repeat a lot (atoms change rarely): classify each distinct row once.
+    index: dict[tuple, int] = {}
+    codes = [index.setdefault(row, len(index)) for row in rows]
+    table = np.fromiter(chain.from_iterable(index), dtype=object, count=len(index) * len(keys))
+    table = table.reshape(len(index), len(keys))
+    is_true = np.asarray(table == True, dtype=bool)[codes]  # noqa: E712 - elementwise
+    is_false = np.asarray(table == False, dtype=bool)[codes]  # noqa: E712
+    return {k: (is_true[:, j], is_false[:, j]) for j, k in enumerate(keys)}
 
 
 def _next_index(mask: np.ndarray, n: int) -> np.ndarray:

@@ -38,9 +38,9 @@ def _blocked_inside(world, box: Box) -> bool:
     return world.box_occupancy(box) is Occupancy.BLOCKED
 
 
-def occlusion_proof(ctx: occluders.Context, a: Box, b: Box, rng: np.random.Generator) -> tuple[str | None, int]:
+def occlusion_proof(ctx: occluders.Context, sh: occluders.Shaft,
+                    rng: np.random.Generator) -> tuple[str | None, int]:
     """The first OCCLUDED proof found in cost order, and the tests spent."""
-    sh = occluders.Shaft(*lift_box(a), *lift_box(b))
     ok, t = occluders.convex_occluder(ctx, sh)
     tests = t
     if ok:
@@ -77,6 +77,7 @@ def _label(ctx: occluders.Context, a: Box, b: Box, seed: int, run: _Run, *, top:
     run.tests += batches
     free: Segment | None = None
     blocked: Segment | None = None
+    sh = None
     if s.any_free:
         free, t = witness.verified_free(world, a, b, s)
         run.tests += t
@@ -88,11 +89,12 @@ def _label(ctx: occluders.Context, a: Box, b: Box, seed: int, run: _Run, *, top:
             return Label(status=Status.PARTIAL, proof="witness", free_segment=free,
                          blocked_segment=blocked)
     else:
-        proof, t = occlusion_proof(ctx, a, b, rng)
+        sh = occluders.Shaft(*lift_box(a), *lift_box(b))
+        proof, t = occlusion_proof(ctx, sh, rng)
         run.tests += t
         if proof is not None:
             return Label(status=Status.OCCLUDED, proof=proof)
-    return _split(ctx, a, b, seed, run, s, free, blocked)
+    return _split(ctx, a, b, seed, run, s, free, blocked, sh)
 
 
 def _cut(box: Box, ax: int, c: float) -> tuple[Box, Box]:
@@ -101,7 +103,8 @@ def _cut(box: Box, ax: int, c: float) -> tuple[Box, Box]:
     return left, right
 
 
-def choose_split(ctx, a: Box, b: Box, s: witness.Samples) -> tuple[bool, Box, Box] | None:
+def choose_split(ctx, a: Box, b: Box, s: witness.Samples,
+                 sh: occluders.Shaft | None = None) -> tuple[bool, Box, Box] | None:
     """Where to split the pair: (split a?, child 1, child 2), or None (both boxes are points).
 
     Candidate cuts: each box, each axis, 7 positions. Score: how well the children's sampled
@@ -117,7 +120,7 @@ def choose_split(ctx, a: Box, b: Box, s: witness.Samples) -> tuple[bool, Box, Bo
     ax = int(np.argmax(box.size))
     best = (0.0, split_a, ax, (box.lo[ax] + box.hi[ax]) / 2.0)
     if len(s.p):
-        sh = occluders.Shaft(*lift_box(a), *lift_box(b))
+        sh = sh or occluders.Shaft(*lift_box(a), *lift_box(b))
         m = occluders.blocker_matrix(ctx, sh, lift_points(s.p), lift_points(s.q)).astype(np.float64)
         blocked = s.blocked
         base = _score(m, np.ones(len(s.p), dtype=bool), blocked)
@@ -155,11 +158,11 @@ def _score(m: np.ndarray, sel: np.ndarray, blocked: np.ndarray) -> float:
 
 
 def _split(ctx, a: Box, b: Box, seed: int, run: _Run, s: witness.Samples,
-           free: Segment | None, blocked: Segment | None) -> Label:
+           free: Segment | None, blocked: Segment | None, sh) -> Label:
     unknown = Label(status=Status.UNKNOWN, proof="none")
     if run.budget < 2:
         return unknown
-    choice = choose_split(ctx, a, b, s)
+    choice = choose_split(ctx, a, b, s, sh)
     if choice is None:
         return unknown
     split_a, *parts = choice

@@ -45,20 +45,25 @@ def pair_seed(a: Box, b: Box, seed: int) -> int:
 
 
 def hull_planes(points: np.ndarray, *, grow: float = 0.0) -> np.ndarray:
-    """(k, 4) facet planes of conv(points), each pushed outward by ``grow``.
+    """(k, 4) unit facet planes of conv(points), each pushed outward by ``max(grow, EPS)``
+    (a convex polytope with its facet planes pushed out by g contains its g-neighbourhood).
 
-    The points are first spread by ``max(grow, EPS)`` along every axis so degenerate inputs
-    (points, flat boxes) still give a full-dimensional hull *containing* conv(points).
+    Degenerate inputs (points, flat boxes) are first spread by the margin along every axis, so
+    the result is a full-dimensional polytope *containing* conv(points) grown by the margin.
     """
     pts = np.asarray(points, dtype=np.float64)
     g = max(grow, EPS)
-    spread = (corners3(-np.full(3, g), np.full(3, g))[:, None, :] + pts[None, :, :]).reshape(-1, 3)
+    ext = pts.max(axis=0) - pts.min(axis=0)
     try:
-        hull = ConvexHull(spread)
-    except QhullError:  # pragma: no cover - spread points are never coplanar
-        hull = ConvexHull(spread, qhull_options="QJ")
-    eq = hull.equations
-    planes = np.c_[eq[:, :3], -eq[:, 3]]
+        if np.min(ext) <= 1e3 * g:
+            raise QhullError("flat")
+        hull = ConvexHull(pts)
+        eq = hull.equations
+        planes = np.c_[eq[:, :3], -eq[:, 3] + g]
+    except QhullError:
+        spread = (corners3(-np.full(3, g), np.full(3, g))[:, None, :] + pts[None, :, :]).reshape(-1, 3)
+        eq = ConvexHull(spread).equations
+        planes = np.c_[eq[:, :3], -eq[:, 3]]
     planes = planes[np.unique(np.round(planes, 9), axis=0, return_index=True)[1]]
     planes[:, 3] += 1e-12 * (1.0 + np.abs(planes[:, 3]))  # round-off of the facet fit
     return planes
@@ -139,24 +144,41 @@ def tris_maybe_meet_box(tris: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.
     return ~sep
 
 
-def tris_maybe_meet_hull(tris: np.ndarray, planes: np.ndarray, hull_pts: np.ndarray) -> np.ndarray:
-    """(n,) bool: False only if a facet plane of the hull or the triangle's plane separates them.
+def tris_maybe_meet_hull(tris: np.ndarray, planes: np.ndarray, hull_pts: np.ndarray,
+                         edge_dirs: np.ndarray | None = None, *, gap: float = 0.0) -> np.ndarray:
+    """(n,) bool separating-axis test of triangles against a convex hull: False only if an axis
+    (a facet normal of the hull, the triangle's normal, or a cross product of a triangle edge with
+    one of ``edge_dirs``, which must include the hull's edge directions) separates them by more
+    than ``gap``.
 
     Args:
         tris: (n, 3, 3) triangles.
-        planes: (k, 4) facet planes of the (already grown) hull.
-        hull_pts: (m, 3) points whose convex hull is inside the planes (the hull's vertices).
+        planes: (k, 4) facet planes of the hull.
+        hull_pts: (m, 3) points whose convex hull is the hull.
+        edge_dirs: (e, 3) directions, or None to skip the edge-edge axes.
     """
     s = np.einsum("nvj,kj->nkv", tris, planes[:, :3]) - planes[None, :, 3, None]
-    out = np.any(np.all(s > 0, axis=2), axis=1)
+    out = np.any(np.all(s > gap, axis=2), axis=1)
     nrm = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
     nn = np.linalg.norm(nrm, axis=1)
     ok = nn > 0
     nrm[ok] /= nn[ok, None]
     d = np.einsum("nj,nj->n", nrm, tris[:, 0])
     side = hull_pts @ nrm.T - d  # (m, n)
-    tol = 1e-9
+    tol = 1e-9 + gap
     out |= ok & (np.all(side > tol, axis=0) | np.all(side < -tol, axis=0))
+    if edge_dirs is not None and len(edge_dirs) and (~out).any():
+        idx = np.flatnonzero(~out)
+        t = tris[idx]
+        e = np.stack([t[:, 1] - t[:, 0], t[:, 2] - t[:, 1], t[:, 0] - t[:, 2]], axis=1)
+        ax = np.cross(e[:, :, None, :], edge_dirs[None, None, :, :]).reshape(len(idx), -1, 3)
+        norm = np.linalg.norm(ax, axis=2)
+        good = norm > 1e-12
+        ax = ax / np.where(good, norm, 1.0)[..., None]
+        tp = np.einsum("nvj,naj->nav", t, ax)
+        hp = np.einsum("mj,naj->nam", hull_pts, ax)
+        sep = (tp.min(axis=2) > hp.max(axis=2) + tol) | (tp.max(axis=2) < hp.min(axis=2) - tol)
+        out[idx] |= np.any(sep & good, axis=1)
     return ~out
 
 

@@ -31,7 +31,7 @@ from planner.visibility.geom import EPS, hull_planes, lift_box, pair_seed, unit_
 from planner.visibility.labels import Label, Status
 from planner.visibility.polytope import Poly, clip_polygon, polygon_area, separated, split
 
-TOL = EPS / 10.0  # classification tolerance (< EPS: dropped cells stay inside the piece)
+TOL = 1e-9  # classification tolerance, metres (above float64 round-off, below any feature)
 LP_EPS = 1e-9  # "> 0" of eq. (2) as ">= LP_EPS" (see docs/perf/visibility.md, known gaps)
 MAX_CELLS = 600
 MAX_PIECES = 200
@@ -94,8 +94,6 @@ class Decomposition:
             keep, self.complete = keep[:MAX_PIECES], False
         for k in keep:
             planes = unit_planes(np.asarray(ctx.pieces[k].planes, dtype=np.float64))
-            planes = planes.copy()
-            planes[:, 3] -= EPS
             pv = ctx.pieces[k].vertices
             out: list[Poly] = []
             for c in cells:

@@ -21,8 +21,9 @@ def wall_scene(
         ("x", (3.0, 3.0, 3.0)),
         ("y", (13.0, 10.0, 3.0)),
     ),
+    wall_top: float = 8.0,
 ) -> Scene:
-    """20 x 20 x 10 m world split by a wall (x in [8, 10], full width, 8 m high).
+    """20 x 20 x 10 m world split by a wall (x in [8, 10], full width, ``wall_top`` m high).
 
     Region G (west, x in [2, 6]) and region R (east, x in [14, 18]) sit on the ground; the
     drone x starts west, y east, so x fully sees G and is fully hidden from R and from y.
@@ -40,7 +41,7 @@ def wall_scene(
             Region(name="R", box=Box.of((14, 2, 0), (18, 6, 2))),
             Region(name="G", box=Box.of((2, 14, 0), (6, 18, 2))),
         ),
-        obstacles=(BoxObstacle(index=0, box=Box.of((8, 0, 0), (10, 20, 8))),),
+        obstacles=(BoxObstacle(index=0, box=Box.of((8, 0, 0), (10, 20, wall_top))),),
     )
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from envs_scenes import wall_scene
+from envs_scenes import REPO, wall_scene
 
 import envs
 from envs.quadrotor import HOVER_RPM, MAX_RPM
@@ -190,3 +190,18 @@ def test_push_and_set_position_move_the_drone_and_the_monitor():
     assert env.monitor.verdict.value == "SATISFIED" and env.sim_time > 0
     with pytest.raises(InputError):
         env.set_position("x", (1.0, 2.0))
+
+
+def test_2d_scene_flies_in_the_lifted_plane():
+    env = envs.parallel_env(REPO / "tests" / "data" / "scenes" / "wall_2d.toml")
+    _, infos = env.reset(seed=0)
+    assert infos["x"]["position"] == [2.0, 2.0]
+    assert env.atom_values == {"visible(x,G)": False, "visible(x,R)": False}  # behind the wall
+    for _ in range(12 * env.control_hz):
+        _, _, term, _, infos = env.step({"x": np.array([1.0, 0.0, 0.0], np.float32)})
+        if term["x"]:
+            break
+    assert infos["x"]["collision"] == "obstacle 0"
+    x, y = env.positions()["x"]
+    assert 7.35 < x < 7.5 and abs(y - 2.0) < 0.05
+    assert abs(env.drone_state("x").pos[2] - 0.5) < 0.05  # z = 0.5, the lifted 2D plane

@@ -24,9 +24,18 @@ def make_scene(obstacles, *, dims: int = 3, lo=None, hi=None) -> Scene:
     lo = lo if lo is not None else (0.0,) * dims
     hi = hi if hi is not None else (64.0,) * dims
     obs = [dataclasses.replace(o, index=k) for k, o in enumerate(obstacles)]
-    return Scene(path="", name="test", description="", dimensions=dims, bounds=Box.of(lo, hi),
-                 spec=Spec(formula="true", horizon=1), planner=PlannerOptions(), robots=(),
-                 regions=(), obstacles=tuple(obs))
+    return Scene(
+        path="",
+        name="test",
+        description="",
+        dimensions=dims,
+        bounds=Box.of(lo, hi),
+        spec=Spec(formula="true", horizon=1),
+        planner=PlannerOptions(),
+        robots=(),
+        regions=(),
+        obstacles=tuple(obs),
+    )
 
 
 def box(lo, hi) -> BoxObstacle:
@@ -34,13 +43,18 @@ def box(lo, hi) -> BoxObstacle:
 
 
 def terrain(heights, lo=(0.0, 0.0), hi=(64.0, 64.0)) -> HeightmapObstacle:
-    return HeightmapObstacle(index=0, footprint=Box.of(lo, hi),
-                             heights=np.asarray(heights, dtype=np.float64))
+    return HeightmapObstacle(
+        index=0, footprint=Box.of(lo, hi), heights=np.asarray(heights, dtype=np.float64)
+    )
 
 
 def mesh(tm: trimesh.Trimesh) -> MeshObstacle:
-    return MeshObstacle(index=0, file="<code>", vertices=np.asarray(tm.vertices, np.float64),
-                        faces=np.asarray(tm.faces, np.int64))
+    return MeshObstacle(
+        index=0,
+        file="<code>",
+        vertices=np.asarray(tm.vertices, np.float64),
+        faces=np.asarray(tm.faces, np.int64),
+    )
 
 
 def sphere(centre, radius, subdivisions: int = 2) -> MeshObstacle:
@@ -70,9 +84,20 @@ def wind_farm(n: int = 16, *, seed: int = 0, size: float = 400.0, grid: int = 65
         x = spacing * (1 + m % k) + rng.uniform(-5, 5)
         y = spacing * (1 + m // k) + rng.uniform(-5, 5)
         z = float(hf.height_at(np.array([x]), np.array([y]))[0]) - 1.0
-        obs.append(turbine(x, y, z, hub_height=40.0, rotor_radius=20.0, tower_radius=2.0,
-                           yaw_deg=float(rng.uniform(0, 360)), rotor_deg=float(rng.uniform(0, 120)),
-                           blade_width=1.5, blade_thickness=0.6))
+        obs.append(
+            turbine(
+                x,
+                y,
+                z,
+                hub_height=40.0,
+                rotor_radius=20.0,
+                tower_radius=2.0,
+                yaw_deg=float(rng.uniform(0, 360)),
+                rotor_deg=float(rng.uniform(0, 120)),
+                blade_width=1.5,
+                blade_thickness=0.6,
+            )
+        )
     return make_scene(obs, lo=(0.0, 0.0, 0.0), hi=(size, size, 80.0))
 
 
@@ -107,11 +132,22 @@ def random_world(seed: int) -> Scene:
             size = size[[1, 0, 2]]
         obs.append(box(lo, lo + size))
     for _ in range(2):
-        obs.append(sphere(rng.uniform((10, 10, 15), (54, 54, 45)), float(rng.uniform(2, 7)),
-                          subdivisions=2))
+        obs.append(
+            sphere(
+                rng.uniform((10, 10, 15), (54, 54, 45)), float(rng.uniform(2, 7)), subdivisions=2
+            )
+        )
     lo = rng.uniform((5, 5, 20), (50, 50, 40))
     obs.append(box_mesh(lo, lo + rng.uniform((2, 2, 2), (10, 10, 10))))
-    obs.append(turbine(*rng.uniform((15, 15), (50, 50)), 0.0, hub_height=30.0,
-                       rotor_radius=12.0, yaw_deg=float(rng.uniform(0, 360)),
-                       rotor_deg=float(rng.uniform(0, 120)), tower_radius=1.0))
+    obs.append(
+        turbine(
+            *rng.uniform((15, 15), (50, 50)),
+            0.0,
+            hub_height=30.0,
+            rotor_radius=12.0,
+            yaw_deg=float(rng.uniform(0, 360)),
+            rotor_deg=float(rng.uniform(0, 120)),
+            tower_radius=1.0,
+        )
+    )
     return make_scene(obs)

@@ -35,7 +35,9 @@ def test_box_solid_is_closed_with_one_exact_piece():
     np.testing.assert_allclose(s.hi, (4, 6, 8))
     p = s.pieces[0]
     _check_piece_planes(p)
-    assert points_in_cells(np.array([[2.5, 4, 5.5], [4, 6, 8], [4.01, 4, 5]]), p.planes[None])[:, 0].tolist() == [True, True, False]
+    assert points_in_cells(np.array([[2.5, 4, 5.5], [4, 6, 8], [4.01, 4, 5]]), p.planes[None])[
+        :, 0
+    ].tolist() == [True, True, False]
 
 
 def test_2d_boxes_are_lifted_and_other_types_rejected():
@@ -103,8 +105,18 @@ def test_heightmap_pieces_union_equals_surface_solid():
 
 
 def test_turbine_parts_closed_convex_and_placed():
-    t = turbine(10, 20, 1.0, hub_height=30.0, rotor_radius=12.0, yaw_deg=30.0, rotor_deg=0.0,
-                tower_radius=1.5, blade_width=1.0, blade_thickness=0.4)
+    t = turbine(
+        10,
+        20,
+        1.0,
+        hub_height=30.0,
+        rotor_radius=12.0,
+        yaw_deg=30.0,
+        rotor_deg=0.0,
+        tower_radius=1.5,
+        blade_width=1.0,
+        blade_thickness=0.4,
+    )
     (s,) = build_solids(make_scene([t]))
     assert s.kind == "turbine" and len(s.pieces) == 6 and s.exact_pieces
     tm = _tm(s.vertices, s.faces)
@@ -120,7 +132,7 @@ def test_turbine_parts_closed_convex_and_placed():
     assert len(tower.vertices) == 32 and tower.vertices[:, 2].min() == pytest.approx(1.0)
     r = np.linalg.norm(tower.vertices[:, :2] - base[:2], axis=1)
     np.testing.assert_allclose(np.sort(r), [0.9] * 16 + [1.5] * 16)
-    for k, b in enumerate(blades):
+    for b in blades:
         along = (b.vertices - centre) @ u
         np.testing.assert_allclose(np.abs(along), 0.2)  # rotor plane perpendicular to yaw
         radial = np.linalg.norm((b.vertices - centre) - np.outer(along, u), axis=1)
@@ -135,8 +147,7 @@ def test_turbine_parts_closed_convex_and_placed():
 def test_mesh_solid_merges_duplicates():
     ico = sphere((5, 5, 5), 2.0, subdivisions=1)
     tri = ico.vertices[ico.faces].reshape(-1, 3)  # triangle soup: duplicated vertices
-    soup = type(ico)(index=0, file="x", vertices=tri,
-                     faces=np.arange(len(tri)).reshape(-1, 3))
+    soup = type(ico)(index=0, file="x", vertices=tri, faces=np.arange(len(tri)).reshape(-1, 3))
     (s,) = build_solids(make_scene([soup]))
     assert len(s.vertices) == len(ico.vertices) and s.pieces == () and not s.exact_pieces
     assert _tm(s.vertices, s.faces).is_watertight

@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import trimesh
-from conftest_world import box, make_scene, mesh, sphere, terrain, turbine
+from conftest_world import box, make_scene, mesh, random_world, sample_in, sphere, terrain, turbine
 
 from planner.geometry import Box
 from planner.world import Occupancy, World
@@ -40,7 +40,9 @@ def test_wall_between_two_boxes(wall_world: World):
     assert not w.verify_blocked((6, 32, 26), (52, 32, 26))
     # hull from low to high crosses the wall top
     assert not w.hull_free(a, b2)
-    got = w.segments_blocked(np.array([[6, 32, 6], [6, 32, 26]]), np.array([[52, 32, 6], [52, 32, 26]]))
+    got = w.segments_blocked(
+        np.array([[6, 32, 6], [6, 32, 26]]), np.array([[52, 32, 6], [52, 32, 26]])
+    )
     assert got.tolist() == [True, False]
 
 
@@ -121,7 +123,10 @@ def test_box_and_segment_under_the_terrain():
     assert w.box_occupancy(B((10, 10, 10.5), (12, 12, 11))) is Occupancy.FREE
     assert w.box_occupancy(B((10, 10, 10), (12, 12, 11))) is Occupancy.MIXED  # touches
     assert w.contains(np.array([[32, 32, 13.9], [32, 32, 14.1], [40, 40, 10.0]])).tolist() == [
-        True, False, True]
+        True,
+        False,
+        True,
+    ]
 
 
 def test_point_box_cone_grazing_an_edge():
@@ -169,8 +174,18 @@ def test_2d_lifted_world():
 
 
 def test_turbine_blades_block_and_gaps_are_free():
-    t = turbine(32, 32, 0, hub_height=30, rotor_radius=12, yaw_deg=0, rotor_deg=0,
-                tower_radius=1.0, blade_width=1.0, blade_thickness=0.4)
+    t = turbine(
+        32,
+        32,
+        0,
+        hub_height=30,
+        rotor_radius=12,
+        yaw_deg=0,
+        rotor_deg=0,
+        tower_radius=1.0,
+        blade_width=1.0,
+        blade_thickness=0.4,
+    )
     w = World(make_scene([t]))
     c = np.array([32 + 3.5, 32, 30])  # rotor centre; the rotor plane is x = 35.5
     # along the rotor axis through blade 0 (pointing up, at z in [30.375, 42])
@@ -198,8 +213,12 @@ def test_contains_matches_analytic_truth_on_a_nonconvex_mesh():
     z = np.abs(pts[:, 2] - 20)
     c = np.cos(np.pi / 64)  # the polygon lies between c * radius and radius
     truth = (r > 2.0) & (r < 6.0 * c) & (z < 4.0)
-    clear = ((np.abs(r - 2.0) > 0.01) & ((r < 6.0 * c - 0.01) | (r > 6.0 + 0.01))
-             & (np.abs(z - 4.0) > 0.01) & ((r < 2.0 * c - 0.01) | (r > 2.0)))
+    clear = (
+        (np.abs(r - 2.0) > 0.01)
+        & ((r < 6.0 * c - 0.01) | (r > 6.0 + 0.01))
+        & (np.abs(z - 4.0) > 0.01)
+        & ((r < 2.0 * c - 0.01) | (r > 2.0))
+    )
     got = w.contains(pts)
     np.testing.assert_array_equal(got[clear], truth[clear])
     assert truth[clear].mean() > 0.2 and clear.mean() > 0.9  # non-vacuous
@@ -210,3 +229,156 @@ def test_contains_matches_analytic_truth_on_a_nonconvex_mesh():
     # wider one (half-width 2.8 at z = 24) is not
     assert w.hull_free(P((20, 20, 10)), B((19, 19, 30), (21, 21, 31)))
     assert not w.hull_free(P((20, 20, 10)), B((16, 16, 30), (24, 24, 31)))
+
+
+# ---------------------------------------------------------------------- seeded random worlds
+
+SEEDS = (0, 1, 2)
+
+
+@pytest.fixture(scope="module", params=SEEDS)
+def rworld(request) -> World:
+    return World(random_world(request.param))
+
+
+def _random_pair(rng: np.random.Generator) -> tuple[Box, Box]:
+    c = rng.uniform((2, 2, 2), (62, 62, 50))
+    d = c + rng.normal(0, 12, 3)
+    sa = rng.uniform(0, 5, 3) * (rng.uniform() < 0.8)  # 20 % points
+    sb = rng.uniform(0, 5, 3) * (rng.uniform() < 0.9)
+    return B(c, c + sa), B(d, d + sb)
+
+
+def _segments_between(a: Box, b: Box, n: int, rng: np.random.Generator):
+    """n segments a -> b: all corner pairs first, then uniform endpoints."""
+    ca, cb = a.corners(), b.corners()
+    i, j = np.meshgrid(np.arange(len(ca)), np.arange(len(cb)), indexing="ij")
+    p, q = ca[i.ravel()], cb[j.ravel()]
+    m = n - len(p)
+    p = np.concatenate([p, sample_in(a, m, rng)[-m:] if a.size.any() else np.tile(ca[0], (m, 1))])
+    q = np.concatenate([q, sample_in(b, m, rng)[-m:] if b.size.any() else np.tile(cb[0], (m, 1))])
+    return p, q
+
+
+def test_hull_free_never_free_where_a_sampled_segment_is_blocked(rworld: World):
+    rng = np.random.default_rng(11)
+    free = blocked_seen = 0
+    for _ in range(40):
+        a, b = _random_pair(rng)
+        if rworld.hull_free(a, b):
+            free += 1
+            p, q = _segments_between(a, b, 2000, rng)
+            assert not rworld.segments_blocked_exact(p, q).any(), (a, b)
+        else:
+            blocked_seen += 1
+    assert free >= 8 and blocked_seen >= 8  # both outcomes exercised
+
+
+def test_hull_free_sound_on_near_grazing_hulls(rworld: World):
+    """Thin cones and slabs passing within 1e-4 .. 0.3 m of obstacle vertices and edges."""
+    rng = np.random.default_rng(12)
+    verts = np.concatenate([p.vertices for p in rworld.pieces] + [rworld.vertices])
+    free = 0
+    for _ in range(300):
+        v = verts[rng.integers(len(verts))]
+        u = rng.normal(size=3)
+        u /= np.linalg.norm(u)
+        o = rng.normal(size=3)
+        o *= 10 ** rng.uniform(-4, -0.5) / np.linalg.norm(o)
+        length = rng.uniform(2, 15)
+        a0, b0 = v - length * u + o, v + length * u + o
+        a = B(a0, a0 + rng.uniform(0, 0.3, 3) * (rng.uniform() < 0.5))
+        b = B(b0, b0 + rng.uniform(0, 0.3, 3))
+        if rworld.hull_free(a, b):
+            free += 1
+            p, q = _segments_between(a, b, 2000, rng)
+            assert not rworld.segments_blocked_exact(p, q).any(), (a, b)
+    assert free >= 5
+
+
+def _test_segments(w: World, rng: np.random.Generator, n: int):
+    """Uniform segments, segments ending near obstacle vertices, segments inside solids."""
+    p = rng.uniform(0, 64, (n, 3))
+    q = p + rng.normal(0, 15, (n, 3))
+    k = n // 3
+    verts = w.vertices[rng.integers(0, len(w.vertices), k)]
+    q[:k] = verts + rng.normal(0, 0.05, (k, 3))
+    inside = rng.uniform(0, 64, (20 * n, 3))
+    inside = inside[w.contains(inside)][: n // 10]
+    p[k : k + len(inside)] = inside
+    q[k : k + len(inside)] = inside + rng.normal(0, 0.3, inside.shape)
+    return p, q
+
+
+def test_segment_blocked_agrees_with_dense_point_sampling(rworld: World):
+    rng = np.random.default_rng(5)
+    p, q = _test_segments(rworld, rng, 300)
+    exact = np.array([rworld.segment_blocked(a, b) for a, b in zip(p, q)])
+    t = np.linspace(0, 1, 1500)
+    pts = p[:, None] + t[None, :, None] * (q - p)[:, None]
+    sampled = rworld.contains(pts.reshape(-1, 3)).reshape(len(p), -1).any(axis=1)
+    # a sampled point inside an obstacle proves the segment blocked
+    assert not (sampled & ~exact).any()
+    # blocked with no sample inside: the segment only grazes (meets an obstacle over less than
+    # the sample spacing); a finer sampling of those finds the contact region or nothing
+    graze = np.flatnonzero(exact & ~sampled)
+    assert len(graze) <= 0.02 * len(p)
+    for i in graze:
+        assert not rworld.verify_blocked(p[i], q[i], margin=1e-2 * np.linalg.norm(q[i] - p[i]))
+    assert 0.2 < exact.mean() < 0.9
+
+
+def test_segments_blocked_agrees_with_the_exact_test(rworld: World):
+    rng = np.random.default_rng(6)
+    p, q = _test_segments(rworld, rng, 6000)
+    fast = rworld.segments_blocked(p, q)
+    exact = rworld.segments_blocked_exact(p, q)
+    differ = np.flatnonzero(fast != exact)
+    assert len(differ) <= 0.002 * len(p)  # measured: 0 on these seeds
+    for i in differ:  # only near-grazing segments may differ
+        assert not rworld.verify_free(p[i], q[i], margin=1e-4)
+        assert not rworld.verify_blocked(p[i], q[i], margin=1e-4)
+    # the two exact paths agree: one segment at a time (terrain by grid traversal) and
+    # all-at-once clipping against every piece (terrain prisms included)
+    some = rng.choice(len(p), 300, replace=False)
+    single = np.array([rworld.segment_blocked(p[i], q[i]) for i in some])
+    np.testing.assert_array_equal(single, rworld._batch_hits(p[some], q[some]))
+    np.testing.assert_array_equal(single, exact[some])
+
+
+def test_verify_never_contradicts_segment_blocked(rworld: World):
+    rng = np.random.default_rng(8)
+    p, q = _test_segments(rworld, rng, 1500)
+    exact = rworld.segments_blocked_exact(p, q)
+    vf = np.array([rworld.verify_free(a, b, margin=1e-6) for a, b in zip(p, q)])
+    vb = np.array([rworld.verify_blocked(a, b, margin=1e-6) for a, b in zip(p, q)])
+    assert not (vf & exact).any()
+    assert not (vb & ~exact).any()
+    assert not (vf & vb).any()
+    assert (vf | vb).mean() > 0.97  # almost every segment gets a proof one way
+
+
+def test_box_occupancy_agrees_with_dense_sampling(rworld: World):
+    rng = np.random.default_rng(9)
+    seen = {o: 0 for o in Occupancy}
+    g = np.linspace(0, 1, 9)
+    grid = np.stack(np.meshgrid(g, g, g, indexing="ij"), -1).reshape(-1, 3)
+    deep = rng.uniform(0, 64, (20000, 3))
+    deep = deep[rworld.contains(deep)]
+    for k in range(150):
+        lo = rng.uniform(0, 60, 3) if k % 3 else deep[k]
+        size = rng.uniform(0.2, 6, 3) if k % 3 else rng.uniform(0.05, 1.0, 3)
+        r = float(rng.choice([0.0, 0.0, 0.3, 1.0]))
+        bx = B(lo, lo + size)
+        occ = rworld.box_occupancy(bx, radius=r)
+        seen[occ] += 1
+        if occ is Occupancy.FREE:
+            g2 = bx.grown(r)
+            assert not rworld.contains(g2.lo_arr + grid * g2.size).any()
+            # and no segment between two grid points meets an obstacle
+            pts = g2.lo_arr + grid * g2.size
+            i = rng.integers(0, len(pts), (200, 2))
+            assert not rworld.segments_blocked_exact(pts[i[:, 0]], pts[i[:, 1]]).any()
+        elif occ is Occupancy.BLOCKED:
+            assert rworld.contains(bx.lo_arr + grid * bx.size).all()
+    assert all(v >= 3 for v in seen.values()), seen

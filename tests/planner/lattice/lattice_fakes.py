@@ -105,3 +105,19 @@ def sampled_blocked(world, a: Box, b: Box, rng: np.random.Generator, n: int = 20
     p = np.concatenate([p, corners[:, 0]])
     q = np.concatenate([q, corners[:, 1]])
     return np.asarray(world.segments_blocked_exact(p, q), dtype=bool)
+
+
+def brute_adjacency_np(lattice, leaves: list[int]) -> dict[int, set[int]]:
+    """``brute_adjacency`` vectorised (same float face rule as ``Box.shared_face``)."""
+    lo = np.array([lattice.box(c).lo for c in leaves])
+    hi = np.array([lattice.box(c).hi for c in leaves])
+    ids = np.asarray(leaves)
+    adj: dict[int, set[int]] = {c: set() for c in leaves}
+    for s in range(0, len(leaves), 256):
+        a_lo, a_hi = lo[s : s + 256, None], hi[s : s + 256, None]
+        touch = (a_hi == lo[None]) | (hi[None] == a_lo)
+        overlap = np.minimum(a_hi, hi[None]) - np.maximum(a_lo, lo[None]) > 0
+        ok = (touch.sum(axis=2) == 1) & ((touch | overlap).all(axis=2))
+        for i, j in zip(*np.nonzero(ok)):
+            adj[int(ids[s + i])].add(int(ids[j]))
+    return adj

@@ -69,9 +69,10 @@ def run(args: argparse.Namespace) -> dict:
     reference = None
     for workers in args.workers:
         store = LabelStore(lattice, method="fast", workers=workers)
-        t0 = time.perf_counter()
+        load0 = os.getloadavg()[0]
+        t0, c0 = time.perf_counter(), time.process_time()
         store.ensure(pairs)
-        wall = time.perf_counter() - t0
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
         labels = [store.get(c, b) for c, b in pairs]
         store.close()
         if reference is None:
@@ -81,6 +82,8 @@ def run(args: argparse.Namespace) -> dict:
             "workers": workers,
             "pairs_labelled": len(labels),
             "wall_s": round(wall, 3),
+            "parent_cpu_s": round(cpu, 3),
+            "loadavg_1min_before_after": [round(load0, 2), round(os.getloadavg()[0], 2)],
             "ms_per_pair": round(1000 * wall / max(1, len(labels)), 3),
             "counts": _counts(labels),
             "unknown_share": round(_counts(labels)["UNKNOWN"] / max(1, len(labels)), 4),
@@ -94,6 +97,7 @@ def run(args: argparse.Namespace) -> dict:
         rng = np.random.default_rng(0)
         order = rng.permutation(len(pairs))[: args.paper_sample]
         labels, fast_same = [], []
+        load0 = os.getloadavg()[0]
         t0 = time.perf_counter()
         for i in order:
             c, box = pairs[int(i)]
@@ -113,6 +117,7 @@ def run(args: argparse.Namespace) -> dict:
             "sampled": True,
             "pairs_labelled": len(labels),
             "wall_s": round(wall, 3),
+            "loadavg_1min_before_after": [round(load0, 2), round(os.getloadavg()[0], 2)],
             "ms_per_pair": round(1000 * per, 3),
             "extrapolated_all_pairs_s_1_worker": round(per * len(pairs), 1),
             "counts": _counts(labels),

@@ -78,9 +78,9 @@ def test_children_inherit_and_fresh_labels_never_contradict(dims):
                 if parent.status in DECIDED:
                     assert label.status is parent.status and label.proof == "inherited"
                     assert label.tests == 0
+                    fresh = label_pair(world, lattice.box(k), t, budget=16)
+                    assert fresh.status in (parent.status, Status.UNKNOWN)
                     if checked[parent.status] < 25:
-                        fresh = label_pair(world, lattice.box(k), t)
-                        assert fresh.status in (parent.status, Status.UNKNOWN)
                         _check_against_sampling(world, lattice.box(k), t, label, rng)
                         checked[parent.status] += 1
                 else:
@@ -114,6 +114,9 @@ def test_cell_pairs_are_symmetric_and_inherit_from_ancestor_pairs():
             assert verify_label(world, lattice.box(a), lattice.box(b), ab)
             assert verify_label(world, lattice.box(b), lattice.box(a), ba)
     assert partial > 0
+    assert len(list(store.items())) == len(store)
+    a, b = next(iter(pairs))
+    assert store.get(np.int64(b), np.int64(a)) == store.get(b, a)
     decided = [(a, b) for a, b in pairs if store.status(a, b) in DECIDED][:6]
     assert decided
     for a, b in decided:
@@ -158,14 +161,15 @@ def test_parent_labels_carry_up_from_children():
 
 
 def test_workers_give_identical_labels_and_the_pool_persists():
-    world = _world(3)
-    lattice = Lattice(world, radii=[0.0], base_depth=2, max_depth=4)
+    world = _world(2)
+    lattice = Lattice(world, radii=[0.0], base_depth=3, max_depth=4)
     targets = [r.box for r in world.scene.regions]
-    cells = lattice.free_leaves()[:20]
+    cells = lattice.free_leaves()[::2][:20]
     requests = [(c, t) for c in cells for t in targets]
-    one = LabelStore(lattice, workers=1)
+    one = LabelStore(lattice, workers=1, budget=16)
     one.ensure(requests)
-    with LabelStore(lattice, workers=2) as two:
+    assert len({one.status(c, t) for c, t in requests}) >= 3
+    with LabelStore(lattice, workers=2, budget=16) as two:
         two.ensure(requests[:20])
         pool = two._pool
         assert pool is not None

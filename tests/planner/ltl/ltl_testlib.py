@@ -119,8 +119,10 @@ def ref_holds(f: Formula, trace: Sequence[Mapping[str, bool | None]], i: int = 0
             parts = (sat(g.left, j, pos), sat(g.right, j, pos))
             return all(parts) if conj else any(parts)
         if isinstance(g, Implies):
-            return (sat(g.left, j, False) or sat(g.right, j, True)) if pos else (
-                sat(g.left, j, True) and sat(g.right, j, False)
+            return (
+                (sat(g.left, j, False) or sat(g.right, j, True))
+                if pos
+                else (sat(g.left, j, True) and sat(g.right, j, False))
             )
         if isinstance(g, Iff):
             same = (sat(g.left, j, True) and sat(g.right, j, True)) or (
@@ -131,12 +133,16 @@ def ref_holds(f: Formula, trace: Sequence[Mapping[str, bool | None]], i: int = 0
             )
             return same if pos else differ
         if isinstance(g, Next):  # strong: needs a next position; its negation is weak
-            return (j + 1 < n and sat(g.arg, j + 1, True)) if pos else (
-                j + 1 >= n or sat(g.arg, j + 1, False)
+            return (
+                (j + 1 < n and sat(g.arg, j + 1, True))
+                if pos
+                else (j + 1 >= n or sat(g.arg, j + 1, False))
             )
         if isinstance(g, WeakNext):
-            return (j + 1 >= n or sat(g.arg, j + 1, True)) if pos else (
-                j + 1 < n and sat(g.arg, j + 1, False)
+            return (
+                (j + 1 >= n or sat(g.arg, j + 1, True))
+                if pos
+                else (j + 1 < n and sat(g.arg, j + 1, False))
             )
         if isinstance(g, Eventually):
             if pos:

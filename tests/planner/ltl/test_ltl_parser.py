@@ -40,7 +40,10 @@ A, B, C, D = (str(v) for v in (a, b, c, d))
         ("  in( y ,turbine-3 ) ", Atom("in", "y", "turbine-3")),
         ("visible(x, G)", Atom("visible", "x", "G")),  # operator letters are names in atoms
         ("F visible(x,G)", Eventually(Atom("visible", "x", "G"))),
-        ("visible(R, W) U visible(U,X)", Until(Atom("visible", "R", "W"), Atom("visible", "U", "X"))),
+        (
+            "visible(R, W) U visible(U,X)",
+            Until(Atom("visible", "R", "W"), Atom("visible", "U", "X")),
+        ),
         ("true", Const(True)),
         ("false", Const(False)),
         ("1 & 0", And(Const(True), Const(False))),

@@ -1,0 +1,81 @@
+"""``parkrangers plan`` and ``parkrangers check``.
+
+``plan SCENE [--out PLAN.json] [--method] [--encoding] [--workers] [--time-limit]``: exit 0 when
+a plan is found, 1 when none (infeasible or budget exhausted; the file is still written, with
+that status and no cells), 2 on bad input. Without ``--out`` the JSON goes to stdout. One
+progress line per refinement round on stderr.
+
+``check SCENE PLAN.json``: independent validation (planner.validate); prints ``valid`` or
+``invalid`` and one reason per line on stdout; exit 0 valid, 1 invalid, 2 bad input (unreadable
+JSON or not a ``parkrangers-plan/1`` file).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from execution.cliutil import info, write_json
+from planner.errors import InputError, PlanFileError
+from planner.plan import PlanResult
+from planner.scene import load_scene
+
+
+def run_plan(ns: argparse.Namespace) -> int:
+    from planner.solve import solve_scene
+
+    workers = getattr(ns, "workers", None)
+    if workers is not None and workers < 0:
+        raise InputError(f"must be >= 0, got {workers}", field="--workers")
+    limit = getattr(ns, "time_limit", None)
+    if limit is not None and not limit > 0:
+        raise InputError(f"must be > 0 seconds, got {limit}", field="--time-limit")
+    scene = load_scene(ns.scene)
+    result = solve_scene(scene, method=getattr(ns, "method", None),
+                         encoding=getattr(ns, "encoding", None), workers=workers,
+                         time_limit_s=limit, progress=info)
+    doc = result.to_json()
+    out = getattr(ns, "out", None)
+    if out:
+        write_json(out, doc)
+    else:
+        sys.stdout.write(json.dumps(doc, indent=2) + "\n")
+    s = result.stats
+    if result.found:
+        info(f"plan: found, {result.horizon} steps, {s['nodes_processed']} nodes, "
+             f"{s['refinements']} refinements, {s['total_s']:.2f} s")
+        return 0
+    info(f"plan: {result.status} ({result.reason}), {s['total_s']:.2f} s")
+    return 1
+
+
+def read_plan_file(path: str) -> dict:
+    """The JSON object of a plan file; PlanFileError (one line) if unreadable or malformed."""
+    try:
+        text = Path(path).read_text()
+    except OSError as exc:
+        raise PlanFileError(f"cannot read the file: {exc.strerror or exc}", file=path) from None
+    try:
+        obj = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise PlanFileError(f"not valid JSON: {exc.msg} (line {exc.lineno}, column {exc.colno})",
+                            file=path) from None
+    PlanResult.from_json(obj, file=path)
+    return obj
+
+
+def run_check(ns: argparse.Namespace) -> int:
+    from planner.validate import validate_plan
+
+    scene = load_scene(ns.scene)
+    obj = read_plan_file(ns.plan)
+    reasons = validate_plan(scene, obj)
+    if not reasons:
+        print("valid")
+        return 0
+    print("invalid")
+    for r in reasons:
+        print(f"  {r}")
+    return 1

@@ -81,6 +81,7 @@ class AtomMonitor:
         self.dims = scene.dimensions
         self.atoms: tuple[Atom, ...] = tuple(sorted(atoms, key=atom_text))
         self.texts = tuple(atom_text(a) for a in self.atoms)
+        self._rank = {t: i for i, t in enumerate(self.texts)}
         corners = 2**self.dims
         if int(rays) < corners:
             raise InputError(
@@ -141,19 +142,65 @@ class AtomMonitor:
     def evaluate(self, positions: Mapping[str, np.ndarray]) -> dict[str, bool | None]:
         """Values of every atom, keyed by canonical text.
 
+        Remembered proofs of all ``visible(x, R)`` atoms are re-checked in two batched exact
+        tests; the atoms whose proof fails are evaluated afresh, in atom order.
+
         Args:
             positions: robot -> (dims,) float64 position in scene dimensions.
         """
         out: dict[str, bool | None] = {}
+        pairs, occl, wit, todo = [], [], [], []
         for atom, text in zip(self.atoms, self.texts):
-            p = positions[atom.a]
+            p = np.asarray(positions[atom.a], dtype=np.float64)
             if atom.pred == "in":
                 out[text] = in_region(p, self._regions[atom.b])
-            elif atom.b in self._regions:
-                out[text] = self.visible_region(p, atom.b, key=atom.a)
+                continue
+            if atom.b not in self._regions:
+                pairs.append((text, p, np.asarray(positions[atom.b], dtype=np.float64)))
+                continue
+            memo = self._memo.setdefault((atom.a, atom.b), {})
+            job = (text, p, self._regions[atom.b], memo)
+            if "occluder" in memo:
+                occl.append(job)
+            elif "free_box" in memo:
+                lo, hi = memo["free_box"]
+                if np.all(p >= lo) and np.all(p <= hi):
+                    out[text] = True  # conv(B u R) free, p in B: proven FULL
+                else:
+                    todo.append(job)
+            elif "witness" in memo:
+                wit.append(job)
             else:
-                out[text] = not self.exact.blocked(p[None], positions[atom.b][None])[0]
-        return out
+                todo.append(job)
+        if pairs:
+            hit = self.exact.blocked(
+                np.array([a for _, a, _ in pairs]), np.array([b for *_, b in pairs])
+            )
+            for (text, *_), h in zip(pairs, hit):
+                out[text] = not h
+        if occl:  # the remembered piece still blocks the segments to all 8 corners: hidden
+            ok = self.exact.occluders_block(
+                [j[1] for j in occl], [j[2] for j in occl], [j[3]["occluder"] for j in occl]
+            )
+            for job, good in zip(occl, ok):
+                if good:
+                    out[job[0]] = False
+                else:
+                    todo.append(job)
+        if wit:  # the free witness is still free and the blocked one blocked: PARTIAL
+            P = np.array([j[1] for j in wit for _ in range(2)])
+            Q = np.array([q for j in wit for q in j[3]["witness"]])
+            got = self.exact.blocked(P, Q).reshape(-1, 2)
+            for job, (f, b) in zip(wit, got):
+                if not f and b:
+                    out[job[0]] = None
+                else:
+                    todo.append(job)
+        todo.sort(key=lambda j: self._rank[j[0]])
+        for text, p, box, memo in todo:
+            memo.clear()
+            out[text] = self._evaluate_region(p, box, memo)
+        return {t: out[t] for t in self.texts}
 
     def sample_targets(self, region: str) -> np.ndarray:
         """(rays, dims) float64: inset corners of the region, then random points in it."""
@@ -165,30 +212,9 @@ class AtomMonitor:
         rand = box.lo_arr + self.rng.random((n, self.dims)) * box.size
         return np.concatenate([corners, rand], axis=0)
 
-    def visible_region(self, point, region: str, *, key: str = "") -> bool | None:
-        """Three-valued ``visible(point, region)``; see the module docstring.
-
-        ``key`` names the caller (the robot) whose proofs are remembered between ticks; each
-        remembered proof is re-checked exactly against the current position before use.
-        """
-        box = self._regions[region]
-        p = np.asarray(point, dtype=np.float64)
-        memo = self._memo.setdefault((key, region), {})
-        # 1. remembered convex occluder: blocks every segment to R (False, proven)
-        if self.exact.occluder_blocks(p, box, memo.get("occluder")):
-            return False
-        # 2. remembered free box around an earlier position: conv(B u R) free (True, proven)
-        free_box = memo.get("free_box")
-        if free_box is not None and np.all(p >= free_box[0]) and np.all(p <= free_box[1]):
-            return True
-        # 3. remembered witnesses: one free and one blocked segment (PARTIAL, proven)
-        wit = memo.get("witness")
-        if wit is not None:
-            got = self.exact.blocked(np.stack([p, p]), np.stack(wit))
-            if not got[0] and got[1]:
-                return None
-        memo.clear()
-        return self._evaluate_region(p, box, memo)
+    def visible_region(self, point, region: str) -> bool | None:
+        """Three-valued ``visible(point, region)`` evaluated afresh (nothing remembered)."""
+        return self._evaluate_region(np.asarray(point, dtype=np.float64), self._regions[region], {})
 
     def _evaluate_region(self, p: np.ndarray, box: Box, memo: dict) -> bool | None:
         targets = self.sample_targets_box(box)
@@ -266,17 +292,15 @@ class ExactSegments:
             c = self._corner_cache[box] = lift_points(box.corners())
         return c
 
-    def occluder_blocks(self, p: np.ndarray, box: Box, piece: int | None) -> bool:
-        """Exact: piece ``piece`` meets the segments from p to every corner of ``box``."""
-        if piece is None:
-            return False
-        c = self._corners(box)
-        p3 = np.broadcast_to(lift_points(p[None, :]), c.shape)
-        return bool(
-            _clip_hits(
-                p3, c, np.broadcast_to(self.planes[piece], (len(c),) + self.planes.shape[1:])
-            ).all()
-        )
+    def occluders_block(self, points, boxes, pieces) -> np.ndarray:
+        """(m,) bool, exact: piece ``pieces[i]`` meets the segments from ``points[i]`` to every
+        corner of ``boxes[i]`` (hence every segment from the point to the box)."""
+        c = [self._corners(b) for b in boxes]
+        k = len(c[0])
+        P = np.repeat(lift_points(np.asarray(points, dtype=np.float64)), k, axis=0)
+        Q = np.concatenate(c)
+        planes = np.repeat(self.planes[np.asarray(pieces, dtype=np.int64)], k, axis=0)
+        return _clip_hits(P, Q, planes).reshape(-1, k).all(axis=1)
 
     def find_occluder(self, p: np.ndarray, box: Box) -> int | None:
         """A convex piece blocking every segment from p to ``box`` (exact), or None."""
@@ -325,8 +349,9 @@ class ExactSegments:
 def _clip_hits(p: np.ndarray, q: np.ndarray, planes: np.ndarray) -> np.ndarray:
     """(m,) bool: closed segment p[i]->q[i] meets closed convex cell planes[i] ((m, k, 4))."""
     d = q - p
-    num = planes[..., 3] - np.einsum("mkd,md->mk", planes[..., :3], p)
-    den = np.einsum("mkd,md->mk", planes[..., :3], d)
+    normals = planes[..., :3]
+    num = planes[..., 3] - np.matmul(normals, p[:, :, None])[..., 0]
+    den = np.matmul(normals, d[:, :, None])[..., 0]
     with np.errstate(divide="ignore", invalid="ignore"):
         t = num / den
     enter = np.where(den < 0, t, -np.inf).max(axis=-1, initial=-np.inf)

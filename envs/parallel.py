@@ -94,9 +94,15 @@ class ParkRangersParallelEnv(ParallelEnv):
     ``terminate_on_verdict=False``, ``wind=0.0`` (std of a seeded gust acceleration, m/s^2,
     Ornstein-Uhlenbeck with 1 s correlation, applied as a world-frame force), ``start_noise=0.0``
     (m), ``vmax=2.0`` (m/s), ``render_mode=None | "rgb_array" | "human"``,
-    ``render_size=(320, 240)`` (``human`` opens the PyBullet GUI, or runs DIRECT without a
-    display, since PyBullet would end the process), ``camera="overview" | "chase"``, ``seed=None`` (used by the
-    first reset without a seed).
+    ``render_size=(320, 240)`` (W, H; ``human`` opens the PyBullet GUI, or runs DIRECT
+    without a display, since PyBullet would end the process), ``camera="overview" | "chase"``
+    (``rgb_array`` from TinyRenderer), ``seed=None`` (used by the first reset without a seed).
+
+    ## Hooks (for execution and tests)
+    ``positions()`` (every robot, scene dims), ``drone_state(agent)``, ``set_position(agent,
+    p)`` and ``push(agent, dp)`` (teleport, fault injection), ``monitor`` (the current
+    ``planner.ltl.Monitor``), ``atom_values`` (last tick), ``world`` (``planner.world.World``),
+    ``sim_time`` (s), ``steps``, ``atom_monitor`` (``envs.monitoring.AtomMonitor``).
 
     ## Version History
     * v0: initial version.
@@ -354,7 +360,7 @@ class ParkRangersParallelEnv(ParallelEnv):
             ref.waypoint(action, st.pos, vmax=self.vmax)
         else:
             ref.velocity(np.zeros(3), st.pos)
-        drone.set_rpm(self._ctl[agent].compute(st, ref.pos, ref.vel))
+        drone.set_rpm(self._ctl[agent].compute(st, ref.pos, ref.vel, target_acc=ref.acc))
 
     def _wind_forces(self, live: list[str]) -> dict[str, np.ndarray]:
         if self.wind <= 0.0:

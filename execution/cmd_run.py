@@ -134,7 +134,8 @@ def run(ns: argparse.Namespace) -> int:
     print(f"scene: {scene.name}  ({ns.scene})")
     for line in summary_lines(rep, files=written):
         print(line)
-    print(f"planning: {plan_s:.2f} s  total wall time: {time.perf_counter() - t0:.2f} s")
+    what = "plan validation" if given else "planning"
+    print(f"{what}: {plan_s:.2f} s   total wall time: {time.perf_counter() - t0:.2f} s")
     ok = rep["verdict"] == "SATISFIED" and not rep["collisions"]
     return 0 if ok else 1
 

@@ -151,7 +151,31 @@ def _draw_paths(ax, report: Mapping, robots, axes: tuple[int, int]) -> None:
             pts = np.column_stack([pts, np.full(len(pts), 0.5)])
         i, j = axes
         col = robot_colour(ri)
-        ax.plot(pts[:, i], pts[:, j], color=col, lw=1.6, zorder=7, label=f"{r} flown")
+        # a push teleports the drone: draw the jump dotted, the flight solid
+        cuts = sorted(
+            p["tick"]
+            for p in report.get("faults", {}).get("push", [])
+            if 0 < p["tick"] < len(pts) and (not p.get("robots") or r in p["robots"])
+        )
+        bounds = [0, *cuts, len(pts)]
+        for n, (a, b) in enumerate(zip(bounds, bounds[1:])):
+            ax.plot(
+                pts[a:b, i],
+                pts[a:b, j],
+                color=col,
+                lw=1.6,
+                zorder=7,
+                label=f"{r} flown" if n == 0 else None,
+            )
+            if a > 0:
+                ax.plot(
+                    pts[a - 1 : a + 1, i],
+                    pts[a - 1 : a + 1, j],
+                    color=col,
+                    lw=1.0,
+                    ls=":",
+                    zorder=7,
+                )
         ax.plot(pts[0, i], pts[0, j], "o", color=col, ms=5, zorder=8)
         ax.plot(pts[-1, i], pts[-1, j], "s", color=col, ms=5, zorder=8)
         if vt is not None and vt < len(pts):

@@ -237,14 +237,17 @@ def log_atoms(rec: rr.RecordingStream, report: Mapping) -> None:
         )
 
 
-def _sight_targets(scene: Scene, name: str) -> np.ndarray | None:
+def _sight_targets(scene: Scene, name: str, *, corners: bool = True) -> np.ndarray | None:
+    """The region's centre, and its (slightly inset) corners when ``corners``."""
     try:
         box = scene.region(name).box
     except StopIteration:
         return None
+    if not corners:
+        return box.center[None, :]
     inset = (box.hi_arr - box.lo_arr) * 1e-3
-    corners = Box.of(box.lo_arr + inset, box.hi_arr - inset).corners()
-    return np.concatenate([corners, box.center[None, :]], axis=0)
+    pts = Box.of(box.lo_arr + inset, box.hi_arr - inset).corners()
+    return np.concatenate([pts, box.center[None, :]], axis=0)
 
 
 def log_sight(
@@ -256,7 +259,11 @@ def log_sight(
     robots: Sequence[str],
     every: int = 12,
 ) -> None:
-    """Decimated lines of sight from each drone to the targets of its visible atoms."""
+    """Decimated lines of sight from each drone to the targets of its visible atoms.
+
+    Every ``every`` ticks, lines to the target region's corners and centre (only the centre when
+    the formula has more than 8 robot-target pairs) or to the target drone.
+    """
     if world is None:
         return
     ticks = report["ticks"]
@@ -273,7 +280,7 @@ def log_sight(
             if b in report["trajectory"]:
                 q = np.asarray([report["trajectory"][b][j]], dtype=np.float64)
             else:
-                q = _sight_targets(scene, b)
+                q = _sight_targets(scene, b, corners=len(pairs) <= 8)  # fewer lines when crowded
                 if q is None:
                     continue
             P = np.repeat(p[None, :], len(q), axis=0)

@@ -199,7 +199,7 @@ def rollout(
                 atoms[a].append(vals.get(a))
 
         record(0)
-        last_progress = time.perf_counter()
+        last_progress = last_tick = time.perf_counter()
         for i in range(1, max_ticks + 1):
             t = (i - 1) * dt
             if traj.step_at(t + 1e-9) >= traj.steps and t >= traj.duration:
@@ -214,7 +214,7 @@ def rollout(
                         u.push(r, np.asarray(push.delta))
             pos = u.positions()
             actions = {a: tracker.action(a, t, pos[a], dt=dt) for a in env.agents}
-            _, _, term, trunc, infos = env.step(actions)
+            infos = env.step(actions)[4]
             record(i)
             for a, info in infos.items():
                 if info.get("collision"):
@@ -222,8 +222,9 @@ def rollout(
             if collisions:
                 stop = "collision"
                 break
-            if gui:
-                time.sleep(max(0.0, dt - (time.perf_counter() - last_progress)))
+            if gui:  # pace the GUI in real time
+                time.sleep(max(0.0, dt - (time.perf_counter() - last_tick)))
+                last_tick = time.perf_counter()
             if progress is not None and time.perf_counter() - last_progress > 0.5:
                 progress(i * dt, traj.duration)
                 last_progress = time.perf_counter()
@@ -305,3 +306,8 @@ def monitor_formula(text: str):
     from planner.ltl import parse
 
     return parse(text)
+
+
+def fly(scene: Scene, plan: Mapping, **options) -> dict:
+    """Fly ``plan`` and return just the run report (``options`` as for :func:`rollout`)."""
+    return rollout(scene, plan, **options).report

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import warnings
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -20,13 +21,15 @@ class AssetError(Exception):
 
 
 @contextlib.contextmanager
-def _quiet_trimesh() -> Iterator[None]:
-    """Keep trimesh's log warnings off stderr while reading a user's mesh."""
+def _quiet() -> Iterator[None]:
+    """Keep library log records and warnings off stderr while reading a user's asset."""
     log = logging.getLogger("trimesh")
     old = log.level
     log.setLevel(logging.CRITICAL + 1)
     try:
-        yield
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            yield
     finally:
         log.setLevel(old)
 
@@ -44,11 +47,17 @@ def read_png_heights(path: Path) -> np.ndarray:
     from PIL import Image, UnidentifiedImageError
 
     try:
-        with Image.open(path) as im:
+        with _quiet(), Image.open(path) as im:
             im.load()
             mode = im.mode
             arr = np.asarray(im)
-    except (OSError, UnidentifiedImageError, ValueError, SyntaxError) as exc:
+    except (
+        OSError,
+        UnidentifiedImageError,
+        ValueError,
+        SyntaxError,
+        Image.DecompressionBombError,
+    ) as exc:
         raise AssetError(f"cannot read the image: {exc}") from None
     if mode == "L":
         maxval = 255.0
@@ -80,13 +89,13 @@ def read_mesh(path: Path) -> tuple[np.ndarray, np.ndarray]:
             f"unsupported mesh format {path.suffix!r} (use one of {', '.join(MESH_SUFFIXES)})"
         )
     try:
-        with _quiet_trimesh():
+        with _quiet():
             mesh = trimesh.load(str(path), force="mesh", process=True)
     except Exception as exc:  # trimesh raises many exception types on bad files
         raise AssetError(f"cannot read the mesh {str(path)!r}: {exc}") from None
     if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
         raise AssetError(f"no triangles in the mesh {str(path)!r}")
-    with _quiet_trimesh():
+    with _quiet():
         if not np.all(np.isfinite(mesh.vertices)):
             raise AssetError("the mesh has non-finite vertex coordinates")
         mesh.merge_vertices()

@@ -140,15 +140,13 @@ class Heightfield:
 
     def cells_overlapping(self, lo, hi) -> tuple[slice, slice] | None:
         """Index ranges (rows j, columns i) of grid squares meeting the closed 2D box [lo, hi]."""
-        i0 = int(np.floor((lo[0] - self.x0) / self.dx))
-        i1 = int(np.ceil((hi[0] - self.x0) / self.dx))
-        j0 = int(np.floor((lo[1] - self.y0) / self.dy))
-        j1 = int(np.ceil((hi[1] - self.y0) / self.dy))
-        i0, j0 = max(i0, 0), max(j0, 0)
-        i1, j1 = min(i1, self.nx - 1), min(j1, self.ny - 1)
-        # a box edge exactly on a grid line also touches the square on the other side
-        i0, j0 = max(i0 - 1, 0), max(j0 - 1, 0)
-        i1, j1 = min(i1 + 1, self.nx - 1), min(j1 + 1, self.ny - 1)
+        # square i spans [x0 + i dx, x0 + (i+1) dx]: it meets [lo, hi] iff gl - 1 <= i <= gh
+        # (in grid units); a 1e-9 slack keeps boxes on grid lines conservative
+        eps = 1e-9
+        i0 = max(int(np.ceil((lo[0] - self.x0) / self.dx - 1 - eps)), 0)
+        i1 = min(int(np.floor((hi[0] - self.x0) / self.dx + eps)) + 1, self.nx - 1)
+        j0 = max(int(np.ceil((lo[1] - self.y0) / self.dy - 1 - eps)), 0)
+        j1 = min(int(np.floor((hi[1] - self.y0) / self.dy + eps)) + 1, self.ny - 1)
         if i0 >= i1 or j0 >= j1:
             return None
         return slice(j0, j1), slice(i0, i1)
@@ -394,7 +392,7 @@ def turbine_solid(obs: TurbineObstacle) -> Solid:
 
 
 def mesh_solid(obs: MeshObstacle) -> Solid:
-    """The closed mesh with duplicate vertices merged; no pieces."""
+    """The closed mesh with duplicate vertices merged (and made outward); no pieces."""
     verts = np.asarray(obs.vertices, dtype=np.float64)
     faces = np.asarray(obs.faces, dtype=np.int64)
     uniq, inverse = np.unique(verts, axis=0, return_inverse=True)
@@ -403,6 +401,9 @@ def mesh_solid(obs: MeshObstacle) -> Solid:
         (faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (faces[:, 0] != faces[:, 2])
     )
     faces = faces[keep]
+    tri = uniq[faces]
+    if np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])).sum() < 0:
+        faces = faces[:, ::-1].copy()  # inward-oriented: flip so every solid is outward
     return Solid(
         index=obs.index,
         kind="mesh",

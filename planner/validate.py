@@ -108,6 +108,19 @@ class _Validator:
                     prev = self.plan.cells[k - 1][rb.name]
                     if prev.dims == d and prev != box and prev.shared_face(box) is None:
                         self.bad(f"{where}: not equal or face-adjacent to cells[{k - 1}]")
+        if not self.reasons:
+            self.check_separation()
+
+    def check_separation(self) -> None:
+        """Robots never share (overlap) cells after the start, nor while moving one at a time."""
+        cells, robots = self.plan.cells, self.robots
+        for k in range(len(cells)):
+            for i, a in enumerate(robots):
+                for b in robots[i + 1:]:
+                    if k and cells[k][a].overlaps_interior(cells[k][b]):
+                        self.bad(f"cells[{k}]: robots {a} and {b} share a cell")
+                    if k + 1 < len(cells) and cells[k + 1][a].overlaps_interior(cells[k][b]):
+                        self.bad(f"cells[{k + 1}].{a}: enters {b}'s cell before {b} leaves it")
 
     def check_waypoints(self) -> None:
         wps = self.plan.waypoints

@@ -29,6 +29,7 @@ from planner.segments import (
     clip_segment,
     clip_segments,
     points_in_cells,
+    terrain_prisms,
     triangle_slabs,
     winding_numbers,
 )
@@ -84,15 +85,17 @@ class World:
             self.face_solid = np.zeros(0, dtype=np.int64)
         self._solid_lo = np.array([s.lo for s in self.solids]).reshape(-1, 3)
         self._solid_hi = np.array([s.hi for s in self.solids]).reshape(-1, 3)
-        # exact cells: all pieces (clipping); non-terrain pieces (containment, box inside)
-        self._cells = PlaneSet.of_pieces(self.pieces)
+        # exact cells: non-terrain pieces (containment, box inside, clipping), terrain prisms
+        # per heightfield (clipping after a grid traversal), and all of them (batched clipping)
         hm = {s.index for s in self.solids if s.kind == "heightmap"}
         self._solid_cells = PlaneSet.of_pieces([p for p in self.pieces if p.solid not in hm])
-        self._mask = None  # voxel prefilter of _solid_cells, built on first bulk contains()
+        # voxel prefilter of _solid_cells, built on first bulk contains()
+        self._mask: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
         by_index = {s.index: s for s in self.solids}
         self._terrain = [
             (hf, PlaneSet.of_pieces(by_index[hf.solid].pieces)) for hf in self.heightfields
         ]
+        self._cells = PlaneSet.concat([self._solid_cells] + [c for _, c in self._terrain])
         self._meshes = [s for s in self.solids if not s.exact_pieces]
         self._slabs = PlaneSet.concat(
             [triangle_slabs(s.vertices, s.faces, s.index) for s in self._meshes]
@@ -103,6 +106,11 @@ class World:
         )
         self._caster = RayCaster(self.vertices, self.faces)
         self._mesh_casters = [RayCaster(s.vertices, s.faces) for s in self._meshes]
+
+    def __reduce__(self):
+        """Pickle as the scene only (FCL and embree objects are rebuilt): process pools can
+        ship a World to workers."""
+        return (World, (self.scene,))
 
     # ------------------------------------------------------------------ building blocks
 
@@ -181,7 +189,10 @@ class World:
                 out[rows[np.abs(w) > MESH_INSIDE]] = True
         return out
 
-    def _voxel_mask(self, cells: PlaneSet, res: int = 64):
+    @staticmethod
+    def _voxel_mask(
+        cells: PlaneSet, res: int = 64
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(origin, step, mask): a res^3 grid over the cells' bounds marking every voxel that a
         cell's bounding box meets (a point in an unmarked voxel is in no cell)."""
         glo, ghi = cells.lo.min(axis=0), cells.hi.max(axis=0)
@@ -226,6 +237,8 @@ class World:
     def box_occupancy(self, box: Box, *, radius: float = 0.0) -> Occupancy:
         """FREE: the box grown by ``radius`` misses every obstacle (touching is not free);
         BLOCKED: the box itself lies inside obstacles; else MIXED. Sound both ways."""
+        if not radius >= 0:
+            raise ValueError(f"radius must be >= 0, got {radius}")
         b = self._lift_box(box)
         grown = b.grown(radius + self.delta)
         if not self._box_touches(grown):
@@ -290,7 +303,7 @@ class World:
             if len(cells):
                 yield cells, cells.near(lo, hi, pad)
         for hf, cells in self._terrain:
-            yield cells, _terrain_prisms(hf, p, q, pad)
+            yield cells, terrain_prisms(hf, p, q, pad)
 
     def _first_hit(self, p: np.ndarray, q: np.ndarray, offset: float) -> tuple[float, int] | None:
         """(t, solid) of the earliest contact of p->q with the cells grown by ``offset``."""
@@ -366,12 +379,14 @@ class World:
 
     def verify_free(self, p, q, *, margin: float = 1e-6) -> bool:
         """Proof that every point of p->q is farther than ``margin`` from every obstacle."""
+        _check_margin(margin)
         p3, q3 = self._lift(p).reshape(3), self._lift(q).reshape(3)
         return self._first_hit(p3, q3, float(margin)) is None
 
     def verify_blocked(self, p, q, *, margin: float = 1e-6) -> bool:
         """Proof that p->q meets an obstacle's interior: a point of the segment whose
         ``margin``-ball lies inside one obstacle."""
+        _check_margin(margin)
         p3, q3 = self._lift(p).reshape(3), self._lift(q).reshape(3)
         lo, hi = np.minimum(p3, q3), np.maximum(p3, q3)
         for cells, idx in self._candidates(p3, q3, 0.0):
@@ -431,29 +446,6 @@ class World:
         return hit
 
 
-def _terrain_prisms(hf: Heightfield, p: np.ndarray, q: np.ndarray, pad: float) -> np.ndarray:
-    """Indices of the terrain prisms (2 per grid square, row-major, lower triangle first) that
-    p->q may come within ``pad`` of: squares its xy projection crosses (grown by pad) where the
-    segment's lowest z over the square is at most the square's max height + pad."""
-    lo, hi = np.minimum(p, q) - pad, np.maximum(p, q) + pad
-    sl = hf.cells_overlapping(lo, hi)
-    if sl is None or lo[2] > hf.cell_max[sl].max():
-        return np.zeros(0, dtype=np.int64)
-    jj, ii = np.mgrid[sl[0], sl[1]]
-    jj, ii = jj.ravel(), ii.ravel()
-    d = q - p
-    t0, t1 = np.zeros(len(ii)), np.ones(len(ii))
-    for axis, k, step, origin in ((0, ii, hf.dx, hf.x0), (1, jj, hf.dy, hf.y0)):
-        a = origin + k * step - pad
-        b = origin + (k + 1) * step + pad
-        if d[axis] != 0:
-            ta, tb = (a - p[axis]) / d[axis], (b - p[axis]) / d[axis]
-            t0 = np.maximum(t0, np.minimum(ta, tb))
-            t1 = np.minimum(t1, np.maximum(ta, tb))
-        else:
-            out = (p[axis] < a) | (p[axis] > b)
-            t1 = np.where(out, -1.0, t1)
-    zlow = np.minimum(p[2] + t0 * d[2], p[2] + t1 * d[2])
-    keep = (t0 <= t1) & (zlow <= hf.cell_max[jj, ii] + pad)
-    sq = jj[keep] * (hf.nx - 1) + ii[keep]
-    return np.stack([2 * sq, 2 * sq + 1], axis=1).ravel()
+def _check_margin(margin: float) -> None:
+    if not margin >= 0:
+        raise ValueError(f"margin must be >= 0, got {margin}")

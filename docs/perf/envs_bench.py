@@ -1,10 +1,10 @@
 """Control steps per second of the PettingZoo env with monitoring, for 1, 2, 4 and 8 drones.
 
 Usage: ``.venv/bin/python docs/perf/envs_bench.py [SCENE] [--steps N] [--drones 1 2 4 8]``
-(default scene ``scenes/industrial_survey.toml``). Each drone gets the atoms
-``visible(d, A)`` and ``visible(d, B)`` for the scene's first two regions (the scene's own
-robots keep their names; extra drones start on a 2 m grid next to the first robot), so the
-monitoring load grows with the team. Prints a Markdown table: control steps per wall second
+(default scene ``scenes/industrial_survey.toml``). The team of n drones monitors the survey
+formula "F (every region is fully seen by some drone)": one ``visible(d, G)`` atom per drone
+and region (the scene's own robots keep their names; extra drones start on a 2 m ring
+around the first robot), so the monitoring load grows with the team. Prints a Markdown table: control steps per wall second
 (and per CPU second of this process, less sensitive to a busy machine), and the multiple of
 real time at the control rate (48 Hz); the "no monitor" columns fly the same team with the
 formula ``true``.
@@ -49,11 +49,12 @@ def team_scene(scene: Scene, n: int, *, monitored: bool = True) -> Scene:
             continue
         taken.append(start)
         robots.append(Robot(name=f"d{k}", start=tuple(start), radius=base.radius))
-    regions = [r.name for r in scene.regions[:2]]
-    if monitored and regions:
-        parts = [f"F visible({r.name},{regions[-1]})" for r in robots]
-        parts += [f"G !visible({r.name},{regions[0]})" for r in robots]
-        formula = " & ".join(parts)
+    if monitored and scene.regions:
+        terms = [
+            "(" + " | ".join(f"visible({d.name},{g.name})" for d in robots) + ")"
+            for g in scene.regions
+        ]
+        formula = "F (" + " & ".join(terms) + ")"
     else:
         formula = "true"
     spec = dataclasses.replace(scene.spec, formula=formula)

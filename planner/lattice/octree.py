@@ -23,7 +23,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from planner.world import Occupancy
 
 _FREE, _BLOCKED, _MIXED = "free", "blocked", "mixed"
-MAX_DEPTH_LIMIT = 24
+MAX_DEPTH_LIMIT = 16  # coordinate tables hold 2**max_depth + 1 floats per axis
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -63,7 +63,7 @@ class Lattice:
             ``box_occupancy(box, *, radius) -> Occupancy`` (normally ``planner.world.World``).
         radii: robot radii (m) the free-space split must resolve; may be empty.
         base_depth: uniform depth of the initial lattice, 0 <= base_depth <= max_depth.
-        max_depth: no cell is ever split below this depth (at most 24).
+        max_depth: no cell is ever split below this depth (at most 16).
 
     Attributes:
         world, dimensions, bounds, radii, base_depth, max_depth.

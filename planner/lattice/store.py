@@ -8,8 +8,9 @@ missing labels in three passes (Algorithm 3):
    either side) is FULL or OCCLUDED, the pair gets the same status with proof ``"inherited"``.
 2. Upwards, only where it saves a computation: when the cell (or, for a cell pair, either
    side) has labelled children, all children FULL (OCCLUDED) make the parent FULL (OCCLUDED),
-   and a verified free segment of one child plus a verified blocked segment of another make
-   it PARTIAL (every segment from a child is a segment from the parent); proof ``"children"``.
+   and a PARTIAL child makes it PARTIAL with the child's verified witnesses (every segment
+   from a child is a segment from the parent); proof ``"children"``, no test spent. (One FULL
+   and one OCCLUDED child cannot occur: all siblings share the parent's centre point.)
 3. The rest through ``planner.visibility.label_pair`` (Algorithm 1), over a
    ``planner.visibility.pool.LabelPool`` that lives until ``close()``; identical to one worker
    (each pair's random stream derives from the pair and the seed, never from the batch).
@@ -28,7 +29,6 @@ from planner.geometry import Box
 from planner.lattice.octree import Lattice
 from planner.visibility import Label, Status, label_pair
 from planner.visibility.pool import LabelPool, resolve_workers
-from planner.visibility.witness import verify_blocked_segment, verify_free_segment
 
 DECIDED = (Status.FULL, Status.OCCLUDED)
 MIN_POOL_BATCH = 8  # smaller batches are labelled in-process (same results, no IPC)
@@ -44,10 +44,6 @@ def _reverse(label: Label) -> Label:
         free_segment=None if fs is None else (fs[1], fs[0]),
         blocked_segment=None if bs is None else (bs[1], bs[0]),
     )
-
-
-def _segment(p, q) -> tuple[tuple[float, ...], tuple[float, ...]]:
-    return (tuple(float(v) for v in p), tuple(float(v) for v in q))
 
 
 class LabelStore:
@@ -239,50 +235,9 @@ class LabelStore:
                     blocked_segment=lab.blocked_segment,
                     tests=0,
                 )
-        free = [lab for lab in labels if lab.status is Status.FULL or lab.free_segment]
-        blocked = [lab for lab in labels if lab.status is Status.OCCLUDED or lab.blocked_segment]
-        if not free or not blocked:
-            return None
-        tests = 0
-        fseg = next((lab.free_segment for lab in free if lab.free_segment), None)
-        bseg = next((lab.blocked_segment for lab in blocked if lab.blocked_segment), None)
-        if fseg is None or bseg is None:
-            pa, pb = self._boxes(key)
-            pieces = self._child_boxes(key)
-            if fseg is None:
-                for box_a, box_b, lab in pieces:
-                    if lab is not None and lab.status is Status.FULL:
-                        seg = _segment(box_a.center, box_b.center)
-                        tests += 1
-                        if verify_free_segment(self.world, pa, pb, *seg):
-                            fseg = seg
-                            break
-            if bseg is None:
-                for box_a, box_b, lab in pieces:
-                    if lab is not None and lab.status is Status.OCCLUDED:
-                        seg = _segment(box_a.center, box_b.center)
-                        tests += 1
-                        if verify_blocked_segment(self.world, pa, pb, *seg):
-                            bseg = seg
-                            break
-        if fseg is None or bseg is None:
-            return None
-        return Label(
-            status=Status.PARTIAL,
-            proof="children",
-            free_segment=fseg,
-            blocked_segment=bseg,
-            tests=tests,
-        )
-
-    def _child_boxes(self, key: tuple[int, Any]) -> list[tuple[Box, Box, Label | None]]:
-        a, t = key
-        lat = self.lattice
-        tb = t if isinstance(t, Box) else lat.box(t)
-        out = [(lat.box(k), tb, self.get(k, t)) for k in lat.children(a)]
-        if not isinstance(t, Box):
-            out += [(lat.box(a), lat.box(k), self.get(a, k)) for k in lat.children(t)]
-        return out
+        # A FULL child next to an OCCLUDED one cannot happen: siblings are closed boxes that
+        # share the parent's centre, so a segment through it would be both free and blocked.
+        return None
 
     # ------------------------------------------------------------------ pass 3: compute
     def _compute(self, pairs: list[tuple[Box, Box]]) -> list[Label]:

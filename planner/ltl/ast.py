@@ -22,6 +22,7 @@ class Formula:
     """Base class of every node: structural, iterative ``==`` and cached ``hash``."""
 
     __slots__ = ("_hash",)
+    _hash: int  # cached structural hash, set on first use
 
     def children(self) -> tuple[Formula, ...]:
         return ()

@@ -2,9 +2,9 @@
 
 A *state* is the obligation on the rest of the trace (which must be non-empty): a monotone
 Boolean function of *markers*, each marker an NNF subformula h meaning "the remaining trace
-satisfies h". It is kept in its unique canonical form, the antichain of minimal clauses
-(``frozenset[frozenset[int]]``, empty set = false, ``{frozenset()}`` = true), so equal
-obligations are equal states and the state space is finite.
+satisfies h". It is kept as a reduced ordered BDD over the markers (:mod:`planner.ltl.bdd`),
+a canonical form, so equal obligations are equal states (ints) and the state space is finite;
+conjunctions of disjunctions such as ``AND_r (F p_r | F q_r)`` stay linear in size.
 
 Each subformula h has a fixed one-step expansion ``sym(h)``: a positive Boolean expression over
 the current step's literals and markers ``X[g]`` / ``WX[g]`` (strong/weak next):
@@ -32,6 +32,7 @@ from __future__ import annotations
 
 from collections import deque
 from collections.abc import Mapping
+from typing import Any
 
 from planner.ltl.ast import (
     Always,
@@ -48,44 +49,17 @@ from planner.ltl.ast import (
     WeakNext,
     subformulas,
 )
+from planner.ltl.bdd import FALSE as B_FALSE
+from planner.ltl.bdd import TRUE as B_TRUE
+from planner.ltl.bdd import Bdd
 
-__all__ = ["DNF_FALSE", "DNF_TRUE", "Automaton"]
+__all__ = ["Automaton", "State"]
 
-State = frozenset[frozenset[int]]
-DNF_TRUE: State = frozenset({frozenset()})
-DNF_FALSE: State = frozenset()
+State = int  # a BDD node of the automaton's manager: 0 false, 1 true
 UNKNOWN = None  # answer of a search that ran out of budget
 
 # Expression kinds (hash-consed, children by id).
 _T, _F, _LIT, _XM, _WXM, _AND, _OR = range(7)
-
-
-def _minimise(clauses: set[frozenset[int]]) -> State:
-    """Keep only the minimal clauses (absorption): the canonical form of a monotone function."""
-    if len(clauses) <= 1:
-        return frozenset(clauses)
-    ordered = sorted(clauses, key=len)
-    kept: list[frozenset[int]] = []
-    for c in ordered:
-        if not any(k <= c for k in kept):
-            kept.append(c)
-    return frozenset(kept)
-
-
-def dnf_or(a: State, b: State) -> State:
-    if a == DNF_TRUE or b == DNF_TRUE:
-        return DNF_TRUE
-    return _minimise(set(a) | set(b))
-
-
-def dnf_and(a: State, b: State) -> State:
-    if not a or not b:
-        return DNF_FALSE
-    if a == DNF_TRUE:
-        return b
-    if b == DNF_TRUE:
-        return a
-    return _minimise({x | y for x in a for y in b})
 
 
 class Automaton:
@@ -98,13 +72,15 @@ class Automaton:
 
     def __init__(self, f: Formula, *, budget: int = 200_000) -> None:
         self.budget = budget
+        self.bdd = Bdd()
         self.nodes: list[Formula] = []
         node_id: dict[Formula, int] = {}
         atom_id: dict[Atom, int] = {}
         self.atom_keys: list[str] = []
         self._kind: list[int] = []
-        self._data: list[object] = []
+        self._data: list[Any] = []  # per kind: None, (atom, positive), node id, child ids
         self._index: dict[tuple[int, object], int] = {}
+        self._pure: list[bool] = []  # per expression: no markers inside (propositional)
         self.TRUE = self._mk(_T, None)
         self.FALSE = self._mk(_F, None)
         self._lits: dict[int, frozenset[tuple[int, bool]]] = {}
@@ -114,7 +90,7 @@ class Automaton:
             self.nodes.append(node)
             self.sym.append(self._expand(node, node_id, atom_id))
         self.root = node_id[f]
-        self.initial: State = self.marker_dnf(self.root)
+        self.initial: State = self.marker_state(self.root)
         self._marker_atoms = [tuple(sorted({a for a, _ in self.lits(e)})) for e in self.sym]
         self._state_atoms: dict[State, tuple[int, ...]] = {}
         self._valid: dict[State, bool | None] = {}
@@ -122,7 +98,7 @@ class Automaton:
         self._work = 0
 
     # ---- hash-consed positive expressions -------------------------------------------------
-    def _mk(self, kind: int, data: object) -> int:
+    def _mk(self, kind: int, data: Any) -> int:
         key = (kind, data)
         found = self._index.get(key)
         if found is None:
@@ -130,6 +106,10 @@ class Automaton:
             self._kind.append(kind)
             self._data.append(data)
             self._index[key] = found
+            if kind in (_AND, _OR):
+                self._pure.append(all(self._pure[c] for c in data))
+            else:
+                self._pure.append(kind not in (_XM, _WXM))
         return found
 
     def lit(self, atom: int, positive: bool) -> int:
@@ -144,12 +124,12 @@ class Automaton:
             if k == _T:
                 continue
             if k == _AND:
-                flat.update(self._data[p])  # type: ignore[arg-type]
+                flat.update(self._data[p])
             else:
                 flat.add(p)
         for p in flat:  # a literal and its complement cannot both hold at one step
             if self._kind[p] == _LIT:
-                atom, positive = self._data[p]  # type: ignore[misc]
+                atom, positive = self._data[p]
                 if self._index.get((_LIT, (atom, not positive))) in flat:
                     return self.FALSE
         if not flat:
@@ -167,7 +147,7 @@ class Automaton:
             if k == _F:
                 continue
             if k == _OR:
-                flat.update(self._data[p])  # type: ignore[arg-type]
+                flat.update(self._data[p])
             else:
                 flat.add(p)
         if not flat:
@@ -215,29 +195,30 @@ class Automaton:
         if found is None:
             k = self._kind[e]
             if k == _LIT:
-                found = frozenset({self._data[e]})  # type: ignore[arg-type]
+                found = frozenset({self._data[e]})
             elif k in (_AND, _OR):
-                found = frozenset().union(*(self.lits(c) for c in self._data[e]))  # type: ignore[union-attr]
+                found = frozenset().union(*(self.lits(c) for c in self._data[e]))
             else:
                 found = frozenset()
             self._lits[e] = found
         return found
 
-    def marker_dnf(self, h: int) -> State:
+    def marker_state(self, h: int) -> State:
         """The state "the rest satisfies node h" (constants folded)."""
         s = self.sym[h]
         if s == self.TRUE:
-            return DNF_TRUE
+            return B_TRUE
         if s == self.FALSE:
-            return DNF_FALSE
-        return frozenset({frozenset({h})})
+            return B_FALSE
+        return self.bdd.var(h)
 
     # ---- one concrete step ----------------------------------------------------------------
     def state_atoms(self, state: State) -> tuple[int, ...]:
         """Atom ids whose value at the next step matters for ``state``."""
         found = self._state_atoms.get(state)
         if found is None:
-            found = tuple(sorted({a for c in state for h in c for a in self._marker_atoms[h]}))
+            markers = self.bdd.support(state)
+            found = tuple(sorted({a for h in markers for a in self._marker_atoms[h]}))
             self._state_atoms[state] = found
         return found
 
@@ -251,29 +232,42 @@ class Automaton:
         if got is not None:
             return got
         k = self._kind[e]
-        if k == _T:
-            out = (True, DNF_TRUE)
+        if self._pure[e]:  # propositional: a plain, short-circuiting truth value
+            v = self._prop(e, value)
+            out = (v, B_TRUE if v else B_FALSE)
+        elif k == _T:
+            out = (True, B_TRUE)
         elif k == _F:
-            out = (False, DNF_FALSE)
+            out = (False, B_FALSE)
         elif k == _LIT:
-            v = value(*self._data[e])  # type: ignore[misc]
-            out = (v, DNF_TRUE if v else DNF_FALSE)
+            v = value(*self._data[e])
+            out = (v, B_TRUE if v else B_FALSE)
         elif k in (_XM, _WXM):
-            out = (k == _WXM, self.marker_dnf(self._data[e]))  # type: ignore[arg-type]
+            out = (k == _WXM, self.marker_state(self._data[e]))
         elif k == _AND:
-            fin, nxt = True, DNF_TRUE
-            for c in self._data[e]:  # type: ignore[union-attr]
+            fin, nxt = True, B_TRUE
+            for c in self._data[e]:
                 cf, cn = self._resolve(c, value, memo)
-                fin, nxt = fin and cf, dnf_and(nxt, cn)
+                fin, nxt = fin and cf, self.bdd.conj(nxt, cn)
+            out = (fin, nxt)
         else:
-            fin, nxt = False, DNF_FALSE
-            for c in self._data[e]:  # type: ignore[union-attr]
+            fin, nxt = False, B_FALSE
+            for c in self._data[e]:
                 cf, cn = self._resolve(c, value, memo)
-                fin, nxt = fin or cf, dnf_or(nxt, cn)
-        if k in (_AND, _OR):
+                fin, nxt = fin or cf, self.bdd.disj(nxt, cn)
             out = (fin, nxt)
         memo[e] = out
         return out
+
+    def _prop(self, e: int, value) -> bool:  # noqa: ANN001
+        k = self._kind[e]
+        if k == _LIT:
+            return value(*self._data[e])
+        if k == _AND:
+            return all(self._prop(c, value) for c in self._data[e])
+        if k == _OR:
+            return any(self._prop(c, value) for c in self._data[e])
+        return k == _T
 
     def step(self, state: State, values: Mapping[int, bool | None]) -> tuple[bool, State]:
         """Read one observation (atom id -> True/False/None) in ``state``.
@@ -288,14 +282,21 @@ class Automaton:
             return v is positive  # None satisfies neither literal
 
         memo: dict = {}
-        fin, nxt = False, DNF_FALSE
-        for clause in state:
-            cf, cn = True, DNF_TRUE
-            for h in clause:
-                hf, hn = self._resolve(self.sym[h], value, memo)
-                cf, cn = cf and hf, dnf_and(cn, hn)
-            fin, nxt = fin or cf, dnf_or(nxt, cn)
-        return fin, nxt
+        done: dict[int, tuple[bool, State]] = {B_FALSE: (False, B_FALSE), B_TRUE: (True, B_TRUE)}
+        nodes, bdd = self.bdd.nodes, self.bdd
+
+        def walk(n: int) -> tuple[bool, State]:
+            # monotone Shannon expansion: f = lo | (marker & hi)
+            got = done.get(n)
+            if got is None:
+                h, lo, hi = nodes[n]
+                fl, nl = walk(lo)
+                fh, nh = walk(hi)
+                fv, nv = self._resolve(self.sym[h], value, memo)
+                got = done[n] = (fl or (fv and fh), bdd.disj(nl, bdd.conj(nv, nh)))
+            return got
+
+        return walk(state)
 
     # ---- validity: the all-None continuations ---------------------------------------------
     def _none_chain(self, state: State, limit: int) -> tuple[list[tuple[State, bool]], State]:
@@ -346,12 +347,12 @@ class Automaton:
         self._work += 1
         k = self._kind[e]
         if k == _LIT:
-            atom, positive = self._data[e]  # type: ignore[misc]
+            atom, positive = self._data[e]
             out = (
                 e if atom not in assign else (self.TRUE if assign[atom] is positive else self.FALSE)
             )
         elif k in (_AND, _OR) and any(a in assign for a, _ in self.lits(e)):
-            parts = [self._subst(c, assign, memo) for c in self._data[e]]  # type: ignore[union-attr]
+            parts = [self._subst(c, assign, memo) for c in self._data[e]]
             out = self.conj(parts) if k == _AND else self.disj(parts)
         else:
             out = e
@@ -359,8 +360,17 @@ class Automaton:
         return out
 
     def state_expr(self, state: State) -> int:
-        """The one-step expansion of a state: OR over clauses of AND of sym(marker)."""
-        return self.disj(self.conj(self.sym[h] for h in c) for c in state)
+        """The one-step expansion of a state: each marker h replaced by sym(h)."""
+        done: dict[int, int] = {B_FALSE: self.FALSE, B_TRUE: self.TRUE}
+
+        def walk(n: int) -> int:
+            got = done.get(n)
+            if got is None:
+                h, lo, hi = self.bdd.nodes[n]
+                got = done[n] = self.disj((walk(lo), self.conj((self.sym[h], walk(hi)))))
+            return got
+
+        return walk(state)
 
     def satisfiable(self, state: State) -> tuple[bool | None, list[dict[int, bool]]]:
         """Whether some non-empty finite continuation satisfies ``state``.
@@ -377,9 +387,9 @@ class Automaton:
         return result
 
     def _search(self, start: State) -> tuple[bool | None, list[dict[int, bool]]]:
-        if not start:
+        if start == B_FALSE:
             return False, []
-        if start == DNF_TRUE:
+        if start == B_TRUE:
             return True, [{}]
         parent: dict[State, tuple[State | None, dict[int, bool]]] = {start: (None, {})}
         queue = deque([start])
@@ -412,7 +422,7 @@ class Automaton:
                     fin, nxt = self._resolve(e, lambda a, p: False, {})
                     if fin:
                         return True, path_to(state, assign)
-                    if nxt and nxt not in parent:
+                    if nxt != B_FALSE and nxt not in parent:
                         parent[nxt] = (state, assign)
                         queue.append(nxt)
                     continue

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import enum
 from collections.abc import Mapping
+from itertools import repeat
 
 from planner.ltl.ast import Formula
 from planner.ltl.automaton import Automaton, State
@@ -81,6 +82,7 @@ class Monitor:
         self._state: State = self._auto.initial
         self._cache: dict[tuple[State, tuple[bool | None, ...]], tuple] = {}
         self._cache_size = cache_size
+        self._reads_of: dict[State, tuple[tuple[int, ...], tuple[str, ...]]] = {}
         self._finished = False
         self.verdict = Verdict.INCONCLUSIVE
         self.decided_at: int | None = None
@@ -105,6 +107,14 @@ class Monitor:
         """Canonical text of every atom the monitor reads."""
         return tuple(self._keys)
 
+    def _reads(self, state: State) -> tuple[tuple[int, ...], tuple[str, ...]]:
+        """Atom ids and texts whose values matter in ``state``."""
+        found = self._reads_of.get(state)
+        if found is None:
+            ids = self._auto.state_atoms(state)
+            found = self._reads_of[state] = (ids, tuple(self._keys[a] for a in ids))
+        return found
+
     def _decide(self, fin: bool, nxt: State) -> Verdict:
         if fin and self._auto.valid(nxt):
             return Verdict.SATISFIED
@@ -122,13 +132,12 @@ class Monitor:
         self.ticks += 1
         if self.verdict is not Verdict.INCONCLUSIVE:
             return self.verdict
-        ids = self._auto.state_atoms(self._state)
-        keys = self._keys
-        vals = tuple(_value(obs.get(keys[a], False)) for a in ids)
-        key = (self._state, vals)
+        ids, keys = self._reads(self._state)
+        raw = tuple(map(obs.get, keys, repeat(False)))  # equal values share a cache entry
+        key = (self._state, raw)
         hit = self._cache.get(key)
         if hit is None:
-            fin, nxt = self._auto.step(self._state, dict(zip(ids, vals)))
+            fin, nxt = self._auto.step(self._state, dict(zip(ids, map(_value, raw))))
             hit = (fin, nxt, self._decide(fin, nxt))
             if len(self._cache) >= self._cache_size:
                 self._cache.clear()

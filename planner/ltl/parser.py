@@ -48,6 +48,14 @@ __all__ = ["AtomSite", "parse", "parse_with_sites"]
 _WORD = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 _NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_-]*")
 _SPACE = re.compile(r"\s*")
+
+
+def _skip(text: str, i: int) -> int:
+    """Index of the first non-space character at or after i."""
+    m = _SPACE.match(text, i)
+    return m.end() if m else i
+
+
 # Longest symbols first so that "<->" wins over "<>" and "&&" over "&".
 _SYMBOLS = (
     ("<->", "iff"),
@@ -111,7 +119,7 @@ class _Lexer:
     def tokens(self) -> list[_Token]:
         text, out, i = self.text, [], 0
         while True:
-            i = _SPACE.match(text, i).end()
+            i = _skip(text, i)
             if i >= len(text):
                 out.append(_Token("end", "", len(text)))
                 return out
@@ -133,7 +141,7 @@ class _Lexer:
 
     def _word(self, word: str, start: int, out: list[_Token]) -> int:
         end = start + len(word)
-        after = _SPACE.match(self.text, end).end()
+        after = _skip(self.text, end)
         if word in _CONSTS:
             out.append(_Token("const", word, start))
         elif word in _UNARY_WORDS:
@@ -164,7 +172,7 @@ class _Lexer:
                 f"unknown predicate {pred!r}: atoms are visible(a, b) and in(a, R)", start
             )
         names: list[tuple[str, int]] = []
-        i = _SPACE.match(text, lpar + 1).end()
+        i = _skip(text, lpar + 1)
         if i < len(text) and text[i] == ")":
             i += 1
         else:
@@ -175,7 +183,7 @@ class _Lexer:
                 if not name:
                     raise self.error(f"expected a name in {pred}(...), got {text[i]!r}", i)
                 names.append((name.group(), i))
-                i = _SPACE.match(text, name.end()).end()
+                i = _skip(text, name.end())
                 if i >= len(text):
                     raise self.error(f"unclosed '(' of {pred}(...)", lpar)
                 if text[i] == ")":
@@ -183,7 +191,7 @@ class _Lexer:
                     break
                 if text[i] != ",":
                     raise self.error(f"expected ',' or ')' in {pred}(...), got {text[i]!r}", i)
-                i = _SPACE.match(text, i + 1).end()
+                i = _skip(text, i + 1)
         if len(names) != 2:
             shape = "visible(a, b)" if pred == "visible" else "in(a, R)"
             raise self.error(f"{pred} takes 2 arguments, {shape}; got {len(names)}", start)

@@ -158,6 +158,8 @@ class LinearEncoder:
                 for c in self.layer[(r, k - 1)]:
                     nxt = [self.at[(r, k, j)] for j in [c, *self.nbrs(c)] if (r, k, j) in self.at]
                     s.add(z3.Or(z3.Not(self.at[(r, k - 1, c)]), *nxt))
+        if k > 0 and self.p.exclusive and self.n > 1:
+            self._exclusive(k)
         for L in self.lits:
             self._define_literal(L, (k, 0))
         if k > 0 and self.p.safe_between_steps and self.n > 1:
@@ -166,6 +168,16 @@ class LinearEncoder:
         for g in self.nodes:
             s.add(z3.Implies(self.sub(g, k), self._definition(g, k, end_k)))
         self.built = k
+
+    def _exclusive(self, k: int) -> None:
+        """No shared cell at step k, nor between robot i at k and a later robot at k-1."""
+        s, robots = self.solver, self.p.robots
+        for i, a in enumerate(robots):
+            for b in robots[i + 1:]:
+                for c in self.layer[(a, k)]:
+                    for kb in (k, k - 1):
+                        if (b, kb, c) in self.at:
+                            s.add(z3.Or(z3.Not(self.at[(a, k, c)]), z3.Not(self.at[(b, kb, c)])))
 
     def _new_at(self, r: str, k: int, c: int) -> z3.BoolRef:
         v = z3.Bool(f"at:{r}@{k}={c}")

@@ -180,6 +180,13 @@ class PaperEncoder:
         if p.safe_between_steps and self.n > 1:
             for k in range(K):
                 self._dominance(k)
+        if p.exclusive and self.n > 1:
+            for i, a in enumerate(p.robots):
+                for b in p.robots[i + 1:]:
+                    for c in set(self.consts[a]) & set(self.consts[b]):
+                        for k in range(1, K + 1):
+                            s.add(z3.Not(z3.And(self.is_at(a, k, c), self.is_at(b, k, c))))
+                            s.add(z3.Not(z3.And(self.is_at(a, k, c), self.is_at(b, k - 1, c))))
         s.add(self.expand(p.formula, 0))
 
     def _dominance(self, k: int) -> None:

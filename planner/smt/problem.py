@@ -68,6 +68,9 @@ class Problem:
         fixed: optional, for optimistic solving: True when an undetermined value can never be
             decided by refinement (both literals then stay false, as pessimistically).
         safe_between_steps: require the one-robot-at-a-time condition (module docstring).
+        exclusive: robots never share a cell, at steps >= 1 and in intermediate states (a robot
+            moved earlier in a step never enters a cell a later robot has not left yet). Robots
+            may share their start cell.
     """
 
     robots: tuple[str, ...]
@@ -80,6 +83,7 @@ class Problem:
     pair_values: Callable[[Atom], Mapping[tuple[int, int], Value]] | None = None
     fixed: Callable[[Atom, Mapping[str, int]], bool] | None = None
     safe_between_steps: bool = True
+    exclusive: bool = True
 
     def __post_init__(self) -> None:
         if not self.robots or len(set(self.robots)) != len(self.robots):
@@ -288,10 +292,24 @@ def literal_truth(value: Value, positive: bool) -> bool:
     return value is True if positive else value is False
 
 
+def exclusive_ok(robots: Sequence[str], steps: Sequence[Mapping[str, int]]) -> bool:
+    """No two robots in one cell at steps >= 1 or in an intermediate state."""
+    for k in range(len(steps)):
+        if k and len({steps[k][r] for r in robots}) < len(robots):
+            return False
+        if k + 1 < len(steps):
+            for i, a in enumerate(robots):
+                if any(steps[k + 1][a] == steps[k][b] for b in robots[i + 1:]):
+                    return False
+    return True
+
+
 def check_plan(problem: Problem, steps: Sequence[Mapping[str, int]],
                val: Callable[[Literal, State], bool]) -> bool:
-    """Formula and (if required) safe transitions on a decoded plan with literal truths val."""
+    """Formula, (if required) safe transitions and exclusive cells on a decoded plan."""
     n = len(steps)
+    if problem.exclusive and not exclusive_ok(problem.robots, steps):
+        return False
     if not holds(problem.formula, n, lambda a, pos, i: val((a, pos), (i, 0))):
         return False
     if problem.safe_between_steps and len(problem.robots) > 1:

@@ -2,9 +2,10 @@
 
 1. FULL iff ``World.hull_free`` (conv(A ∪ B) grown by δ misses every obstacle, containment too).
 2. OCCLUDED ("inside") if A or B lies inside obstacles: every segment starts in a closed solid.
-3. Witness search (corner pairs, random pairs, batched cast); a verified free and a verified
-   blocked segment give PARTIAL ("witness").
-4. Without a verified free segment: single convex occluder, heightfield curtain, parity shield.
+3. Witness search (corner pairs, 1024 random pairs, batched cast).
+4. Without a verified free segment: single convex occluder, heightfield curtain, parity shield;
+   without a proof, 3072 more random pairs. A verified free and a verified blocked segment give
+   PARTIAL ("witness").
 5. Still undecided and budget left: split the larger box (where sampled free and blocked rays
    separate, else at the midpoint) and label the two sub-pairs recursively. All sub-pairs
    OCCLUDED (or all FULL) => the same for the pair ("split"): every segment A→B is a segment of
@@ -72,8 +73,7 @@ def _label(ctx: occluders.Context, a: Box, b: Box, seed: int, run: _Run, *, top:
     if _blocked_inside(world, a) or _blocked_inside(world, b):
         return Label(status=Status.OCCLUDED, proof="inside")
     rng = np.random.default_rng(pair_seed(a, b, seed))
-    n = 1024 if top else CHILD_SAMPLES
-    s, batches = witness.search(world, a, b, rng, n_random=n, n_more=3 * n if top else 0)
+    s, batches = witness.search(world, a, b, rng, n_random=1024 if top else CHILD_SAMPLES, n_more=0)
     run.tests += batches
     free: Segment | None = None
     blocked: Segment | None = None
@@ -81,19 +81,24 @@ def _label(ctx: occluders.Context, a: Box, b: Box, seed: int, run: _Run, *, top:
     if s.any_free:
         free, t = witness.verified_free(world, a, b, s)
         run.tests += t
-    if free is not None:
-        if s.any_blocked:
-            blocked, t = witness.verified_blocked(world, a, b, s)
-            run.tests += t
-        if blocked is not None:
-            return Label(status=Status.PARTIAL, proof="witness", free_segment=free,
-                         blocked_segment=blocked)
-    else:
+    if free is None:
         sh = occluders.Shaft(*lift_box(a), *lift_box(b))
         proof, t = occlusion_proof(ctx, sh, rng)
         run.tests += t
         if proof is not None:
             return Label(status=Status.OCCLUDED, proof=proof)
+        if top:  # no proof: look harder for a line of sight before splitting
+            s = witness.extend(world, a, b, rng, s, 3072)
+            run.tests += 1
+            if s.any_free:
+                free, t = witness.verified_free(world, a, b, s)
+                run.tests += t
+    if free is not None and s.any_blocked:
+        blocked, t = witness.verified_blocked(world, a, b, s)
+        run.tests += t
+        if blocked is not None:
+            return Label(status=Status.PARTIAL, proof="witness", free_segment=free,
+                         blocked_segment=blocked)
     return _split(ctx, a, b, seed, run, s, free, blocked, sh)
 
 

@@ -19,6 +19,18 @@ from planner.visibility.labels import Label
 
 # The World of this worker process (set by the pool initializer; never used in the parent).
 _WORKER: dict = {}
+MIN_POOL_PAIRS = 32  # fewer pairs are labelled in this process (start-up would dominate)
+
+
+def _context() -> mp.context.BaseContext:
+    """``forkserver`` where available (workers fork from a clean server that has imported the
+    planner once; no threads or FCL/embree state are inherited), else ``spawn``."""
+    if "forkserver" in mp.get_all_start_methods():
+        ctx = mp.get_context("forkserver")
+        ctx.set_forkserver_preload(["planner.world", "planner.visibility.fast",
+                                    "planner.visibility.paper"])
+        return ctx
+    return mp.get_context("spawn")
 
 
 def _init(scene) -> None:
@@ -52,7 +64,7 @@ class LabelPool:
                  budget: int = 64) -> None:
         self.workers = resolve_workers(workers)
         self.method, self.seed, self.budget = method, seed, budget
-        self._ex = ProcessPoolExecutor(max_workers=self.workers, mp_context=mp.get_context("spawn"),
+        self._ex = ProcessPoolExecutor(max_workers=self.workers, mp_context=_context(),
                                        initializer=_init, initargs=(scene,))
 
     def map(self, pairs: Sequence[tuple[Box, Box]]) -> list[Label]:
@@ -79,12 +91,13 @@ class LabelPool:
 
 def run_pairs(world, pairs: Sequence[tuple[Box, Box]], *, method: str = "fast", workers: int = 0,
               seed: int = 0, budget: int = 64) -> list[Label]:
-    """Label every pair; in this process when one worker suffices, else over a LabelPool."""
+    """Label every pair; in this process when one worker suffices or the job is small (fewer
+    than ``MIN_POOL_PAIRS`` pairs), else over a LabelPool. The labels are the same either way."""
     from planner.visibility import label_pair
 
     pairs = list(pairs)
     n = min(resolve_workers(workers), len(pairs))
-    if n <= 1:
+    if n <= 1 or len(pairs) < MIN_POOL_PAIRS:
         return [label_pair(world, a, b, method=method, seed=seed, budget=budget) for a, b in pairs]
     with LabelPool(world.scene, workers=n, method=method, seed=seed, budget=budget) as pool:
         return pool.map(pairs)

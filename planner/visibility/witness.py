@@ -77,6 +77,14 @@ def search(world, a: Box, b: Box, rng: np.random.Generator, *, n_random: int = 1
     return Samples(p=p, q=q, blocked=blocked), batches
 
 
+def extend(world, a: Box, b: Box, rng: np.random.Generator, s: Samples, n: int) -> Samples:
+    """The samples plus ``n`` more random pairs, cast in one batch."""
+    p, q = random_pairs(a, b, rng, n)
+    blocked = np.asarray(world.segments_blocked(p, q), dtype=bool)
+    return Samples(p=np.concatenate([s.p, p]), q=np.concatenate([s.q, q]),
+                   blocked=np.concatenate([s.blocked, blocked]))
+
+
 def _seg(p: np.ndarray, q: np.ndarray) -> Segment:
     return (tuple(float(v) for v in p), tuple(float(v) for v in q))
 

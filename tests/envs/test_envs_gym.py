@@ -74,3 +74,14 @@ def test_rgb_array_render():
     chase.reset(seed=0)
     assert chase.render().shape == (240, 320, 3)
     assert envs.parallel_env(wall_scene()).render() is None  # render_mode None
+
+
+def test_default_scene_and_aec_forms():
+    real_scene("wildlife_count.toml")
+    par = envs.parallel_env()
+    assert par.possible_agents == ["x"] and par.scene.name == "wildlife-count"
+    raw = envs.raw_env(scene=wall_scene())
+    assert raw.unwrapped.__class__ is envs.ParkRangersParallelEnv
+    raw.reset(seed=0)
+    assert raw.agent_selection == "x"
+    par.close()

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from envs_scenes import REPO, wall_scene
+from envs_scenes import REPO, real_scene, wall_scene
 
 import envs
 from envs.quadrotor import HOVER_RPM, MAX_RPM
@@ -31,15 +31,16 @@ def test_hover_holds_position_within_5cm_for_10s():
     assert worst < 0.05
 
 
-def test_hover_with_wind_stays_close():
-    env = _solo(wind=0.5)
+@pytest.mark.parametrize(("wind", "bound"), [(0.1, 0.05), (0.5, 0.2)])
+def test_hover_in_gusts_stays_close(wind, bound):
+    env = _solo(wind=wind)
     env.reset(seed=3)
     start = env.positions()["x"].copy()
     dev = []
-    for _ in range(5 * env.control_hz):
+    for _ in range(10 * env.control_hz):
         env.step({"x": ZERO})
         dev.append(float(np.linalg.norm(env.positions()["x"] - start)))
-    assert 0.001 < max(dev) < 0.5  # the gusts push the drone, the controller holds it
+    assert 0.005 < max(dev) < bound  # the gusts push the drone, the controller holds it
 
 
 def test_velocity_step_is_tracked():
@@ -205,3 +206,28 @@ def test_2d_scene_flies_in_the_lifted_plane():
     x, y = env.positions()["x"]
     assert 7.35 < x < 7.5 and abs(y - 2.0) < 0.05
     assert abs(env.drone_state("x").pos[2] - 0.5) < 0.05  # z = 0.5, the lifted 2D plane
+
+
+def test_terrain_and_turbines_are_collision_bodies():
+    env = envs.parallel_env(real_scene("wildlife_count.toml"))
+    env.reset(seed=0, options={"start": {"x": (52.0, 10.0, 6.0)}})
+    for _ in range(10 * env.control_hz):
+        _, _, term, _, infos = env.step({"x": np.array([0, 0, -1.5], np.float32)})
+        if term["x"]:
+            break
+    assert infos["x"]["collision"] == "obstacle 5"  # the heightmap terrain
+    assert 0.5 < env.positions()["x"][2] < 3.5
+
+    env = envs.parallel_env(real_scene("industrial_survey.toml"))
+    tower = env.scene.obstacles[1]
+    x0, y0, z0 = tower.position
+    start = (x0 - 6.0, y0, z0 + 0.3 * tower.hub_height)
+    env.reset(seed=0, options={"start": {"x": start}})
+    for _ in range(10 * env.control_hz):
+        _, _, term, _, infos = env.step(
+            {"x": np.array([1.5, 0, 0], np.float32), "y": np.zeros(3, np.float32)}
+        )
+        if term["x"]:
+            break
+    assert infos["x"]["collision"] == "obstacle 1"  # the first turbine's tower
+    assert env.agents == ["y"]

@@ -137,34 +137,72 @@ def test_run_plans_when_no_plan_is_given(tmp_path, monkeypatch, capsys):
     assert _inside_planned_cells(rep, plan) <= rep["max_cell_excursion_m"] + 1e-6
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("name", ["wildlife_count", "industrial_survey"])
-def test_paper_scenes_end_satisfied(tmp_path, name):
-    scene = REPO / "scenes" / f"{name}.toml"
-    if not scene.exists():
-        pytest.skip(f"{scene} not written yet")
+def _run_cli(tmp: Path, scene: Path, *extra: str) -> tuple[subprocess.CompletedProcess, float]:
     env = {k: v for k, v in os.environ.items() if k != "RERUN"}
     t0 = time.perf_counter()
     proc = subprocess.run(
-        [sys.executable, "-m", "execution", "run", str(scene), *_outs(tmp_path)],
+        [sys.executable, "-m", "execution", "run", str(scene), *_outs(tmp), *extra],
         capture_output=True,
         text=True,
-        cwd=tmp_path,
+        cwd=tmp,
         env=env,
         timeout=1500,
     )
-    wall = time.perf_counter() - t0
+    return proc, time.perf_counter() - t0
+
+
+def _paper_run(tmp: Path, name: str) -> tuple[dict, dict, str]:
+    scene = REPO / "scenes" / f"{name}.toml"
+    if not scene.exists():
+        pytest.skip(f"{scene} not written yet")
+    proc, wall = _run_cli(tmp, scene)
     assert proc.returncode == 0, proc.stdout + proc.stderr[-3000:]
-    assert "verdict: SATISFIED" in proc.stdout
-    rep = json.loads((tmp_path / "r.json").read_text())
-    assert rep["collisions"] == [] and check_report(rep) == []
-    plan = json.loads((tmp_path / f"{rep['scene']}.plan.json").read_text())
-    assert _inside_planned_cells(rep, plan) <= rep["max_cell_excursion_m"] + 1e-6
-    assert rep["max_cell_excursion_m"] < 0.25
+    rep = json.loads((tmp / "r.json").read_text())
+    plan = json.loads((tmp / f"{rep['scene']}.plan.json").read_text())
     print(
         f"{name}: wall {wall:.1f} s, sim {rep['sim_time_s']:.1f} s, "
         f"excursion {rep['max_cell_excursion_m']:.3f} m"
     )
+    return rep, plan, proc.stdout
+
+
+@pytest.fixture(scope="module")
+def wildlife(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("wildlife")
+    return (tmp, *_paper_run(tmp, "wildlife_count"))
+
+
+def _satisfied(rep: dict, plan: dict, out: str) -> None:
+    assert "verdict: SATISFIED" in out
+    assert rep["verdict"] == "SATISFIED" and rep["collisions"] == [] and check_report(rep) == []
+    assert rep["steps_reached"] == rep["plan_steps"] == len(plan["cells"]) - 1
+    assert _inside_planned_cells(rep, plan) <= rep["max_cell_excursion_m"] + 1e-6
+    assert rep["max_cell_excursion_m"] < 0.25
+
+
+@pytest.mark.slow
+def test_wildlife_count_ends_satisfied(wildlife):
+    _, rep, plan, out = wildlife
+    _satisfied(rep, plan, out)
+
+
+@pytest.mark.slow
+def test_industrial_survey_ends_satisfied(tmp_path):
+    _satisfied(*_paper_run(tmp_path, "industrial_survey"))
+
+
+@pytest.mark.slow
+def test_wildlife_push_into_the_saddle_view_is_violated(wildlife, tmp_path):
+    tmp, _, _, _ = wildlife
+    scene = REPO / "scenes" / "wildlife_count.toml"
+    plan = tmp / "wildlife-count.plan.json"
+    # 46 m north puts the drone beyond the ridge's saddle, in R's line of sight
+    proc, _ = _run_cli(tmp_path, scene, "--plan", str(plan), "--push", "300:0,46,0")
+    assert proc.returncode == 1, proc.stdout + proc.stderr[-3000:]
+    assert "violation: tick 300" in proc.stdout and "visible(x,R)" in proc.stdout
+    rep = json.loads((tmp_path / "r.json").read_text())
+    assert rep["violation_tick"] == 300 and rep["violation_atom"] == "visible(x,R)"
+    assert rep["atoms"]["visible(x,R)"][299] is False
 
 
 @pytest.mark.slow

@@ -179,3 +179,10 @@ def test_push_syntax_accepts_robot_lists():
     p = parse_push(" 12 : 1.5,-2,0 @ x,y", dims=3, robots=["x", "y"])
     assert (p.tick, p.delta, p.robots) == (12, (1.5, -2.0, 0.0), ("x", "y"))
     assert parse_push("3:1,1", dims=2, robots=["x"]).robots is None
+
+
+def test_waypoint_actions_also_fly_the_plan(one):
+    scene, plan = one
+    rep = rollout(scene, plan, action_type="waypoint").report
+    assert rep["verdict"] == "SATISFIED" and rep["stop_reason"] == "completed"
+    assert _check_inside_planned_cells(rep, plan) < 0.25

@@ -151,6 +151,10 @@ def test_mesh_solid_merges_duplicates():
     (s,) = build_solids(make_scene([soup]))
     assert len(s.vertices) == len(ico.vertices) and s.pieces == () and not s.exact_pieces
     assert _tm(s.vertices, s.faces).is_watertight
+    inward = type(ico)(index=0, file="x", vertices=ico.vertices, faces=ico.faces[:, ::-1])
+    (s2,) = build_solids(make_scene([inward]))
+    assert _tm(s2.vertices, s2.faces).volume == pytest.approx(_tm(ico.vertices, ico.faces).volume)
+    assert _tm(s2.vertices, s2.faces).volume > 0
 
 
 def test_solid_indices_follow_obstacle_order():
@@ -159,3 +163,37 @@ def test_solid_indices_follow_obstacle_order():
     assert [s.index for s in solids] == [0, 1, 2]
     assert {p.solid for s in solids for p in s.pieces} == {0, 1, 2}
     assert all(Box.of(s.lo, s.hi).dims == 3 for s in solids)
+
+
+def test_cells_overlapping_matches_brute_force():
+    sc = make_scene([terrain(np.zeros((5, 7)), (4, 8), (40, 30))])  # dx = 6, dy = 5.5
+    hf = build_heightfields(sc)[0]
+    rng = np.random.default_rng(4)
+    pts = np.concatenate(
+        [
+            rng.uniform((0, 4), (44, 34), (300, 2)),
+            4 + 6 * rng.integers(-1, 8, (100, 2)) * [1, 0] + [0, 8],
+        ]
+    )
+    for k in range(200):
+        a, b = pts[k], pts[k] + rng.uniform(0, 8, 2) * (k % 4 != 0)
+        want = {
+            (j, i)
+            for j in range(4)
+            for i in range(6)
+            if 4 + 6 * i <= b[0]
+            and 4 + 6 * (i + 1) >= a[0]
+            and 8 + 5.5 * j <= b[1]
+            and 8 + 5.5 * (j + 1) >= a[1]
+        }
+        sl = hf.cells_overlapping(a, b)
+        got = (
+            set()
+            if sl is None
+            else {
+                (j, i)
+                for j in range(sl[0].start, sl[0].stop)
+                for i in range(sl[1].start, sl[1].stop)
+            }
+        )
+        assert got == want, (a, b)

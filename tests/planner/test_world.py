@@ -5,6 +5,8 @@ Random worlds and dense sampling live in ``test_world_sampling.py``.
 
 from __future__ import annotations
 
+import pickle
+
 import numpy as np
 import pytest
 import trimesh
@@ -85,6 +87,29 @@ def test_slit(slit_world: World):
     assert not w.hull_free(B((5, 31.5, 9), (6, 32.5, 11)), B((50, 31.5, 9), (51, 32.5, 11)))
     assert w.box_occupancy(B((30, 31.95, 5), (34, 32.05, 6))) is Occupancy.FREE
     assert w.box_occupancy(B((30, 31.95, 5), (34, 32.05, 6)), radius=0.05) is Occupancy.MIXED
+
+
+def test_slit_sweep_cone_clearance():
+    """A cone from a point through a slit of width s in a full-height wall: with B's half-width
+    h, the cone's widest point inside the wall is h * 32 / 58 (at x = 34, towards B's face at
+    x = 60). Overlap (h > s/2 * 58/32) must never read free; clear by 20 delta must read free."""
+    rng = np.random.default_rng(17)
+    for _ in range(12):
+        s = float(rng.uniform(0.01, 0.5))
+        w = World(
+            make_scene(
+                [box((30, 0, 0), (34, 32 - s / 2, 64)), box((30, 32 + s / 2, 0), (34, 64, 64))]
+            )
+        )
+        h_crit = s / 2 * 58 / 32
+        for rel in np.concatenate([10 ** rng.uniform(-6, -1, 6), -(10 ** rng.uniform(-6, -1, 6))]):
+            h = h_crit * (1 + rel)
+            got = w.hull_free(P((2, 32, 10)), B((60, 32 - h, 9.9), (61, 32 + h, 10.1)))
+            clearance = (h_crit - h) * 32 / 58
+            if clearance <= 0:
+                assert not got, (s, rel)
+            elif clearance > 20 * w.delta:
+                assert got, (s, rel)
 
 
 def test_hull_inside_closed_mesh():
@@ -231,6 +256,39 @@ def test_contains_matches_analytic_truth_on_a_nonconvex_mesh():
     assert not w.hull_free(P((20, 20, 10)), B((16, 16, 30), (24, 24, 31)))
 
 
+def test_empty_world_and_degenerate_inputs():
+    w = World(make_scene([]))
+    assert w.hull_free(P((1, 1, 1)), P((5, 5, 5)))
+    assert not w.segment_blocked((0, 0, 0), (1, 1, 1))
+    assert w.box_occupancy(B((0, 0, 0), (1, 1, 1))) is Occupancy.FREE
+    assert w.segments_blocked(np.zeros((0, 3)), np.zeros((0, 3))).shape == (0,)
+    w = World(make_scene([box((30, 0, 0), (34, 64, 20)), sphere((10, 10, 10), 3)]))
+    pts = np.array([[32, 5, 5], [10, 10, 10], [0, 0, 0], [30, 5, 5]], dtype=float)
+    expect = [True, True, False, True]  # zero-length segments: inside, inside, outside, on a face
+    assert w.segments_blocked(pts, pts).tolist() == expect
+    assert w.segments_blocked_exact(pts, pts).tolist() == expect
+    assert [w.segment_blocked(p, p) for p in pts] == expect
+    assert w.box_occupancy(P((32, 5, 5))) is Occupancy.BLOCKED
+    assert w.box_occupancy(P((29, 5, 5))) is Occupancy.FREE
+    assert not w.hull_free(P((32, 5, 5)), P((32, 5, 5)))
+    assert w.hull_free(P((28, 5, 5)), P((28, 5, 5)))
+    with pytest.raises(ValueError):
+        w.box_occupancy(P((0, 0, 0)), radius=-1.0)
+    with pytest.raises(ValueError):
+        w.verify_free((0, 0, 0), (1, 1, 1), margin=-1e-3)
+    with pytest.raises(ValueError):
+        w.segment_blocked((0, 0), (1, 1))  # 2D points in a 3D world
+
+
+def test_world_pickles_as_its_scene():
+    w = World(random_world(0))
+    w2 = pickle.loads(pickle.dumps(w))
+    rng = np.random.default_rng(0)
+    p, q = rng.uniform(0, 64, (500, 3)), rng.uniform(0, 64, (500, 3))
+    np.testing.assert_array_equal(w.segments_blocked(p, q), w2.segments_blocked(p, q))
+    assert len(w2.pieces) == len(w.pieces) and w2.faces.shape == w.faces.shape
+
+
 # ---------------------------------------------------------------------- seeded random worlds
 
 SEEDS = (0, 1, 2)
@@ -346,6 +404,27 @@ def test_segments_blocked_agrees_with_the_exact_test(rworld: World):
     np.testing.assert_array_equal(single, exact[some])
 
 
+def test_segments_through_vertices_disagree_only_when_grazing(rworld: World):
+    """Segments through piece vertices exactly (half of them axis-aligned: along edges and in
+    face planes). Measured: about 7 % differ between float32 and float64, all near-grazing."""
+    rng = np.random.default_rng(13)
+    verts = np.concatenate([p.vertices for p in rworld.pieces])
+    n = 3000
+    v = verts[rng.integers(len(verts), size=n)]
+    u = rng.normal(size=(n, 3))
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    u[: n // 2] = 0.0
+    u[np.arange(n // 2), rng.integers(0, 3, n // 2)] = rng.choice([-1.0, 1.0], n // 2)
+    p, q = v - 5 * u, v + rng.uniform(2, 10, (n, 1)) * u
+    fast = rworld.segments_blocked(p, q)
+    exact = rworld.segments_blocked_exact(p, q)
+    differ = np.flatnonzero(fast != exact)
+    assert len(differ) <= 0.15 * n
+    for i in differ:
+        assert not rworld.verify_free(p[i], q[i], margin=1e-4)
+        assert not rworld.verify_blocked(p[i], q[i], margin=1e-4)
+
+
 def test_verify_never_contradicts_segment_blocked(rworld: World):
     rng = np.random.default_rng(8)
     p, q = _test_segments(rworld, rng, 1500)
@@ -382,3 +461,48 @@ def test_box_occupancy_agrees_with_dense_sampling(rworld: World):
         elif occ is Occupancy.BLOCKED:
             assert rworld.contains(bx.lo_arr + grid * bx.size).all()
     assert all(v >= 3 for v in seen.values()), seen
+
+
+def _segment_meets_rect(p, q, lo, hi) -> bool:
+    """Independent closed 2D segment-rectangle test (Liang-Barsky)."""
+    t0, t1 = 0.0, 1.0
+    for k in range(2):
+        d = q[k] - p[k]
+        if d == 0:
+            if p[k] < lo[k] or p[k] > hi[k]:
+                return False
+            continue
+        a, b = (lo[k] - p[k]) / d, (hi[k] - p[k]) / d
+        t0, t1 = max(t0, min(a, b)), min(t1, max(a, b))
+    return t0 <= t1
+
+
+def test_2d_random_world_against_an_analytic_reference():
+    rng = np.random.default_rng(21)
+    rects = []
+    for _ in range(10):
+        lo = rng.uniform(0, 56, 2)
+        size = rng.uniform(0.1, 8, 2) if rng.uniform() < 0.7 else rng.uniform((0.1, 5), (0.3, 20))
+        rects.append((lo, lo + size))
+    w = World(make_scene([box(a, b) for a, b in rects], dims=2))
+    p = rng.uniform(0, 64, (3000, 2))
+    q = p + rng.normal(0, 12, (3000, 2))
+    truth = np.array(
+        [any(_segment_meets_rect(a, b, lo, hi) for lo, hi in rects) for a, b in zip(p, q)]
+    )
+    np.testing.assert_array_equal(w.segments_blocked_exact(p, q), truth)
+    fast = w.segments_blocked(p, q)
+    assert (fast != truth).sum() <= 3
+    # FULL test: never free where a sampled segment between the 2D boxes is blocked
+    free = 0
+    for _ in range(60):
+        c = rng.uniform(0, 62, 2)
+        d = c + rng.normal(0, 10, 2)
+        a, b = B(c, c + rng.uniform(0, 3, 2)), B(d, d + rng.uniform(0, 3, 2))
+        if w.hull_free(a, b):
+            free += 1
+            sp, sq = _segments_between(a, b, 500, rng)
+            assert not any(
+                _segment_meets_rect(x, y, lo, hi) for x, y in zip(sp, sq) for lo, hi in rects
+            )
+    assert free >= 10

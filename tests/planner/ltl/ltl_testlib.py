@@ -9,7 +9,7 @@ definitions (with the three-valued literal rule of DESIGN.md), independently of
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 from hypothesis import strategies as st
@@ -105,7 +105,7 @@ def ref_holds(f: Formula, trace: Sequence[Mapping[str, bool | None]], i: int = 0
     n = len(trace)
     assert n > 0
 
-    @lru_cache(maxsize=None)
+    @cache
     def sat(g: Formula, j: int, pos: bool) -> bool:
         if isinstance(g, Const):
             return g.value == pos

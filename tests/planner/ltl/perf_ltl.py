@@ -59,17 +59,20 @@ def make_trace(
     return out
 
 
-def time_evaluate(text: str, trace, repeat: int = 3) -> float:
+def time_evaluate(text: str, trace, repeat: int = 3) -> tuple[float, float]:
+    """Best of ``repeat``: (wall s, CPU s of this process)."""
     f = parse(text)
-    best = float("inf")
+    best, best_cpu = float("inf"), float("inf")
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         evaluate(f, trace)
         best = min(best, time.perf_counter() - t0)
-    return best
+        best_cpu = min(best_cpu, time.process_time() - c0)
+    return best, best_cpu
 
 
 def time_monitor(text: str, trace) -> dict[str, float]:
+    """Per-tick wall times (timed loop) and the CPU time of an untimed loop."""
     f = parse(text)
     t0 = time.perf_counter()
     m = Monitor(f)
@@ -80,15 +83,20 @@ def time_monitor(text: str, trace) -> dict[str, float]:
         m.step(obs)
         per.append(time.perf_counter() - t0)
     assert m.verdict.value == "INCONCLUSIVE", m.verdict
+    m2 = Monitor(f)
+    c0 = time.process_time()
+    for obs in trace:
+        m2.step(obs)
+    cpu = time.process_time() - c0
     tenth = len(per) // 10
     return {
         "build_ms": build * 1e3,
         "first_tick_ms": per[0] * 1e3,
-        "mean_us": statistics.fmean(per[1:]) * 1e6,
+        "cpu_us": cpu / len(trace) * 1e6,
         "median_us": statistics.median(per[1:]) * 1e6,
         "p99_us": float(np.percentile(per[1:], 99)) * 1e6,
-        "first10_mean_us": statistics.fmean(per[1:tenth]) * 1e6,
-        "last10_mean_us": statistics.fmean(per[-tenth:]) * 1e6,
+        "first10_us": statistics.median(per[1:tenth]) * 1e6,
+        "last10_us": statistics.median(per[-tenth:]) * 1e6,
     }
 
 
@@ -101,13 +109,13 @@ def main() -> None:
     rng = np.random.default_rng(args.seed)
     n = args.regions
     survey_keys = [f"visible({r},r{i})" for r in "xy" for i in range(n)]
-    # region r0 is never seen by anyone: the survey stays open
+    # region r0 is never fully seen by anyone: the survey stays open
     survey_hold = {"visible(x,r0)": None, "visible(y,r0)": False}
     wild_keys = ["visible(x,R)", "visible(x,G)"]
     wild_hold = {"visible(x,R)": False}
     cases = [
-        (f"survey {n} regions ({2 * n} atoms)", survey(n), survey_keys, survey_hold),
-        ("wildlife G !visible(x,R) & F visible(x,G)", WILDLIFE, wild_keys, wild_hold),
+        (f"survey, {n} regions ({2 * n} atoms)", survey(n), survey_keys, survey_hold),
+        (f"wildlife, {WILDLIFE}", WILDLIFE, wild_keys, wild_hold),
     ]
     print(f"python {sys.version.split()[0]}, numpy {np.__version__}, ticks={args.ticks}")
     for name, text, keys, hold in cases:
@@ -115,22 +123,25 @@ def main() -> None:
         if name.startswith("wildlife"):
             for obs in steady:
                 obs["visible(x,G)"] = obs["visible(x,G)"] and None  # never True
-        t_eval = time_evaluate(text, steady)
+        wall, cpu = time_evaluate(text, steady)
         print(f"\n{name}")
         print(
-            f"  evaluate, {args.ticks} ticks: {t_eval * 1e3:.0f} ms "
-            f"({t_eval / args.ticks * 1e6:.2f} us/tick)"
+            f"  evaluate, {args.ticks} ticks: CPU {cpu * 1e3:.0f} ms "
+            f"({cpu / args.ticks * 1e6:.2f} us/tick), wall {wall * 1e3:.0f} ms"
         )
-        for regime, trace in (
-            ("steady", steady),
-            ("noisy", _noisy(keys, hold, args.ticks, rng, name)),
-        ):
+        noisy = _noisy(keys, hold, args.ticks, rng, name)
+        wall, cpu = time_evaluate(text, noisy)
+        print(
+            f"  evaluate, {args.ticks} noisy ticks: CPU {cpu * 1e3:.0f} ms "
+            f"({cpu / args.ticks * 1e6:.2f} us/tick), wall {wall * 1e3:.0f} ms"
+        )
+        for regime, trace in (("steady", steady), ("noisy", noisy)):
             r = time_monitor(text, trace)
             print(
-                f"  monitor {regime}: build {r['build_ms']:.1f} ms, first tick "
-                f"{r['first_tick_ms']:.2f} ms, per tick mean {r['mean_us']:.1f} us, "
-                f"median {r['median_us']:.1f} us, p99 {r['p99_us']:.1f} us; "
-                f"first/last 10% mean {r['first10_mean_us']:.1f}/{r['last10_mean_us']:.1f} us"
+                f"  monitor, {regime}: CPU {r['cpu_us']:.1f} us/tick; wall median "
+                f"{r['median_us']:.1f} us, p99 {r['p99_us']:.1f} us, median of first/last 10% "
+                f"{r['first10_us']:.1f}/{r['last10_us']:.1f} us; build {r['build_ms']:.1f} ms, "
+                f"first tick {r['first_tick_ms']:.2f} ms"
             )
 
 
@@ -140,7 +151,7 @@ def _noisy(keys, hold, ticks, rng, name):
     cur.update(hold)
     free = [k for k in keys if k not in hold]
     out = []
-    for t in range(ticks):
+    for _ in range(ticks):
         k = free[int(rng.integers(len(free)))]
         v = values[int(rng.integers(3))]
         if name.startswith("wildlife") and v is True:

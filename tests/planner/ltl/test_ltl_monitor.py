@@ -15,7 +15,7 @@ from ltl_testlib import ATOMS, KEYS, VALUES, formulas, random_formula, random_tr
 from planner.ltl import Monitor, Verdict, evaluate, parse
 
 VR, VG = "visible(x,R)", "visible(x,G)"
-S, V, I = Verdict.SATISFIED, Verdict.VIOLATED, Verdict.INCONCLUSIVE
+S, V, INC = Verdict.SATISFIED, Verdict.VIOLATED, Verdict.INCONCLUSIVE
 
 
 def run(f, trace) -> list[tuple[Verdict, bool]]:
@@ -31,7 +31,7 @@ def test_presumably_and_final_verdict_equal_evaluate(f, trace) -> None:
         v = m.step(obs)
         assert m.ticks == k + 1
         assert m.presumably == evaluate(f, trace[: k + 1])
-        if v is not I:
+        if v is not INC:
             assert m.presumably == (v is S)
             if decided is None:
                 decided = (k, v)
@@ -49,7 +49,7 @@ def test_permanent_verdicts_hold_on_random_continuations(f, trace, seed) -> None
     m = Monitor(f)
     for k, obs in enumerate(trace):
         v = m.step(obs)
-        if v is not I:
+        if v is not INC:
             for _ in range(6):
                 cont = random_trace(rng, int(rng.integers(0, 6)))
                 assert evaluate(f, trace[: k + 1] + cont) == (v is S)
@@ -62,7 +62,7 @@ def test_inconclusive_is_exact_the_witness_flips_the_value(f, trace) -> None:
     reported late. The witness is checked with ``evaluate``, not with the monitor."""
     m = Monitor(f)
     for k, obs in enumerate(trace):
-        if m.step(obs) is not I:
+        if m.step(obs) is not INC:
             assert m.witness() is None
             break
         w = m.witness()
@@ -86,7 +86,7 @@ def test_decisions_against_exhaustive_continuations() -> None:
         for obs in prefix:
             m.step(obs)
         values = {evaluate(f, prefix + c) for c in conts} | {evaluate(f, prefix)}
-        if m.verdict is I:
+        if m.verdict is INC:
             inconclusive += 1
             assert len(values) == 2 or m.witness() is not None
         else:
@@ -98,14 +98,14 @@ def test_decisions_against_exhaustive_continuations() -> None:
 @pytest.mark.parametrize(
     ("text", "trace", "expected", "decided_at"),
     [
-        ("F visible(x,G)", [{VG: None}, {VG: None}, {VG: True}], [I, I, S], 2),
-        ("F visible(x,G)", [{VG: False}, {VG: None}], [I, I], None),
-        ("G !visible(x,R) & F visible(x,G)", [{VR: False}, {VR: None}, {}], [I, V, V], 1),
-        ("G !visible(x,R)", [{VR: False}] * 3, [I, I, I], None),
-        ("X visible(x,R)", [{VR: True}, {VR: True}], [I, S], 1),
-        ("X visible(x,R)", [{VR: True}, {VR: None}], [I, V], 1),
-        ("WX false", [{}, {}], [I, V], 1),
-        ("WX visible(x,R)", [{}], [I], None),
+        ("F visible(x,G)", [{VG: None}, {VG: None}, {VG: True}], [INC, INC, S], 2),
+        ("F visible(x,G)", [{VG: False}, {VG: None}], [INC, INC], None),
+        ("G !visible(x,R) & F visible(x,G)", [{VR: False}, {VR: None}, {}], [INC, V, V], 1),
+        ("G !visible(x,R)", [{VR: False}] * 3, [INC, INC, INC], None),
+        ("X visible(x,R)", [{VR: True}, {VR: True}], [INC, S], 1),
+        ("X visible(x,R)", [{VR: True}, {VR: None}], [INC, V], 1),
+        ("WX false", [{}, {}], [INC, V], 1),
+        ("WX visible(x,R)", [{}], [INC], None),
         # lookahead that plain progression would miss
         ("G visible(x,R) & F !visible(x,R)", [{VR: True}], [V], 0),  # unsatisfiable
         ("X X visible(x,R) & G !visible(x,R)", [{VR: False}], [V], 0),
@@ -115,11 +115,11 @@ def test_decisions_against_exhaustive_continuations() -> None:
         # three-valued atoms: p | !p is not valid
         ("visible(x,R) | !visible(x,R)", [{VR: None}], [V], 0),
         ("visible(x,R) | !visible(x,R)", [{VR: True}], [S], 0),
-        ("F visible(x,R) | G !visible(x,R)", [{VR: False}] * 3, [I, I, I], None),
-        ("visible(x,R) U visible(x,G)", [{VR: True}, {VR: None}], [I, V], 1),
-        ("visible(x,R) R visible(x,G)", [{VG: True}, {VG: True, VR: True}], [I, S], 1),
-        ("visible(x,R) W visible(x,G)", [{VR: True}, {VR: True}, {VG: True}], [I, I, S], 2),
-        ("G (visible(x,R) -> X visible(x,G))", [{VR: True}, {VG: False}], [I, V], 1),
+        ("F visible(x,R) | G !visible(x,R)", [{VR: False}] * 3, [INC, INC, INC], None),
+        ("visible(x,R) U visible(x,G)", [{VR: True}, {VR: None}], [INC, V], 1),
+        ("visible(x,R) R visible(x,G)", [{VG: True}, {VG: True, VR: True}], [INC, S], 1),
+        ("visible(x,R) W visible(x,G)", [{VR: True}, {VR: True}, {VG: True}], [INC, INC, S], 2),
+        ("G (visible(x,R) -> X visible(x,G))", [{VR: True}, {VG: False}], [INC, V], 1),
     ],
 )
 def test_hand_cases(text, trace, expected, decided_at) -> None:
@@ -144,7 +144,7 @@ def test_survey_formula_with_64_atoms() -> None:
     for i in range(n - 1):  # cover all but one region, never all at once
         obs = dict(seen)
         obs[f"visible(x,r{i})"] = True
-        assert m.step(obs) is I and not m.presumably
+        assert m.step(obs) is INC and not m.presumably
         w = m.witness()
         assert w is not None and evaluate(f, [obs] + w)
     assert m.step({**seen, **{f"visible(y,r{i})": True for i in range(n)}}) is S
@@ -157,9 +157,23 @@ def test_survey_formula_with_mixed_polarities_stays_open() -> None:
     f = parse(survey_formula(32, f" & G ({never})"))
     m = Monitor(f)
     t0 = time.perf_counter()
-    assert m.step({}) is I
+    assert m.step({}) is INC
     w = m.witness()
     assert w is not None and evaluate(f, [{}] + w)
+    assert time.perf_counter() - t0 < 10.0
+
+
+def test_conjunction_of_temporal_disjunctions_stays_small() -> None:
+    """AND_r (F visible(x,r) | F visible(y,r)): a DNF of the obligation has 2^32 clauses."""
+    n = 32
+    f = parse(" & ".join(f"(F visible(x,r{i}) | F visible(y,r{i}))" for i in range(n)))
+    m = Monitor(f)
+    t0 = time.perf_counter()
+    for i in range(n - 1):
+        assert m.step({f"visible(x,r{i})": True}) is INC
+    w = m.witness()
+    assert w is not None and evaluate(f, [{f"visible(x,r{i})": True} for i in range(n - 1)] + w)
+    assert m.step({f"visible(y,r{n - 1})": True}) is S and m.decided_at == n - 1
     assert time.perf_counter() - t0 < 10.0
 
 
@@ -178,7 +192,7 @@ def test_budget_exhaustion_stays_inconclusive_and_sound() -> None:
     f = parse("G visible(x,R) & F !visible(x,R) | X X visible(x,G) & G !visible(x,G)")
     assert Monitor(f).step({VR: True}) is V  # with the default budget: unsatisfiable
     m = Monitor(f, budget=1)
-    assert m.step({VR: True}) is I
+    assert m.step({VR: True}) is INC
     assert m.witness() is None
     assert m.finish() is V
 
@@ -188,7 +202,7 @@ def test_copies_are_independent() -> None:
     m.step({VG: False})
     c1, c2 = m.copy(), copy.deepcopy(m)
     assert c1.step({VG: True}) is S
-    assert c2.step({VG: None}) is I and m.ticks == 1 and m.verdict is I
+    assert c2.step({VG: None}) is INC and m.ticks == 1 and m.verdict is INC
     assert c2.finish() is V and m.step({VG: True}) is S
 
 
@@ -221,7 +235,7 @@ def test_tick_cost_does_not_grow_with_trace_length() -> None:
         obs[keys[int(flips[t])]] = bool(noise[t] < 0.02)  # rarely true: stays undecided
         obs[VR] = False
         t0 = time.perf_counter()
-        assert m.step(obs) is I
+        assert m.step(obs) is INC
         times.append(time.perf_counter() - t0)
         assert len(m._cache) <= 4096
     first, last = np.median(times[:5000]), np.median(times[-5000:])

@@ -43,7 +43,7 @@ def grid(rows: int, cols: int, offset: int = 0):
 
 
 def make_problem(*, robots, cells, nbrs, start, values, formula, horizon, pair=None,
-                 safe=True, fixed=None) -> Problem:
+                 safe=True, fixed=None, exclusive=True) -> Problem:
     """values: {(atom, cell)}: value for one-robot atoms; pair: {(atom, c1, c2): value}."""
     robots = tuple(robots)
 
@@ -54,7 +54,7 @@ def make_problem(*, robots, cells, nbrs, start, values, formula, horizon, pair=N
 
     return Problem(robots=robots, horizon=horizon, formula=formula, start=start, cells=cells,
                    neighbors=lambda c: nbrs.get(c, ()), atom_value=atom_value,
-                   safe_between_steps=safe, fixed=fixed)
+                   safe_between_steps=safe, fixed=fixed, exclusive=exclusive)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -129,6 +129,19 @@ def executed_ok(problem: Problem, path: list[dict[str, int]], lits) -> bool:
     return True
 
 
+def separate(robots, path) -> bool:
+    """Robots never meet: distinct cells after the start, and during one-at-a-time moves."""
+    for k, s in enumerate(path):
+        if k and len(set(s.values())) < len(s):
+            return False
+        if k + 1 < len(path):
+            for j in range(1, len(robots)):
+                moved = {path[k + 1][r] for r in robots[:j]}
+                if moved & {s[r] for r in robots[j:]}:
+                    return False
+    return True
+
+
 def paths(problem: Problem, robot: str, K: int):
     allowed = set(problem.cells[robot])
     out = [[s] for s in problem.starts(robot) if s in allowed]
@@ -148,6 +161,8 @@ def brute_shortest(problem: Problem) -> int | None:
             if not flloat_holds(problem.formula, trace, lits):
                 continue
             if problem.safe_between_steps and not executed_ok(problem, path, lits):
+                continue
+            if problem.exclusive and not separate(problem.robots, path):
                 continue
             return K
     return None

@@ -82,6 +82,44 @@ def test_single_robot_matches_brute_force(seed):
             check_found_plan(problem, out.steps, want)
 
 
+def random_shared(seed: int):
+    """Two robots on one 2x2 grid (they may block each other)."""
+    rng = np.random.default_rng(seed)
+    ids, nb = grid(2, 2)
+    AY = Atom("visible", "y", "A")
+    values = {(atom, c): [True, False, None][int(rng.integers(3))]
+              for atom in (A, AY) for c in ids}
+    pair = {(VXY, c1, c2): [True, False, None][int(rng.integers(3))] for c1 in ids for c2 in ids}
+    f = random_formula(rng, [A, AY, VXY], 2)
+    return make_problem(robots=["x", "y"], cells={"x": ids, "y": ids}, nbrs=nb,
+                        start={"x": 0, "y": int(rng.integers(4))}, values=values, pair=pair,
+                        formula=f, horizon=3)
+
+
+@pytest.mark.parametrize("seed", range(25))
+def test_robots_sharing_cells_match_brute_force(seed):
+    problem = random_shared(seed)
+    want = brute_shortest(problem)
+    for enc in ENCODINGS:
+        out = solve(problem, encoding=enc)
+        assert (out.status == "found") == (want is not None), (enc, problem.formula)
+        if want is not None:
+            assert out.horizon_tried == want
+            check_found_plan(problem, out.steps, want)
+
+
+@pytest.mark.parametrize("enc", ENCODINGS)
+def test_robots_cannot_pass_each_other_in_a_corridor(enc):
+    ids, nb = grid(1, 3)
+    IX, IY = Atom("in", "x", "R"), Atom("in", "y", "S")
+    values = {(IX, c): c == 2 for c in ids} | {(IY, c): c == 0 for c in ids}
+    kw = dict(robots=["x", "y"], cells={"x": ids, "y": ids}, nbrs=nb, start={"x": 0, "y": 2},
+              values=values, formula=Eventually(And(IX, IY)), horizon=6)
+    assert solve(make_problem(**kw), encoding=enc).status == "infeasible"
+    out = solve(make_problem(**kw, exclusive=False), encoding=enc)
+    assert out.status == "found" and out.horizon_tried == 2
+
+
 @pytest.mark.parametrize("seed", range(40))
 def test_two_robots_match_brute_force(seed):
     problem = random_pair(seed)

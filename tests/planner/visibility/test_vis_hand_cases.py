@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from vis_worlds import B, icosphere_mesh, world
+from vis_worlds import B, icosphere_mesh, l_prism_mesh, world
 
 from planner.visibility import Status, label_pair, verify_label
 
@@ -45,6 +45,10 @@ CASES = {
                            Status.OCCLUDED),
     "behind a mesh": (lambda: world([icosphere_mesh([20, 20, 10], 9, 2)]),
                       B([2, 18, 8], [5, 21, 11]), B([35, 18, 8], [38, 21, 11]), Status.OCCLUDED),
+    # a closed L-shaped (non-convex) prism mesh, arms 12 m long and 3 m wide, 20 m high,
+    # its corner at (16, 4): the arm along y covers x in [16, 19], y in [4, 16]
+    "behind a non-convex mesh": (lambda: world([l_prism_mesh([16, 4, 0], 12, 20)]),
+                                 A, Z, Status.OCCLUDED),
     # a region under the terrain (flat ground 1 m high outside the ridge)
     "region under terrain": (ridge_world, B([2, 10, 2], [6, 14, 5]), B([10, 10, 0], [14, 14, 0.5]),
                              Status.OCCLUDED),

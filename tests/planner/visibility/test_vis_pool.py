@@ -7,7 +7,7 @@ import pytest
 from vis_worlds import B, world
 
 from planner.visibility import Status, label_pair, label_pairs
-from planner.visibility.pool import LabelPool, resolve_workers
+from planner.visibility.pool import MIN_POOL_PAIRS, LabelPool, resolve_workers
 
 
 @pytest.fixture(scope="module")
@@ -26,11 +26,21 @@ def _pairs(n: int, seed: int):
     return out
 
 
-@pytest.mark.parametrize("method", ["fast", "paper"])
-def test_two_workers_equal_one(scene_world, method):
-    pairs = _pairs(24 if method == "fast" else 8, 3)
+def test_two_workers_equal_one(scene_world):
+    pairs = _pairs(MIN_POOL_PAIRS + 8, 3)
+    one = label_pairs(scene_world, pairs, workers=1)
+    two = label_pairs(scene_world, pairs, workers=2)
+    assert one == two
+    assert [label_pair(scene_world, a, b) for a, b in reversed(pairs)] == one[::-1]
+    assert len({lab.status for lab in one}) >= 3
+
+
+def test_two_paper_workers_equal_one(scene_world):
+    method = "paper"
+    pairs = _pairs(8, 4)
     one = label_pairs(scene_world, pairs, method=method, workers=1)
-    two = label_pairs(scene_world, pairs, method=method, workers=2)
+    with LabelPool(scene_world.scene, workers=2, method=method) as pool:
+        two = pool.map(pairs)
     assert one == two
     # and equal to labelling each pair on its own, in any order
     assert [label_pair(scene_world, a, b, method=method) for a, b in reversed(pairs)] == one[::-1]

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from vis_worlds import B, box_mesh, icosphere_mesh, world
+from vis_worlds import B, box_mesh, icosphere_mesh, l_prism_mesh, world
 
 from planner.visibility import Status, label_pair, verify_label
 from planner.visibility.witness import verify_blocked_segment, verify_free_segment
@@ -40,8 +40,12 @@ def random_world(kind: str, rng: np.random.Generator):
     elif kind == "meshes":
         for _ in range(rng.integers(2, 5)):
             c = rng.uniform([5, 5, 3], [35, 35, 15])
-            if rng.random() < 0.5:
+            u = rng.random()
+            if u < 0.35:
                 obs.append(icosphere_mesh(c, rng.uniform(1.5, 5), 1))
+            elif u < 0.7:
+                obs.append(l_prism_mesh(c - 4, rng.uniform(4, 12), rng.uniform(3, 12),
+                                        angle=rng.uniform(0, 6.3)))
             else:
                 half = rng.uniform(0.5, 4, 3)
                 obs.append(box_mesh(c - half, c + half))

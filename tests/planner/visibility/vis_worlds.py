@@ -58,3 +58,16 @@ def box_mesh(lo, hi):
     lo, hi = np.asarray(lo, float), np.asarray(hi, float)
     m = trimesh.creation.box(extents=hi - lo)
     return ("mesh", m.vertices + (lo + hi) / 2, m.faces)
+
+
+def l_prism_mesh(origin, size: float, height: float, *, angle: float = 0.0):
+    """A closed non-convex L-shaped prism (arm width size/4), rotated about z by ``angle``."""
+    import trimesh
+
+    s = size
+    v = np.array([(0, 0), (s, 0), (s, s / 4), (s / 4, s / 4), (s / 4, s), (0, s)], float)
+    f = np.array([[0, 1, 2], [0, 2, 3], [0, 3, 4], [0, 4, 5]])
+    m = trimesh.creation.extrude_triangulation(v, f, height)
+    c, sn = np.cos(angle), np.sin(angle)
+    rot = np.array([[c, -sn, 0], [sn, c, 0], [0, 0, 1]])
+    return ("mesh", m.vertices @ rot.T + np.asarray(origin, float), m.faces)

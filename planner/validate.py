@@ -108,7 +108,7 @@ class _Validator:
                     prev = self.plan.cells[k - 1][rb.name]
                     if prev.dims == d and prev != box and prev.shared_face(box) is None:
                         self.bad(f"{where}: not equal or face-adjacent to cells[{k - 1}]")
-        if not self.reasons:
+        if all(step[r].dims == d for step in self.plan.cells for r in self.robots):
             self.check_separation()
 
     def check_separation(self) -> None:

@@ -1,7 +1,5 @@
-"""World geometry against hand-computed truth (walls, slits, containment, grazing, 2D).
-
-Random worlds and dense sampling live in ``test_world_sampling.py``.
-"""
+"""World geometry against hand-computed truth (walls, slits, containment, grazing, 2D), then
+seeded random worlds against dense sampling and independent references."""
 
 from __future__ import annotations
 

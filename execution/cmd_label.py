@@ -23,21 +23,24 @@ from planner.scene import load_scene
 
 def _vector(v: Any, dims: int, *, file: str, field: str) -> tuple[float, ...]:
     if not isinstance(v, list) or len(v) != dims:
-        raise PlanFileError(f"expected a list of {dims} numbers, got {json.dumps(v)}",
-                            file=file, field=field)
+        raise PlanFileError(
+            f"expected a list of {dims} numbers, got {json.dumps(v)}", file=file, field=field
+        )
     out = []
     for x in v:
         if isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(x):
-            raise PlanFileError(f"expected a finite number, got {json.dumps(x)}", file=file,
-                                field=field)
+            raise PlanFileError(
+                f"expected a finite number, got {json.dumps(x)}", file=file, field=field
+            )
         out.append(float(x))
     return tuple(out)
 
 
 def _box(v: Any, dims: int, *, file: str, field: str) -> Box:
     if not isinstance(v, dict):
-        raise PlanFileError(f"expected an object with min and max, got {json.dumps(v)}",
-                            file=file, field=field)
+        raise PlanFileError(
+            f"expected an object with min and max, got {json.dumps(v)}", file=file, field=field
+        )
     extra = sorted(set(v) - {"min", "max"})
     if extra:
         raise PlanFileError(f"unknown field {extra[0]!r}", file=file, field=f"{field}.{extra[0]}")
@@ -47,8 +50,9 @@ def _box(v: Any, dims: int, *, file: str, field: str) -> Box:
     lo = _vector(v["min"], dims, file=file, field=f"{field}.min")
     hi = _vector(v["max"], dims, file=file, field=f"{field}.max")
     if any(a > b for a, b in zip(lo, hi)):
-        raise PlanFileError(f"must not exceed max {list(hi)}, got {list(lo)}", file=file,
-                            field=f"{field}.min")
+        raise PlanFileError(
+            f"must not exceed max {list(hi)}, got {list(lo)}", file=file, field=f"{field}.min"
+        )
     return Box(lo, hi)
 
 
@@ -70,20 +74,28 @@ def read_pairs(path: str | Path, dims: int) -> tuple[list[dict], list[tuple[Box,
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
-        raise PlanFileError(f"invalid JSON: {exc.msg} (line {exc.lineno}, column {exc.colno})",
-                            file=file) from None
+        raise PlanFileError(
+            f"invalid JSON: {exc.msg} (line {exc.lineno}, column {exc.colno})", file=file
+        ) from None
     if not isinstance(data, list):
         raise PlanFileError(f"expected a list of pairs, got {type(data).__name__}", file=file)
     pairs = []
     for i, entry in enumerate(data):
         if not isinstance(entry, dict):
-            raise PlanFileError(f"expected an object with a and b, got {json.dumps(entry)}",
-                                file=file, field=f"[{i}]")
+            raise PlanFileError(
+                f"expected an object with a and b, got {json.dumps(entry)}",
+                file=file,
+                field=f"[{i}]",
+            )
         for key in ("a", "b"):
             if key not in entry:
                 raise PlanFileError("missing", file=file, field=f"[{i}].{key}")
-        pairs.append((_box(entry["a"], dims, file=file, field=f"[{i}].a"),
-                      _box(entry["b"], dims, file=file, field=f"[{i}].b")))
+        pairs.append(
+            (
+                _box(entry["a"], dims, file=file, field=f"[{i}].a"),
+                _box(entry["b"], dims, file=file, field=f"[{i}].b"),
+            )
+        )
     return data, pairs
 
 

@@ -2,7 +2,9 @@
 
 Each round: label the cells the robots can reach within the horizon against the formula's
 targets; solve pessimistically (undetermined labels satisfy no literal). Found: validate and
-return. Otherwise solve optimistically: undetermined values that refinement could still
+return. The horizon starts at 1 and grows by one per round while no plan exists, so cells
+farther away are labelled only when shorter plans fail (the plan found is a shortest one on
+the lattice). At the scene's horizon, solve optimistically: undetermined values that refinement could still
 decide take either value, and cells that are not free but not blocked and not at max depth are
 passable. That problem is a relaxation of every refinement of the lattice (a refined plan maps
 to its parent cells: children of adjacent cells are adjacent or equal, a child's FULL/OCCLUDED
@@ -58,6 +60,8 @@ class _Planner:
         self.formula = nnf(parse(scene.spec.formula, file=scene.path, field="spec.formula"))
         self.atoms = sorted(formula_atoms(self.formula), key=str)
         self.horizon = scene.spec.horizon
+        self.h = 1  # current horizon: grown to the scene's before any refinement
+        self.min_h = 1  # shorter plans are known to fail on the current lattice
         ta = time.perf_counter()
         self.world = World(scene)
         self.lattice = Lattice(self.world, radii=sorted(set(self.radius.values())),
@@ -129,7 +133,9 @@ class _Planner:
                 return None
             cells[r], starts[r] = ok, st
         allowed = {c for r in self.robots for c in cells[r]}
-        return Problem(robots=self.robots, horizon=self.horizon, formula=self.formula,
+        return Problem(robots=self.robots, horizon=self.h,
+                       min_horizon=1 if optimistic else self.min_h,
+                       formula=self.formula,
                        start=starts, cells=cells,
                        neighbors=lambda c: [n for n in lat.neighbors(c) if n in allowed],
                        atom_value=self.value, pair_values=self.pair_values,
@@ -186,6 +192,11 @@ class _Planner:
                     return self.found(pess, out.steps)
                 if out.status == "unknown":
                     return self.result("budget_exhausted", reason="time limit (SMT)")
+            if self.h < self.horizon:  # longer plans on this lattice before any refinement
+                self.h += 1
+                self.min_h = self.h
+                continue
+            self.min_h = 1
             out = self.smt(opt, True)
             self._say(rnd, f"optimistic {out.status}")
             if out.status == "unknown":
@@ -236,8 +247,8 @@ class _Planner:
         return bool(label or split)
 
     def _say(self, rnd: int, status: str) -> None:
-        self.progress(f"round {rnd}: cells {self.lattice.leaf_count}, labels {len(self.store)}, "
-                      f"status {status}")
+        self.progress(f"round {rnd}: horizon {self.h}, cells {self.lattice.leaf_count}, "
+                      f"labels {len(self.store)}, status {status}")
 
     # -- results --------------------------------------------------------------------------
     def stats_dict(self) -> dict:

@@ -283,6 +283,8 @@ class LinearEncoder:
         for K in range(1, self.p.horizon + 1):
             if self.built < K:
                 self.add_layer(K)
+            if self.p.min_horizon > K:
+                continue
             left = time_limit_s - (time.perf_counter() - t0)
             if left <= 0:
                 return self._outcome("unknown", K, t0)

@@ -225,7 +225,7 @@ def solve_paper(problem: Problem, *, optimistic: bool = False,
     """Try horizons 1..H, a fresh fixed-horizon encoding each (the paper's procedure)."""
     t0 = time.perf_counter()
     cells = len(set().union(*[set(problem.cells[r]) for r in problem.robots]))
-    for K in range(1, problem.horizon + 1):
+    for K in range(problem.min_horizon, problem.horizon + 1):
         left = time_limit_s - (time.perf_counter() - t0)
         if left <= 0:
             return Outcome(status="unknown", horizon_tried=K, cells_in_smt=cells,

@@ -68,6 +68,7 @@ class Problem:
         fixed: optional, for optimistic solving: True when an undetermined value can never be
             decided by refinement (both literals then stay false, as pessimistically).
         safe_between_steps: require the one-robot-at-a-time condition (module docstring).
+        min_horizon: the shortest plan length to try (shorter ones are known to fail).
         exclusive: robots never share a cell, at steps >= 1 and in intermediate states (a robot
             moved earlier in a step never enters a cell a later robot has not left yet). Robots
             may share their start cell.
@@ -84,12 +85,15 @@ class Problem:
     fixed: Callable[[Atom, Mapping[str, int]], bool] | None = None
     safe_between_steps: bool = True
     exclusive: bool = True
+    min_horizon: int = 1
 
     def __post_init__(self) -> None:
         if not self.robots or len(set(self.robots)) != len(self.robots):
             raise ValueError(f"robots must be distinct and non-empty, got {self.robots}")
         if self.horizon < 1:
             raise ValueError(f"horizon must be >= 1, got {self.horizon}")
+        if not 1 <= self.min_horizon <= self.horizon:
+            raise ValueError(f"min_horizon must be in 1..{self.horizon}, got {self.min_horizon}")
         for r in self.robots:
             if r not in self.start or r not in self.cells:
                 raise ValueError(f"robot {r!r} needs a start and allowed cells")

@@ -46,8 +46,9 @@ def _check(world, a: Box, b: Box, method: str) -> None:
             raise ValueError(f"{name}: expected a {world.dimensions}D box, got {box}")
 
 
-def label_pair(world, a: Box, b: Box, *, method: str = "fast", seed: int = 0,
-               budget: int = 64) -> Label:
+def label_pair(
+    world, a: Box, b: Box, *, method: str = "fast", seed: int = 0, budget: int = 64
+) -> Label:
     """Algorithm 1 for one pair of boxes (scene dimensions); deterministic for a given seed.
 
     Args:
@@ -85,8 +86,9 @@ def verify_label(world, a: Box, b: Box, label: Label) -> bool:
         f, g = label.free_segment, label.blocked_segment
         if f is None or g is None:
             return False
-        return witness.verify_free_segment(world, a, b, *f, tol=1e-7) and \
-            witness.verify_blocked_segment(world, a, b, *g, tol=1e-7)
+        return witness.verify_free_segment(
+            world, a, b, *f, tol=1e-7
+        ) and witness.verify_blocked_segment(world, a, b, *g, tol=1e-7)
     if label.status is Status.OCCLUDED:
         if label_pair(world, a, b, method="fast", budget=256).status is Status.OCCLUDED:
             return True
@@ -94,8 +96,15 @@ def verify_label(world, a: Box, b: Box, label: Label) -> bool:
     return label.free_segment is None and label.blocked_segment is None
 
 
-def label_pairs(world, pairs: Sequence[tuple[Box, Box]], *, method: str = "fast",
-                workers: int = 0, seed: int = 0, budget: int = 64) -> list[Label]:
+def label_pairs(
+    world,
+    pairs: Sequence[tuple[Box, Box]],
+    *,
+    method: str = "fast",
+    workers: int = 0,
+    seed: int = 0,
+    budget: int = 64,
+) -> list[Label]:
     """Label many pairs over a process pool (``workers`` processes, 0 = one per core).
 
     Results are identical for any number of workers: each pair's randomness derives from the

@@ -39,8 +39,9 @@ def _blocked_inside(world, box: Box) -> bool:
     return world.box_occupancy(box) is Occupancy.BLOCKED
 
 
-def occlusion_proof(ctx: occluders.Context, sh: occluders.Shaft,
-                    rng: np.random.Generator) -> tuple[str | None, int]:
+def occlusion_proof(
+    ctx: occluders.Context, sh: occluders.Shaft, rng: np.random.Generator
+) -> tuple[str | None, int]:
     """The first OCCLUDED proof found in cost order, and the tests spent."""
     ok, t = occluders.convex_occluder(ctx, sh)
     tests = t
@@ -93,12 +94,18 @@ def _label(ctx: occluders.Context, a: Box, b: Box, seed: int, run: _Run, *, top:
             if s.any_free:
                 free, t = witness.verified_free(world, a, b, s)
                 run.tests += t
-    if free is not None and s.any_blocked:
-        blocked, t = witness.verified_blocked(world, a, b, s)
-        run.tests += t
+    if free is not None:
+        if s.any_blocked:
+            blocked, t = witness.verified_blocked(world, a, b, s)
+            run.tests += t
+        if blocked is None:  # no blocked sample: aim at a piece that meets the shaft
+            sh = sh or occluders.Shaft(*lift_box(a), *lift_box(b))
+            blocked, t = witness.blocked_through_pieces(ctx, a, b, sh)
+            run.tests += t
         if blocked is not None:
-            return Label(status=Status.PARTIAL, proof="witness", free_segment=free,
-                         blocked_segment=blocked)
+            return Label(
+                status=Status.PARTIAL, proof="witness", free_segment=free, blocked_segment=blocked
+            )
     return _split(ctx, a, b, seed, run, s, free, blocked, sh)
 
 
@@ -108,8 +115,9 @@ def _cut(box: Box, ax: int, c: float) -> tuple[Box, Box]:
     return left, right
 
 
-def choose_split(ctx, a: Box, b: Box, s: witness.Samples,
-                 sh: occluders.Shaft | None = None) -> tuple[bool, Box, Box] | None:
+def choose_split(
+    ctx, a: Box, b: Box, s: witness.Samples, sh: occluders.Shaft | None = None
+) -> tuple[bool, Box, Box] | None:
     """Where to split the pair: (split a?, child 1, child 2), or None (both boxes are points).
 
     Candidate cuts: each box, each axis, 7 positions. Score: how well the children's sampled
@@ -162,8 +170,17 @@ def _score(m: np.ndarray, sel: np.ndarray, blocked: np.ndarray) -> float:
     return float(m[sel].sum(axis=0).max()) / n
 
 
-def _split(ctx, a: Box, b: Box, seed: int, run: _Run, s: witness.Samples,
-           free: Segment | None, blocked: Segment | None, sh) -> Label:
+def _split(
+    ctx,
+    a: Box,
+    b: Box,
+    seed: int,
+    run: _Run,
+    s: witness.Samples,
+    free: Segment | None,
+    blocked: Segment | None,
+    sh,
+) -> Label:
     unknown = Label(status=Status.UNKNOWN, proof="none")
     if run.budget < 2:
         return unknown
@@ -177,8 +194,12 @@ def _split(ctx, a: Box, b: Box, seed: int, run: _Run, s: witness.Samples,
     for ca, cb in pairs:
         lab = _label(ctx, ca, cb, seed, run, top=False)
         if lab.status is Status.PARTIAL:
-            return Label(status=Status.PARTIAL, proof="split", free_segment=lab.free_segment,
-                         blocked_segment=lab.blocked_segment)
+            return Label(
+                status=Status.PARTIAL,
+                proof="split",
+                free_segment=lab.free_segment,
+                blocked_segment=lab.blocked_segment,
+            )
         kids.append((ca, cb, lab))
         if lab.status is Status.UNKNOWN and not s.any_free:
             return unknown  # the pair cannot be proven OCCLUDED now; no free ray was seen

@@ -61,7 +61,9 @@ def hull_planes(points: np.ndarray, *, grow: float = 0.0) -> np.ndarray:
         eq = hull.equations
         planes = np.c_[eq[:, :3], -eq[:, 3] + g]
     except QhullError:
-        spread = (corners3(-np.full(3, g), np.full(3, g))[:, None, :] + pts[None, :, :]).reshape(-1, 3)
+        spread = (corners3(-np.full(3, g), np.full(3, g))[:, None, :] + pts[None, :, :]).reshape(
+            -1, 3
+        )
         eq = ConvexHull(spread).equations
         planes = np.c_[eq[:, :3], -eq[:, 3]]
     planes = planes[np.unique(np.round(planes, 9), axis=0, return_index=True)[1]]
@@ -105,7 +107,9 @@ def segments_meet(p: np.ndarray, q: np.ndarray, planes: np.ndarray, *, shrink: f
     return t0 <= t1
 
 
-def segments_maybe_meet(p: np.ndarray, q: np.ndarray, planes: np.ndarray, *, grow: float) -> np.ndarray:
+def segments_maybe_meet(
+    p: np.ndarray, q: np.ndarray, planes: np.ndarray, *, grow: float
+) -> np.ndarray:
     """(..., s) bool: False only if the segment misses the polytope grown by ``grow``."""
     pl = np.array(planes, dtype=np.float64, copy=True)
     pl[..., 3] += grow
@@ -144,8 +148,14 @@ def tris_maybe_meet_box(tris: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.
     return ~sep
 
 
-def tris_maybe_meet_hull(tris: np.ndarray, planes: np.ndarray, hull_pts: np.ndarray,
-                         edge_dirs: np.ndarray | None = None, *, gap: float = 0.0) -> np.ndarray:
+def tris_maybe_meet_hull(
+    tris: np.ndarray,
+    planes: np.ndarray,
+    hull_pts: np.ndarray,
+    edge_dirs: np.ndarray | None = None,
+    *,
+    gap: float = 0.0,
+) -> np.ndarray:
     """(n,) bool separating-axis test of triangles against a convex hull: False only if an axis
     (a facet normal of the hull, the triangle's normal, or a cross product of a triangle edge with
     one of ``edge_dirs``, which must include the hull's edge directions) separates them by more

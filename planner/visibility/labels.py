@@ -58,8 +58,12 @@ class Label:
     def __post_init__(self) -> None:
         object.__setattr__(self, "status", Status(self.status))
         object.__setattr__(self, "free_segment", _segment(self.free_segment, "free_segment"))
-        object.__setattr__(self, "blocked_segment", _segment(self.blocked_segment, "blocked_segment"))
-        if self.status is Status.PARTIAL and (self.free_segment is None or self.blocked_segment is None):
+        object.__setattr__(
+            self, "blocked_segment", _segment(self.blocked_segment, "blocked_segment")
+        )
+        if self.status is Status.PARTIAL and (
+            self.free_segment is None or self.blocked_segment is None
+        ):
             raise ValueError("a PARTIAL label needs a free_segment and a blocked_segment")
         if self.status is not Status.PARTIAL and (
             self.free_segment is not None or self.blocked_segment is not None
@@ -76,8 +80,13 @@ class Label:
         return self.status in (Status.FULL, Status.OCCLUDED)
 
     def with_tests(self, tests: int) -> Label:
-        return Label(status=self.status, proof=self.proof, free_segment=self.free_segment,
-                     blocked_segment=self.blocked_segment, tests=tests)
+        return Label(
+            status=self.status,
+            proof=self.proof,
+            free_segment=self.free_segment,
+            blocked_segment=self.blocked_segment,
+            tests=tests,
+        )
 
     def to_json(self) -> dict:
         """``{"status", "proof", "free_segment"?, "blocked_segment"?}`` (PAIRS/LABELS.json)."""
@@ -96,10 +105,16 @@ class Label:
         try:
             status = Status(obj["status"])
         except (KeyError, ValueError) as exc:
-            raise ValueError(f"status: expected FULL|OCCLUDED|PARTIAL|UNKNOWN, got {obj.get('status')!r}") from exc
-        return cls(status=status, proof=str(obj.get("proof", "none")),
-                   free_segment=obj.get("free_segment"), blocked_segment=obj.get("blocked_segment"),
-                   tests=int(obj.get("tests", 0)))
+            raise ValueError(
+                f"status: expected FULL|OCCLUDED|PARTIAL|UNKNOWN, got {obj.get('status')!r}"
+            ) from exc
+        return cls(
+            status=status,
+            proof=str(obj.get("proof", "none")),
+            free_segment=obj.get("free_segment"),
+            blocked_segment=obj.get("blocked_segment"),
+            tests=int(obj.get("tests", 0)),
+        )
 
 
 UNKNOWN_NONE = "none"

@@ -89,7 +89,8 @@ class Context:
     def __init__(self, world) -> None:
         self.world = world
         pieces = tuple(world.pieces) + tuple(
-            p for sol in world.solids if not sol.exact_pieces for p in convex_components(sol))
+            p for sol in world.solids if not sol.exact_pieces for p in convex_components(sol)
+        )
         self.pieces = pieces
         self.piece_planes = _pad([np.asarray(p.planes, dtype=np.float64) for p in pieces])
         self.piece_lo = np.array([p.vertices.min(0) for p in pieces]).reshape(-1, 3)
@@ -105,7 +106,9 @@ class Context:
         self.tris = verts[faces]
         self.tri_lo = self.tris.min(axis=1) if len(faces) else np.zeros((0, 3))
         self.tri_hi = self.tris.max(axis=1) if len(faces) else np.zeros((0, 3))
-        e = np.sort(np.stack([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]], axis=1), axis=2)
+        e = np.sort(
+            np.stack([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]], axis=1), axis=2
+        )
         uniq, inv = np.unique(e.reshape(-1, 2), axis=0, return_inverse=True)
         self.edges = uniq  # (E, 2) vertex ids
         self.face_edges = inv.reshape(-1, 3)  # (m, 3) edge ids
@@ -127,15 +130,19 @@ def convex_components(sol) -> list[ConvexPiece]:
     e = np.sort(np.stack([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]], axis=1), axis=2)
     uniq, inv = np.unique(e.reshape(-1, 2), axis=0, return_inverse=True)
     nf = len(faces)
-    g = coo_matrix((np.ones(3 * nf), (np.repeat(np.arange(nf), 3), nf + inv.ravel())),
-                   shape=(nf + len(uniq), nf + len(uniq)))
+    g = coo_matrix(
+        (np.ones(3 * nf), (np.repeat(np.arange(nf), 3), nf + inv.ravel())),
+        shape=(nf + len(uniq), nf + len(uniq)),
+    )
     _, comp = connected_components(g, directed=False)
     out = []
     for c in np.unique(comp[:nf]):
         f = faces[comp[:nf] == c]
         ids = np.unique(f)
         # closed: every edge used by exactly two faces of the component
-        ce = np.sort(np.stack([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]], axis=1), axis=2).reshape(-1, 2)
+        ce = np.sort(np.stack([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]], axis=1), axis=2).reshape(
+            -1, 2
+        )
         _, cnt = np.unique(ce, axis=0, return_counts=True)
         if np.any(cnt != 2):
             continue
@@ -208,7 +215,9 @@ def terrain_columns(ctx: Context, sh: Shaft) -> list[np.ndarray]:
         for width in (1, 2):
             if len(line) < width:
                 continue
-            mins = np.min(np.stack([line[k : len(line) - width + 1 + k] for k in range(width)]), axis=0)
+            mins = np.min(
+                np.stack([line[k : len(line) - width + 1 + k] for k in range(width)]), axis=0
+            )
             for k, h in enumerate(mins):
                 if h <= max(sh.lo[2], hf.zbot) + 2 * EPS:
                     continue
@@ -241,8 +250,9 @@ def blocker_matrix(ctx: Context, sh: Shaft, p: np.ndarray, q: np.ndarray) -> np.
     if not sets:
         return np.zeros((len(p), 0), dtype=bool)
     k = max(x.shape[1] for x in sets)
-    planes = np.concatenate([np.pad(x, ((0, 0), (0, k - x.shape[1]), (0, 0)),
-                                    constant_values=0.0) for x in sets])
+    planes = np.concatenate(
+        [np.pad(x, ((0, 0), (0, k - x.shape[1]), (0, 0)), constant_values=0.0) for x in sets]
+    )
     planes[np.all(planes == 0, axis=2), 3] = PAD
     planes = planes.copy()
     planes[..., 3] -= EPS

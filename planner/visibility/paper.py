@@ -46,32 +46,52 @@ class Decomposition:
         lo, hi = pts.min(axis=0) - 1.0, pts.max(axis=0) + 1.0
         cell = Poly.box(lo, hi)
         for pl in self.hull:
-            cell, _ = split(cell, pl, TOL)
-            if cell is None:  # pragma: no cover - H is never empty
+            below, _ = split(cell, pl, TOL)
+            if below is None:  # pragma: no cover - H is never empty
                 raise RuntimeError("empty hull")
+            cell = below
         self.complete = True
         self.cells = self._cut([cell], ctx, pts)
         self.verts = [c.vertices for c in self.cells]
         n = len(self.cells)
-        self.adj: list[list[int]] = [[] for _ in range(n)]
-        for i in range(n):
-            for j in range(i + 1, n):
-                if not separated(self.verts[i], self.cells[i].planes, self.verts[j],
-                                 self.cells[j].planes, TOL):
-                    self.adj[i].append(j)
-                    self.adj[j].append(i)
+        sep = self._separations()
+        self.adj: list[list[int]] = [
+            list(np.flatnonzero(~sep[i] & (np.arange(n) != i))) for i in range(n)
+        ]
         ga = (alo - EPS, ahi + EPS)
         gb = (blo - EPS, bhi + EPS)
         self.start = [i for i in range(n) if self._meets_box(i, *ga)]
         self.goal = set(i for i in range(n) if self._meets_box(i, *gb))
         self.box_a, self.box_b = ga, gb
 
+    def _separations(self) -> np.ndarray:
+        """(n, n) bool: a facet plane of cell i or of cell j has every vertex of the other
+        beyond TOL (the cells are disjoint); False means they may touch."""
+        n = len(self.cells)
+        if n == 0:
+            return np.zeros((0, 0), dtype=bool)
+        lo = np.array([v.min(axis=0) for v in self.verts])
+        hi = np.array([v.max(axis=0) for v in self.verts])
+        near = np.all(
+            (lo[:, None, :] <= hi[None, :, :] + TOL) & (hi[:, None, :] >= lo[None, :, :] - TOL),
+            axis=2,
+        )
+        out = ~near  # disjoint bounds: separated by an axis plane (beyond TOL)
+        for i, c in enumerate(self.cells):
+            js = np.flatnonzero(near[i])
+            allv = np.concatenate([self.verts[j] for j in js])
+            starts = np.cumsum([0] + [len(self.verts[j]) for j in js[:-1]])
+            sv = allv @ c.planes[:, :3].T - c.planes[:, 3]  # (N, k)
+            low = np.minimum.reduceat(sv, starts, axis=0)  # min over each cell's vertices
+            out[i, js] |= np.any(low > TOL, axis=1)
+        return out | out.T
+
     def _cut(self, cells: list[Poly], ctx: occluders.Context, pts: np.ndarray) -> list[Poly]:
         sh_lo, sh_hi = pts.min(axis=0), pts.max(axis=0)
-        cand = []
+        cand: list[int] = []
         if len(ctx.pieces):
             m = np.all((ctx.piece_lo <= sh_hi + EPS) & (ctx.piece_hi >= sh_lo - EPS), axis=1)
-            cand = list(np.flatnonzero(m))
+            cand = [int(k) for k in np.flatnonzero(m)]
         # pieces that a facet plane of H separates from H cannot cut it
         keep = []
         for k in cand:
@@ -102,6 +122,7 @@ class Decomposition:
                     continue
                 rest: Poly | None = c
                 for pl in planes:
+                    assert rest is not None
                     inside, outside = split(rest, pl, TOL)
                     if outside is not None:
                         out.append(outside)
@@ -117,8 +138,9 @@ class Decomposition:
     def _meets_box(self, i: int, lo: np.ndarray, hi: np.ndarray) -> bool:
         from planner.visibility.geom import box_planes, corners3
 
-        return not separated(self.verts[i], self.cells[i].planes, corners3(lo, hi),
-                             box_planes(lo, hi), TOL)
+        return not separated(
+            self.verts[i], self.cells[i].planes, corners3(lo, hi), box_planes(lo, hi), TOL
+        )
 
     def connected(self) -> bool:
         seen = set(self.start)
@@ -160,11 +182,18 @@ def _lp(dec: Decomposition, path: list[int], planes_dir: list[np.ndarray], *, fi
 
 
 def _solve(rows, rhs, box_p, box_q) -> bool:
-    bounds = [(float(box_p[0][k]), float(box_p[1][k])) for k in range(3)]
+    bounds: list[tuple[float | None, float | None]] = [
+        (float(box_p[0][k]), float(box_p[1][k])) for k in range(3)
+    ]
     bounds += [(float(box_q[0][k]), float(box_q[1][k])) for k in range(3)]
     bounds.append((None, 1.0))
-    res = linprog(np.array([0, 0, 0, 0, 0, 0, -1.0]), A_ub=np.array(rows), b_ub=np.array(rhs),
-                  bounds=bounds, method="highs")
+    res = linprog(
+        np.array([0, 0, 0, 0, 0, 0, -1.0]),
+        A_ub=np.array(rows),
+        b_ub=np.array(rhs),
+        bounds=bounds,
+        method="highs",
+    )
     if res.status == 2:
         return False
     if res.status != 0:
@@ -228,15 +257,23 @@ def _search(dec: Decomposition, max_lp: int) -> tuple[list[list[int]], bool, int
     return alive, True, count
 
 
-def _nlp(dec: Decomposition, path: list[int], alo, ahi, blo, bhi) -> tuple[np.ndarray, np.ndarray] | None:
+def _nlp(
+    dec: Decomposition, path: list[int], alo, ahi, blo, bhi
+) -> tuple[np.ndarray, np.ndarray] | None:
     """Eq. (4)-(5) with SLSQP: a segment through the shared facets of ``path``."""
     facets = []
     for i, j in zip(path, path[1:]):
         pl = dec.crossing(i, j)
         if pl is None:
             return None
-        face = next((v for row, v in dec.cells[i].faces
-                     if np.allclose(dec.cells[i].planes[row], pl, atol=1e-12)), None)
+        face = next(
+            (
+                v
+                for row, v in dec.cells[i].faces
+                if np.allclose(dec.cells[i].planes[row], pl, atol=1e-12)
+            ),
+            None,
+        )
         if face is None:
             return None
         f = clip_polygon(face, dec.cells[j].planes, TOL)
@@ -252,8 +289,12 @@ def _nlp(dec: Decomposition, path: list[int], alo, ahi, blo, bhi) -> tuple[np.nd
     cons = []
     for m, (pl, f) in enumerate(facets):
         n, d = pl[:3], pl[3]
-        cons.append({"type": "eq", "fun": lambda x, m=m, n=n, d=d:
-                     (x[:3] + x[6 + m] * (x[3:6] - x[:3])) @ n - d})
+        cons.append(
+            {
+                "type": "eq",
+                "fun": lambda x, m=m, n=n, d=d: (x[:3] + x[6 + m] * (x[3:6] - x[:3])) @ n - d,
+            }
+        )
         edges = []
         for a, b in zip(f, np.roll(f, -1, axis=0)):
             en = np.cross(b - a, n)
@@ -265,24 +306,42 @@ def _nlp(dec: Decomposition, path: list[int], alo, ahi, blo, bhi) -> tuple[np.nd
             edges.append((en, en @ a - inset))
         E = np.array([e for e, _ in edges])
         ed = np.array([v for _, v in edges])
-        cons.append({"type": "ineq", "fun": lambda x, m=m, E=E, ed=ed:
-                     ed - E @ (x[:3] + x[6 + m] * (x[3:6] - x[:3]))})
-    bounds = [(alo[i] + inset, ahi[i] - inset) if ahi[i] - alo[i] > 2 * inset else (alo[i], ahi[i])
-              for i in range(3)]
-    bounds += [(blo[i] + inset, bhi[i] - inset) if bhi[i] - blo[i] > 2 * inset else (blo[i], bhi[i])
-               for i in range(3)]
+        cons.append(
+            {
+                "type": "ineq",
+                "fun": lambda x, m=m, E=E, ed=ed: ed - E @ (x[:3] + x[6 + m] * (x[3:6] - x[:3])),
+            }
+        )
+    bounds = [
+        (alo[i] + inset, ahi[i] - inset) if ahi[i] - alo[i] > 2 * inset else (alo[i], ahi[i])
+        for i in range(3)
+    ]
+    bounds += [
+        (blo[i] + inset, bhi[i] - inset) if bhi[i] - blo[i] > 2 * inset else (blo[i], bhi[i])
+        for i in range(3)
+    ]
     bounds += [(0.0, 1.0)] * k
 
     def obj(x):
-        return sum(float(np.sum((x[:3] + x[6 + m] * (x[3:6] - x[:3]) - c) ** 2))
-                   for m, c in enumerate(cents))
+        return sum(
+            float(np.sum((x[:3] + x[6 + m] * (x[3:6] - x[:3]) - c) ** 2))
+            for m, c in enumerate(cents)
+        )
 
-    res = minimize(obj, x0, method="SLSQP", bounds=bounds, constraints=cons,
-                   options={"maxiter": 100, "ftol": 1e-10})
+    res = minimize(
+        obj,
+        x0,
+        method="SLSQP",
+        bounds=bounds,
+        constraints=cons,
+        options={"maxiter": 100, "ftol": 1e-10},
+    )
     return res.x[:3], res.x[3:6]
 
 
-def label_paper(ctx: occluders.Context, a: Box, b: Box, *, seed: int = 0, budget: int = 64) -> Label:
+def label_paper(
+    ctx: occluders.Context, a: Box, b: Box, *, seed: int = 0, budget: int = 64
+) -> Label:
     """Label the pair with Algorithm 1 (module docstring)."""
     world = ctx.world
     tests = 1
@@ -314,6 +373,11 @@ def label_paper(ctx: occluders.Context, a: Box, b: Box, *, seed: int = 0, budget
         if blocked is None:
             break
         free = (tuple(float(v) for v in p), tuple(float(v) for v in q))
-        return Label(status=Status.PARTIAL, proof="nlp", free_segment=free,
-                     blocked_segment=blocked, tests=tests)
+        return Label(
+            status=Status.PARTIAL,
+            proof="nlp",
+            free_segment=free,
+            blocked_segment=blocked,
+            tests=tests,
+        )
     return Label(status=Status.UNKNOWN, proof="none", tests=tests)

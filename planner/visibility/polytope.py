@@ -24,11 +24,16 @@ class Poly:
 
     planes: np.ndarray
     faces: list[tuple[int, np.ndarray]]
+    _verts: np.ndarray | None = None
 
     @property
     def vertices(self) -> np.ndarray:
-        v = np.concatenate([f for _, f in self.faces]) if self.faces else np.zeros((0, 3))
-        return np.unique(np.round(v, 12), axis=0)
+        """(m, 3) the face polygons' vertices (repeated where faces meet), cached."""
+        if self._verts is None:
+            self._verts = (
+                np.concatenate([f for _, f in self.faces]) if self.faces else np.zeros((0, 3))
+            )
+        return self._verts
 
     @classmethod
     def box(cls, lo: np.ndarray, hi: np.ndarray) -> Poly:

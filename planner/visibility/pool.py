@@ -27,8 +27,9 @@ def _context() -> mp.context.BaseContext:
     planner once; no threads or FCL/embree state are inherited), else ``spawn``."""
     if "forkserver" in mp.get_all_start_methods():
         ctx = mp.get_context("forkserver")
-        ctx.set_forkserver_preload(["planner.world", "planner.visibility.fast",
-                                    "planner.visibility.paper"])
+        ctx.set_forkserver_preload(
+            ["planner.world", "planner.visibility.fast", "planner.visibility.paper"]
+        )
         return ctx
     return mp.get_context("spawn")
 
@@ -60,20 +61,24 @@ class LabelPool:
     >>> # with LabelPool(world.scene, workers=2) as pool: labels = pool.map(pairs)
     """
 
-    def __init__(self, scene, *, workers: int = 0, method: str = "fast", seed: int = 0,
-                 budget: int = 64) -> None:
+    def __init__(
+        self, scene, *, workers: int = 0, method: str = "fast", seed: int = 0, budget: int = 64
+    ) -> None:
         self.workers = resolve_workers(workers)
         self.method, self.seed, self.budget = method, seed, budget
-        self._ex = ProcessPoolExecutor(max_workers=self.workers, mp_context=_context(),
-                                       initializer=_init, initargs=(scene,))
+        self._ex = ProcessPoolExecutor(
+            max_workers=self.workers, mp_context=_context(), initializer=_init, initargs=(scene,)
+        )
 
     def map(self, pairs: Sequence[tuple[Box, Box]]) -> list[Label]:
         pairs = list(pairs)
         if not pairs:
             return []
         size = max(1, min(64, -(-len(pairs) // (4 * self.workers))))
-        jobs = [(pairs[i : i + size], self.method, self.seed, self.budget)
-                for i in range(0, len(pairs), size)]
+        jobs = [
+            (pairs[i : i + size], self.method, self.seed, self.budget)
+            for i in range(0, len(pairs), size)
+        ]
         out: list[Label] = []
         for labels in self._ex.map(_work, jobs):
             out.extend(labels)
@@ -89,8 +94,15 @@ class LabelPool:
         self.close()
 
 
-def run_pairs(world, pairs: Sequence[tuple[Box, Box]], *, method: str = "fast", workers: int = 0,
-              seed: int = 0, budget: int = 64) -> list[Label]:
+def run_pairs(
+    world,
+    pairs: Sequence[tuple[Box, Box]],
+    *,
+    method: str = "fast",
+    workers: int = 0,
+    seed: int = 0,
+    budget: int = 64,
+) -> list[Label]:
     """Label every pair; in this process when one worker suffices or the job is small (fewer
     than ``MIN_POOL_PAIRS`` pairs), else over a LabelPool. The labels are the same either way."""
     from planner.visibility import label_pair

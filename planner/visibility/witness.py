@@ -46,9 +46,11 @@ def corner_pairs(a: Box, b: Box, rng: np.random.Generator) -> tuple[np.ndarray, 
     """All corner-to-corner pairs (4**d), inset and jittered so they avoid the boxes' faces."""
     d = a.dims
     cube = np.array([[(i >> k) & 1 for k in range(d)] for i in range(2**d)], dtype=np.float64)
+
     def jittered(n: int) -> np.ndarray:
         u = INSET + rng.random((n, d)) * INSET
         return np.abs(np.tile(cube, (n // len(cube), 1)) - u)
+
     pa = in_box(a, jittered(2**d))
     pb = in_box(b, jittered(2**d))
     return np.repeat(pa, len(pb), axis=0), np.tile(pb, (len(pa), 1))
@@ -60,8 +62,9 @@ def random_pairs(a: Box, b: Box, rng: np.random.Generator, n: int) -> tuple[np.n
     return in_box(a, u), in_box(b, w)
 
 
-def search(world, a: Box, b: Box, rng: np.random.Generator, *, n_random: int = 1024,
-           n_more: int = 3072) -> tuple[Samples, int]:
+def search(
+    world, a: Box, b: Box, rng: np.random.Generator, *, n_random: int = 1024, n_more: int = 3072
+) -> tuple[Samples, int]:
     """Corner pairs then ``n_random`` random pairs, cast in one batch; if every candidate reads
     blocked, ``n_more`` further random pairs. Returns the samples and the number of batches."""
     pc, qc = corner_pairs(a, b, rng)
@@ -72,7 +75,11 @@ def search(world, a: Box, b: Box, rng: np.random.Generator, *, n_random: int = 1
     if n_more and blocked.all():
         p2, q2 = random_pairs(a, b, rng, n_more)
         b2 = np.asarray(world.segments_blocked(p2, q2), dtype=bool)
-        p, q, blocked = np.concatenate([p, p2]), np.concatenate([q, q2]), np.concatenate([blocked, b2])
+        p, q, blocked = (
+            np.concatenate([p, p2]),
+            np.concatenate([q, q2]),
+            np.concatenate([blocked, b2]),
+        )
         batches += 1
     return Samples(p=p, q=q, blocked=blocked), batches
 
@@ -81,8 +88,11 @@ def extend(world, a: Box, b: Box, rng: np.random.Generator, s: Samples, n: int) 
     """The samples plus ``n`` more random pairs, cast in one batch."""
     p, q = random_pairs(a, b, rng, n)
     blocked = np.asarray(world.segments_blocked(p, q), dtype=bool)
-    return Samples(p=np.concatenate([s.p, p]), q=np.concatenate([s.q, q]),
-                   blocked=np.concatenate([s.blocked, blocked]))
+    return Samples(
+        p=np.concatenate([s.p, p]),
+        q=np.concatenate([s.q, q]),
+        blocked=np.concatenate([s.blocked, blocked]),
+    )
 
 
 def _seg(p: np.ndarray, q: np.ndarray) -> Segment:
@@ -136,7 +146,9 @@ def verified_blocked(world, a: Box, b: Box, s: Samples) -> tuple[Segment | None,
     return None, tests
 
 
-def find_blocked(world, a: Box, b: Box, rng: np.random.Generator, *, n: int = 256) -> tuple[Segment | None, int]:
+def find_blocked(
+    world, a: Box, b: Box, rng: np.random.Generator, *, n: int = 256
+) -> tuple[Segment | None, int]:
     """A verified blocked segment: the centre segment, else cast samples."""
     c = _seg(a.center, b.center)
     if verify_blocked_segment(world, a, b, *c):
@@ -144,3 +156,54 @@ def find_blocked(world, a: Box, b: Box, rng: np.random.Generator, *, n: int = 25
     s, batches = search(world, a, b, rng, n_random=n, n_more=0)
     seg, t = verified_blocked(world, a, b, s)
     return seg, 1 + batches + t
+
+
+def blocked_through_pieces(
+    ctx, a: Box, b: Box, sh, *, max_lp: int = 24
+) -> tuple[Segment | None, int]:
+    """A verified blocked segment aimed at a convex piece that meets the shaft.
+
+    For a fixed t the points (1 - t) p + t q (p in A, q in B) fill the box (1 - t) A + t B, so a
+    point x of that box deepest inside the piece (one LP) gives p and q coordinate-wise; the
+    segment p→q passes through x. Used when sampling found no blocked segment although the hull
+    is not free (e.g. a blade tip grazing the shaft).
+    """
+    from scipy.optimize import linprog
+
+    from planner.visibility import occluders
+
+    cand = occluders.candidate_pieces(ctx, sh)
+    if len(cand) == 0:
+        return None, 0
+    mid = (sh.alo + sh.ahi + sh.blo + sh.bhi) / 4.0
+    cand = sorted(cand, key=lambda k: float(np.linalg.norm(ctx.pieces[k].vertices.mean(0) - mid)))
+    tests = 0
+    d = a.dims
+    for k in cand:
+        planes = np.asarray(ctx.pieces[k].planes, dtype=np.float64)
+        nrm = np.linalg.norm(planes[:, :3], axis=1)
+        for t in (0.5, 0.25, 0.75, 0.1, 0.9, 0.03, 0.97):
+            if tests >= max_lp:
+                return None, tests
+            tests += 1
+            lo = (1 - t) * sh.alo + t * sh.blo
+            hi = (1 - t) * sh.ahi + t * sh.bhi
+            # maximise s: n·x + |n| s <= d, x in [lo, hi]
+            res = linprog(
+                np.array([0, 0, 0, -1.0]),
+                A_ub=np.c_[planes[:, :3], nrm],
+                b_ub=planes[:, 3],
+                bounds=[*zip(lo, hi), (None, 1.0)],
+                method="highs",
+            )
+            if res.status != 0 or -res.fun <= 2 * MARGIN:
+                continue
+            x = res.x[:3]
+            f = np.where(hi > lo, (x - lo) / np.where(hi > lo, hi - lo, 1.0), 0.5)
+            p = (sh.alo + f * (sh.ahi - sh.alo))[:d]
+            q = (sh.blo + f * (sh.bhi - sh.blo))[:d]
+            tests += 1
+            if verify_blocked_segment(ctx.world, a, b, p, q):
+                return _seg(p, q), tests
+            break  # this piece is not deep enough in the shaft
+    return None, tests

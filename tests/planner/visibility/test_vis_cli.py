@@ -37,8 +37,13 @@ PAIRS = [
 
 
 def cli(*args, cwd):
-    return subprocess.run([sys.executable, "-m", "execution", *args], cwd=cwd,
-                          capture_output=True, text=True, timeout=120)
+    return subprocess.run(
+        [sys.executable, "-m", "execution", *args],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
 
 
 @pytest.fixture()
@@ -50,8 +55,19 @@ def files(tmp_path):
 
 @pytest.mark.parametrize("method", ["fast", "paper"])
 def test_label_writes_the_labels(files, method):
-    r = cli("label", "s.toml", "--pairs", "p.json", "--out", "out/l.json", "--method", method,
-            "--workers", "1", cwd=files)
+    r = cli(
+        "label",
+        "s.toml",
+        "--pairs",
+        "p.json",
+        "--out",
+        "out/l.json",
+        "--method",
+        method,
+        "--workers",
+        "1",
+        cwd=files,
+    )
     assert r.returncode == 0, r.stderr
     assert r.stdout == ""
     out = json.loads((files / "out/l.json").read_text())
@@ -68,14 +84,17 @@ def test_label_prints_to_stdout_with_two_workers(files):
     assert [e["status"] for e in json.loads(r.stdout)] == ["OCCLUDED", "PARTIAL", "FULL"]
 
 
-@pytest.mark.parametrize("content, where", [
-    (PAIRS[:3] + [{"a": {"min": [2, 2], "max": [6, 6, 6]}, "b": PAIRS[0]["b"]}], "[3].a.min"),
-    ([PAIRS[0], {"a": PAIRS[0]["a"]}], "[1].b"),
-    ([{"a": {"min": [5, 5, 5], "max": [1, 1, 1]}, "b": PAIRS[0]["b"]}], "[0].a.min"),
-    ([{"a": {"min": [0, 0, "x"], "max": [1, 1, 1]}, "b": PAIRS[0]["b"]}], "[0].a.min"),
-    ({"a": 1}, "p.json: expected a list"),
-    ("not json", "invalid JSON"),
-])
+@pytest.mark.parametrize(
+    "content, where",
+    [
+        (PAIRS[:3] + [{"a": {"min": [2, 2], "max": [6, 6, 6]}, "b": PAIRS[0]["b"]}], "[3].a.min"),
+        ([PAIRS[0], {"a": PAIRS[0]["a"]}], "[1].b"),
+        ([{"a": {"min": [5, 5, 5], "max": [1, 1, 1]}, "b": PAIRS[0]["b"]}], "[0].a.min"),
+        ([{"a": {"min": [0, 0, "x"], "max": [1, 1, 1]}, "b": PAIRS[0]["b"]}], "[0].a.min"),
+        ({"a": 1}, "p.json: expected a list"),
+        ("not json", "invalid JSON"),
+    ],
+)
 def test_bad_pairs_file(files, content, where):
     out = files / "out.json"
     (files / "p.json").write_text(content if isinstance(content, str) else json.dumps(content))

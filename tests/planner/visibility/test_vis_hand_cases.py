@@ -24,38 +24,80 @@ CASES = {
     "thick wall": (lambda: world([B([16, 0, 0], [24, 40, 20])]), A, Z, Status.OCCLUDED),
     "0.2 m wall": (lambda: world([B([19.9, 0, 0], [20.1, 40, 20])]), A, Z, Status.OCCLUDED),
     # a 0.4 m slit at y in [11.8, 12.2], straight between the boxes' centres
-    "slit": (lambda: world([B([19.9, 0, 0], [20.1, 11.8, 20]), B([19.9, 12.2, 0], [20.1, 40, 20])]),
-             A, Z, Status.PARTIAL),
+    "slit": (
+        lambda: world([B([19.9, 0, 0], [20.1, 11.8, 20]), B([19.9, 12.2, 0], [20.1, 40, 20])]),
+        A,
+        Z,
+        Status.PARTIAL,
+    ),
     # the same slit, boxes at y in [2, 4]: a line through the slit needs |dy| > 15 over 32 m
-    "slit off-axis": (lambda: world([B([19.9, 0, 0], [20.1, 11.8, 20]),
-                                     B([19.9, 12.2, 0], [20.1, 40, 20])]),
-                      B([2, 2, 2], [6, 4, 6]), B([34, 2, 2], [38, 4, 6]), Status.OCCLUDED),
+    "slit off-axis": (
+        lambda: world([B([19.9, 0, 0], [20.1, 11.8, 20]), B([19.9, 12.2, 0], [20.1, 40, 20])]),
+        B([2, 2, 2], [6, 4, 6]),
+        B([34, 2, 2], [38, 4, 6]),
+        Status.OCCLUDED,
+    ),
     # terrain ridge at x = 20 over 6 m is above 6 m high; the boxes stay below 5 m
-    "terrain ridge": (ridge_world, B([2, 10, 2], [6, 14, 5]), B([34, 10, 2], [38, 14, 5]),
-                      Status.OCCLUDED),
-    "over the ridge": (ridge_world, B([2, 10, 14], [6, 14, 18]), B([34, 10, 14], [38, 14, 18]),
-                       Status.FULL),
+    "terrain ridge": (
+        ridge_world,
+        B([2, 10, 2], [6, 14, 5]),
+        B([34, 10, 2], [38, 14, 5]),
+        Status.OCCLUDED,
+    ),
+    "over the ridge": (
+        ridge_world,
+        B([2, 10, 14], [6, 14, 18]),
+        B([34, 10, 14], [38, 14, 18]),
+        Status.FULL,
+    ),
     # walls x in [14, 16] (y <= 23) and x in [24, 26] (y >= 17): a line passing both needs a
     # y-slope below -0.6, the boxes allow at most 10 / 28
-    "staggered buildings": (lambda: world([B([14, 0, 0], [16, 23, 20]), B([24, 17, 0], [26, 40, 20])]),
-                            B([2, 15, 2], [6, 25, 6]), B([34, 15, 2], [38, 25, 6]), Status.OCCLUDED),
+    "staggered buildings": (
+        lambda: world([B([14, 0, 0], [16, 23, 20]), B([24, 17, 0], [26, 40, 20])]),
+        B([2, 15, 2], [6, 25, 6]),
+        B([34, 15, 2], [38, 25, 6]),
+        Status.OCCLUDED,
+    ),
     # the whole hull inside a closed sphere mesh: every segment lies inside the solid
-    "hull inside a mesh": (lambda: world([icosphere_mesh([20, 20, 10], 9, 2)]),
-                           B([15, 18, 8], [17, 20, 10]), B([23, 20, 10], [25, 22, 12]),
-                           Status.OCCLUDED),
-    "behind a mesh": (lambda: world([icosphere_mesh([20, 20, 10], 9, 2)]),
-                      B([2, 18, 8], [5, 21, 11]), B([35, 18, 8], [38, 21, 11]), Status.OCCLUDED),
+    "hull inside a mesh": (
+        lambda: world([icosphere_mesh([20, 20, 10], 9, 2)]),
+        B([15, 18, 8], [17, 20, 10]),
+        B([23, 20, 10], [25, 22, 12]),
+        Status.OCCLUDED,
+    ),
+    "behind a mesh": (
+        lambda: world([icosphere_mesh([20, 20, 10], 9, 2)]),
+        B([2, 18, 8], [5, 21, 11]),
+        B([35, 18, 8], [38, 21, 11]),
+        Status.OCCLUDED,
+    ),
     # a closed L-shaped (non-convex) prism mesh, arms 12 m long and 3 m wide, 20 m high,
     # its corner at (16, 4): the arm along y covers x in [16, 19], y in [4, 16]
-    "behind a non-convex mesh": (lambda: world([l_prism_mesh([16, 4, 0], 12, 20)]),
-                                 A, Z, Status.OCCLUDED),
+    "behind a non-convex mesh": (
+        lambda: world([l_prism_mesh([16, 4, 0], 12, 20)]),
+        A,
+        Z,
+        Status.OCCLUDED,
+    ),
     # a region under the terrain (flat ground 1 m high outside the ridge)
-    "region under terrain": (ridge_world, B([2, 10, 2], [6, 14, 5]), B([10, 10, 0], [14, 14, 0.5]),
-                             Status.OCCLUDED),
-    "2D wall": (lambda: world([B([19, 0], [21, 30])], dims=2), B([2, 2], [6, 6]), B([34, 2], [38, 6]),
-                Status.OCCLUDED),
-    "2D around the wall": (lambda: world([B([19, 0], [21, 30])], dims=2), B([2, 2], [6, 6]),
-                           B([22, 32], [26, 36]), Status.PARTIAL),
+    "region under terrain": (
+        ridge_world,
+        B([2, 10, 2], [6, 14, 5]),
+        B([10, 10, 0], [14, 14, 0.5]),
+        Status.OCCLUDED,
+    ),
+    "2D wall": (
+        lambda: world([B([19, 0], [21, 30])], dims=2),
+        B([2, 2], [6, 6]),
+        B([34, 2], [38, 6]),
+        Status.OCCLUDED,
+    ),
+    "2D around the wall": (
+        lambda: world([B([19, 0], [21, 30])], dims=2),
+        B([2, 2], [6, 6]),
+        B([22, 32], [26, 36]),
+        Status.PARTIAL,
+    ),
 }
 
 

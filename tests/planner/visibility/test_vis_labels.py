@@ -10,16 +10,26 @@ from planner.visibility import Label, Status
 
 
 def test_json_round_trip():
-    lab = Label(status=Status.PARTIAL, proof="witness", free_segment=((0, 1, 2), (3, 4, 5)),
-                blocked_segment=((0.5, 1, 2), (3, 4.5, 5)), tests=7)
+    lab = Label(
+        status=Status.PARTIAL,
+        proof="witness",
+        free_segment=((0, 1, 2), (3, 4, 5)),
+        blocked_segment=((0.5, 1, 2), (3, 4.5, 5)),
+        tests=7,
+    )
     obj = lab.to_json()
-    assert obj == {"status": "PARTIAL", "proof": "witness",
-                   "free_segment": [[0.0, 1.0, 2.0], [3.0, 4.0, 5.0]],
-                   "blocked_segment": [[0.5, 1.0, 2.0], [3.0, 4.5, 5.0]]}
+    assert obj == {
+        "status": "PARTIAL",
+        "proof": "witness",
+        "free_segment": [[0.0, 1.0, 2.0], [3.0, 4.0, 5.0]],
+        "blocked_segment": [[0.5, 1.0, 2.0], [3.0, 4.5, 5.0]],
+    }
     back = Label.from_json(json.loads(json.dumps(obj)))
     assert back.status is Status.PARTIAL and back.free_segment == lab.free_segment
     assert Label.from_json({"status": "OCCLUDED", "proof": "parity"}).to_json() == {
-        "status": "OCCLUDED", "proof": "parity"}
+        "status": "OCCLUDED",
+        "proof": "parity",
+    }
 
 
 def test_status_is_a_string_enum():
@@ -28,15 +38,22 @@ def test_status_is_a_string_enum():
     assert Label(status="FULL", proof="hull").status is Status.FULL
 
 
-@pytest.mark.parametrize("kwargs", [
-    {"status": Status.PARTIAL, "proof": "witness"},  # no witnesses
-    {"status": Status.FULL, "proof": "hull", "free_segment": ((0, 0), (1, 1))},
-    {"status": Status.FULL, "proof": ""},
-    {"status": "MAYBE", "proof": "x"},
-    {"status": Status.PARTIAL, "proof": "w", "free_segment": ((0, 0), (1, 1, 1)),
-     "blocked_segment": ((0, 0), (1, 1))},
-    {"status": Status.UNKNOWN, "proof": "none", "tests": -1},
-])
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"status": Status.PARTIAL, "proof": "witness"},  # no witnesses
+        {"status": Status.FULL, "proof": "hull", "free_segment": ((0, 0), (1, 1))},
+        {"status": Status.FULL, "proof": ""},
+        {"status": "MAYBE", "proof": "x"},
+        {
+            "status": Status.PARTIAL,
+            "proof": "w",
+            "free_segment": ((0, 0), (1, 1, 1)),
+            "blocked_segment": ((0, 0), (1, 1)),
+        },
+        {"status": Status.UNKNOWN, "proof": "none", "tests": -1},
+    ],
+)
 def test_invalid_labels_are_rejected(kwargs):
     with pytest.raises(ValueError):
         Label(**kwargs)

@@ -67,8 +67,9 @@ def test_triangle_box_overlap_never_misses_a_contact():
 
 def test_triangle_hull_overlap_never_misses_a_contact():
     rng = np.random.default_rng(3)
-    pts = np.concatenate([corners3(np.zeros(3), np.ones(3)), corners3(np.array([5, 2, 0.0]),
-                                                                       np.array([6, 4, 2.0]))])
+    pts = np.concatenate(
+        [corners3(np.zeros(3), np.ones(3)), corners3(np.array([5, 2, 0.0]), np.array([6, 4, 2.0]))]
+    )
     planes = hull_planes(pts)
     dirs = np.concatenate([np.eye(3), (pts[8:][None] - pts[:8][:, None]).reshape(-1, 3)])
     tris = rng.uniform(-2, 8, (3000, 3, 3)) * [1, 0.8, 0.5]
@@ -82,7 +83,9 @@ def test_triangle_hull_overlap_never_misses_a_contact():
 
 def test_crossings_are_exact_or_refused():
     tri = np.array([[[0, 0, 0], [1, 0, 0], [0, 1, 0]]], float)
-    assert segment_crossings(np.array([0.2, 0.2, -1]), np.array([0.2, 0.2, 1]), tri).tolist() == [True]
+    assert segment_crossings(np.array([0.2, 0.2, -1]), np.array([0.2, 0.2, 1]), tri).tolist() == [
+        True
+    ]
     assert segment_crossings(np.array([2, 2, -1]), np.array([2, 2, 1]), tri).tolist() == [False]
     # through an edge or a vertex: too close to call
     assert segment_crossings(np.array([0.5, 0, -1]), np.array([0.5, 0, 1]), tri) is None
@@ -157,8 +160,13 @@ def test_parity_proves_a_non_convex_mesh_and_refuses_a_gap():
 def test_convex_meshes_become_pieces():
     from vis_worlds import box_mesh, icosphere_mesh
 
-    w = world([icosphere_mesh([10, 10, 10], 3, 1), box_mesh([20, 20, 2], [24, 26, 8]),
-               l_prism_mesh([30, 2, 0], 6, 4)])
+    w = world(
+        [
+            icosphere_mesh([10, 10, 10], 3, 1),
+            box_mesh([20, 20, 2], [24, 26, 8]),
+            l_prism_mesh([30, 2, 0], 6, 4),
+        ]
+    )
     ctx = context(w)
     assert sorted(p.solid for p in ctx.pieces) == [0, 1]
     for p in ctx.pieces:

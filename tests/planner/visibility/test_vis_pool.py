@@ -12,8 +12,13 @@ from planner.visibility.pool import MIN_POOL_PAIRS, LabelPool, resolve_workers
 
 @pytest.fixture(scope="module")
 def scene_world():
-    return world([B([19.9, 0, 0], [20.1, 11.8, 20]), B([19.9, 12.2, 0], [20.1, 40, 20]),
-                  B([8, 20, 0], [12, 30, 14])])
+    return world(
+        [
+            B([19.9, 0, 0], [20.1, 11.8, 20]),
+            B([19.9, 12.2, 0], [20.1, 40, 20]),
+            B([8, 20, 0], [12, 30, 14]),
+        ]
+    )
 
 
 def _pairs(n: int, seed: int):

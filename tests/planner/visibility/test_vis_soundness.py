@@ -44,8 +44,11 @@ def random_world(kind: str, rng: np.random.Generator):
             if u < 0.35:
                 obs.append(icosphere_mesh(c, rng.uniform(1.5, 5), 1))
             elif u < 0.7:
-                obs.append(l_prism_mesh(c - 4, rng.uniform(4, 12), rng.uniform(3, 12),
-                                        angle=rng.uniform(0, 6.3)))
+                obs.append(
+                    l_prism_mesh(
+                        c - 4, rng.uniform(4, 12), rng.uniform(3, 12), angle=rng.uniform(0, 6.3)
+                    )
+                )
             else:
                 half = rng.uniform(0.5, 4, 3)
                 obs.append(box_mesh(c - half, c + half))
@@ -109,8 +112,10 @@ def violations(w, a, b, lab, rng) -> list[str]:
                 out.append(f"OCCLUDED ({lab.proof}) but free {p[i]} -> {q[i]}")
                 break
     elif lab.status is Status.PARTIAL:
-        if not (verify_free_segment(w, a, b, *lab.free_segment)
-                and verify_blocked_segment(w, a, b, *lab.blocked_segment)):
+        if not (
+            verify_free_segment(w, a, b, *lab.free_segment)
+            and verify_blocked_segment(w, a, b, *lab.blocked_segment)
+        ):
             out.append("PARTIAL witness does not verify")
         if w.segment_blocked(*lab.free_segment) or not w.segment_blocked(*lab.blocked_segment):
             out.append("PARTIAL witness contradicts segment_blocked")

@@ -29,16 +29,30 @@ def scene(obstacles, *, dims: int = 3, bounds=None) -> Scene:
             obs.append(BoxObstacle(index=k, box=o))
         elif isinstance(o, tuple) and o[0] == "heights":
             _, lo, hi, h = o
-            obs.append(HeightmapObstacle(index=k, footprint=B(lo, hi), heights=np.asarray(h, float)))
+            obs.append(
+                HeightmapObstacle(index=k, footprint=B(lo, hi), heights=np.asarray(h, float))
+            )
         elif isinstance(o, tuple) and o[0] == "mesh":
             _, v, f = o
-            obs.append(MeshObstacle(index=k, file="", vertices=np.asarray(v, float),
-                                    faces=np.asarray(f, np.int64)))
+            obs.append(
+                MeshObstacle(
+                    index=k, file="", vertices=np.asarray(v, float), faces=np.asarray(f, np.int64)
+                )
+            )
         else:
             raise TypeError(o)
-    return Scene(path="", name="t", description="", dimensions=dims, bounds=bounds,
-                 spec=Spec(formula="true", horizon=1), planner=PlannerOptions(), robots=(),
-                 regions=(), obstacles=tuple(obs))
+    return Scene(
+        path="",
+        name="t",
+        description="",
+        dimensions=dims,
+        bounds=bounds,
+        spec=Spec(formula="true", horizon=1),
+        planner=PlannerOptions(),
+        robots=(),
+        regions=(),
+        obstacles=tuple(obs),
+    )
 
 
 def world(obstacles, **kw) -> World:

@@ -83,19 +83,22 @@ def _draw_terrain(ax, scene: Scene, obs: HeightmapObstacle, *, side: bool) -> No
 
 
 def _draw_regions(ax, scene: Scene, roles: Mapping[str, str], axes: tuple[int, int]) -> None:
+    crowded = len(scene.regions) > 8  # many regions: small labels, top view only
     for reg in scene.regions:
         c = ROLE_COLOURS[roles.get(reg.name, "other")]
         _rect(ax, reg.box, axes, facecolor=c, edgecolor=c, alpha=0.25, lw=1.5, zorder=3)
         _rect(ax, reg.box, axes, fill=False, edgecolor=c, lw=1.5, zorder=3)
         b = reg.box.lifted()
         i, j = axes
+        if crowded and j == 2:
+            continue
         ax.text(
             b.hi[i],
             b.hi[j],
             f"{reg.name} ",
             color=c,
-            fontsize=9,
-            fontweight="bold",
+            fontsize=5.5 if crowded else 9,
+            fontweight="normal" if crowded else "bold",
             va="top",
             ha="right",
             zorder=6,
@@ -238,10 +241,17 @@ def plot_run(
         ax.set_title(title, fontsize=10)
         ax.grid(True, lw=0.3, alpha=0.4)
     handles, labels = axs[0][0].get_legend_handles_labels()
-    handles += [
-        Rectangle((0, 0), 1, 1, color=ROLE_COLOURS[k], alpha=0.5) for k in ("avoid", "target")
-    ]
-    labels += ["avoid (never be seen)", "target (to see / reach)"]
+    role_text = {
+        "avoid": "avoid (never be seen)",
+        "target": "target (to see / reach)",
+        "mixed": "avoid and target",
+        "other": "other region",
+    }
+    present = set(roles.get(r.name, "other") for r in scene.regions)
+    for k, text in role_text.items():
+        if k in present:
+            handles.append(Rectangle((0, 0), 1, 1, color=ROLE_COLOURS[k], alpha=0.5))
+            labels.append(text)
     handles += [
         Line2D([], [], color="black", ls="--", lw=0.9),
         Line2D([], [], color="black", marker="o", ls=""),

@@ -11,7 +11,7 @@ Entity tree (2D scenes are lifted to 3D: cells to z in [0, 1], drones at z = 0.5
 | ``world/plan/cells`` | ``Boxes3D`` of every robot's planned cell at plan step k | ``step`` |
 | ``world/drones/<robot>`` | ``Transform3D`` (position, attitude) per tick; child ``body`` a point | ``sim_time`` |
 | ``world/drones/<robot>/..``, ``world/trails/<robot>`` | ``LineStrips3D`` flown so far (decimated) | ``sim_time`` |
-| ``world/sight/<robot>/<target>`` | ``LineStrips3D`` lines of sight to the target's corners and centre, green free / red blocked, every ``sight_every`` ticks | ``sim_time`` |
+| ``world/sight/<robot>`` | ``LineStrips3D`` lines of sight to the targets' corners and centres, green free / red blocked, every 12 ticks | ``sim_time`` |
 | ``atoms/<atom>`` | ``Scalars``: 1 true, 0 false, 0.5 neither | ``sim_time`` |
 | ``status/plan_step``, ``status/excursion_m`` | ``Scalars`` | ``sim_time`` |
 | ``log/certificate`` | ``TextLog`` of every certificate label | ``step`` |
@@ -261,37 +261,47 @@ def log_sight(
 ) -> None:
     """Decimated lines of sight from each drone to the targets of its visible atoms.
 
-    Every ``every`` ticks, lines to the target region's corners and centre (only the centre when
-    the formula has more than 8 robot-target pairs) or to the target drone.
+    Every ``every`` ticks, one ``LineStrips3D`` per robot (``world/sight/<robot>``): lines to each
+    target region's corners and centre (only the centres when the formula has more than 8
+    robot-target pairs) or to the target drone, green when free, red when blocked.
     """
     if world is None:
         return
     ticks = report["ticks"]
-    pairs = []
+    pairs: dict[str, list[str]] = {}
     for atom in report["atoms"]:
         if atom.startswith("visible(") and atom.endswith(")"):
             a, b = atom[len("visible(") : -1].split(",", 1)
             if a in robots:
-                pairs.append((a, b))
+                pairs.setdefault(a, []).append(b)
+    corners = sum(len(v) for v in pairs.values()) <= 8  # fewer lines when crowded
+    regions = {}
+    for targets in pairs.values():
+        for b in targets:
+            if b not in report["trajectory"] and b not in regions:
+                q = _sight_targets(scene, b, corners=corners)
+                if q is not None:
+                    regions[b] = q
     for j in range(0, len(ticks), every):
         rec.set_time("sim_time", duration=float(ticks[j]))
-        for a, b in pairs:
-            p = np.asarray(report["trajectory"][a][j], dtype=np.float64)
-            if b in report["trajectory"]:
-                q = np.asarray([report["trajectory"][b][j]], dtype=np.float64)
-            else:
-                q = _sight_targets(scene, b, corners=len(pairs) <= 8)  # fewer lines when crowded
-                if q is None:
-                    continue
-            P = np.repeat(p[None, :], len(q), axis=0)
-            blocked = np.asarray(world.segments_blocked(P, q), dtype=bool)
-            strips = [np.stack([pp, qq]) for pp, qq in zip(_lift(P), _lift(q))]
-            rec.log(
-                f"world/sight/{_esc(a)}/{_esc(b)}",
-                rr.LineStrips3D(
-                    strips, radii=0.02, colors=[BLOCKED_RGB if h else FREE_RGB for h in blocked]
-                ),
+        for a, targets in pairs.items():
+            ends = [
+                np.asarray([report["trajectory"][b][j]], dtype=np.float64)
+                if b in report["trajectory"]
+                else regions[b]
+                for b in targets
+                if b in report["trajectory"] or b in regions
+            ]
+            if not ends:
+                continue
+            q = np.concatenate(ends, axis=0)
+            p = np.repeat(
+                np.asarray(report["trajectory"][a][j], dtype=np.float64)[None, :], len(q), 0
             )
+            blocked = np.asarray(world.segments_blocked(p, q), dtype=bool)
+            strips = np.stack([_lift(p), _lift(q)], axis=1)
+            colours = np.where(blocked[:, None], BLOCKED_RGB, FREE_RGB).astype(np.uint8)
+            rec.log(f"world/sight/{_esc(a)}", rr.LineStrips3D(strips, radii=0.02, colors=colours))
     rec.reset_time()
 
 

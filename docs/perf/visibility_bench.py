@@ -83,6 +83,13 @@ def main() -> None:
     ap.add_argument(
         "--paper-cap", type=float, default=120.0, help="CPU seconds for the paper method"
     )
+    ap.add_argument(
+        "--all",
+        type=int,
+        default=0,
+        metavar="WORKERS",
+        help="label every pair with the fast method on WORKERS processes, then stop",
+    )
     ns = ap.parse_args()
     scene = load_scene(ns.scene)
     t = time.perf_counter()
@@ -94,6 +101,20 @@ def main() -> None:
         f"{ns.scene}: {len(cells)} free cells at depth {ns.depth}, {len(regions)} regions, "
         f"{len(cells) * len(regions)} pairs in all (setup {time.perf_counter() - t:.1f} s)"
     )
+    if ns.all:
+        every = [(c, r) for c in cells for r in regions]
+        t = time.perf_counter()
+        labels = label_pairs(world, every, workers=ns.all)
+        dt = time.perf_counter() - t
+        counts = collections.Counter(lab.status.value for lab in labels)
+        tests = sum(lab.tests for lab in labels)
+        print(
+            f"all {len(every)} pairs, fast, workers={ns.all}: {dt:.1f} s wall, "
+            f"{len(every) / dt:.0f} labels/s, {tests} label tests"
+        )
+        for k in ("FULL", "OCCLUDED", "PARTIAL", "UNKNOWN"):
+            print(f"  {k}: {counts.get(k, 0)} ({100 * counts.get(k, 0) / len(every):.2f} %)")
+        return
     rng = np.random.default_rng(ns.seed)
     idx = rng.choice(
         len(cells) * len(regions), size=min(ns.pairs, len(cells) * len(regions)), replace=False

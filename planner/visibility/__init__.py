@@ -74,14 +74,17 @@ def label_pair(
 def verify_label(world, a: Box, b: Box, label: Label) -> bool:
     """Independent re-check of a label (used by ``planner.validate``).
 
-    FULL by ``hull_free``; PARTIAL by re-verifying both witnesses (endpoints inside a and b,
+    FULL by ``hull_free`` (or a fresh fast FULL, for FULL by split); PARTIAL by re-verifying both witnesses (endpoints inside a and b,
     ``verify_free`` / ``verify_blocked``); OCCLUDED by a fresh proof (fast method, then the
     paper method); UNKNOWN is True only if it claims nothing.
     """
     from planner.visibility import witness
 
     if label.status is Status.FULL:
-        return bool(world.hull_free(a, b))
+        if world.hull_free(a, b):
+            return True
+        # a FULL by split: the sub-pairs' hulls cover conv(a ∪ b); re-derive it
+        return label_pair(world, a, b, method="fast", budget=256).status is Status.FULL
     if label.status is Status.PARTIAL:
         f, g = label.free_segment, label.blocked_segment
         if f is None or g is None:

@@ -224,7 +224,7 @@ def _split(
         run.tests += t
     for ca, cb, lab in kids:
         if blocked is None and lab.status is Status.OCCLUDED:
-            seg, t = witness.find_blocked(world, ca, cb, rng)
+            seg, t = witness.find_blocked(ctx, ca, cb, rng)
             run.tests += t
             blocked = seg
     if blocked is None:

@@ -368,7 +368,7 @@ def label_paper(
         tests += 1
         if not witness.verify_free_segment(world, a, b, p, q, tol=1e-9):
             continue
-        blocked, t = witness.find_blocked(world, a, b, rng)
+        blocked, t = witness.find_blocked(ctx, a, b, rng)
         tests += t
         if blocked is None:
             break

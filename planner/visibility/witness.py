@@ -147,15 +147,24 @@ def verified_blocked(world, a: Box, b: Box, s: Samples) -> tuple[Segment | None,
 
 
 def find_blocked(
-    world, a: Box, b: Box, rng: np.random.Generator, *, n: int = 256
+    ctx, a: Box, b: Box, rng: np.random.Generator, *, n: int = 256
 ) -> tuple[Segment | None, int]:
-    """A verified blocked segment: the centre segment, else cast samples."""
+    """A verified blocked segment: the centre segment, else cast samples, else a segment aimed
+    at a convex piece in the shaft (:func:`blocked_through_pieces`)."""
+    from planner.visibility.geom import lift_box
+    from planner.visibility.occluders import Shaft
+
+    world = ctx.world
     c = _seg(a.center, b.center)
     if verify_blocked_segment(world, a, b, *c):
         return c, 1
     s, batches = search(world, a, b, rng, n_random=n, n_more=0)
     seg, t = verified_blocked(world, a, b, s)
-    return seg, 1 + batches + t
+    tests = 1 + batches + t
+    if seg is None:
+        seg, t = blocked_through_pieces(ctx, a, b, Shaft(*lift_box(a), *lift_box(b)))
+        tests += t
+    return seg, tests
 
 
 def blocked_through_pieces(
@@ -163,47 +172,46 @@ def blocked_through_pieces(
 ) -> tuple[Segment | None, int]:
     """A verified blocked segment aimed at a convex piece that meets the shaft.
 
-    For a fixed t the points (1 - t) p + t q (p in A, q in B) fill the box (1 - t) A + t B, so a
-    point x of that box deepest inside the piece (one LP) gives p and q coordinate-wise; the
-    segment p→q passes through x. Used when sampling found no blocked segment although the hull
-    is not free (e.g. a blade tip grazing the shaft).
+    With P = (1 - t) p and Q = t q, the point x = P + Q of segment p→q (p in A, q in B) at
+    parameter t is linear in (P, Q, t): one LP per piece finds the segment point deepest inside
+    the piece (maximal inscribed-ball radius s). Used when sampling found no blocked segment
+    although the hull is not free (e.g. a blade tip grazing the shaft).
     """
     from scipy.optimize import linprog
 
     from planner.visibility import occluders
 
     cand = occluders.candidate_pieces(ctx, sh)
-    if len(cand) == 0:
-        return None, 0
-    mid = (sh.alo + sh.ahi + sh.blo + sh.bhi) / 4.0
-    cand = sorted(cand, key=lambda k: float(np.linalg.norm(ctx.pieces[k].vertices.mean(0) - mid)))
     tests = 0
     d = a.dims
-    for k in cand:
+    for k in cand[:max_lp]:
         planes = np.asarray(ctx.pieces[k].planes, dtype=np.float64)
         nrm = np.linalg.norm(planes[:, :3], axis=1)
-        for t in (0.5, 0.25, 0.75, 0.1, 0.9, 0.03, 0.97):
-            if tests >= max_lp:
-                return None, tests
-            tests += 1
-            lo = (1 - t) * sh.alo + t * sh.blo
-            hi = (1 - t) * sh.ahi + t * sh.bhi
-            # maximise s: n·x + |n| s <= d, x in [lo, hi]
-            res = linprog(
-                np.array([0, 0, 0, -1.0]),
-                A_ub=np.c_[planes[:, :3], nrm],
-                b_ub=planes[:, 3],
-                bounds=[*zip(lo, hi), (None, 1.0)],
-                method="highs",
-            )
-            if res.status != 0 or -res.fun <= 2 * MARGIN:
-                continue
-            x = res.x[:3]
-            f = np.where(hi > lo, (x - lo) / np.where(hi > lo, hi - lo, 1.0), 0.5)
-            p = (sh.alo + f * (sh.ahi - sh.alo))[:d]
-            q = (sh.blo + f * (sh.bhi - sh.blo))[:d]
-            tests += 1
-            if verify_blocked_segment(ctx.world, a, b, p, q):
-                return _seg(p, q), tests
-            break  # this piece is not deep enough in the shaft
+        z3 = np.zeros((3, 3))
+        eye = np.eye(3)
+        zc = np.zeros((3, 1))
+        rows = [
+            np.c_[planes[:, :3], planes[:, :3], np.zeros(len(planes)), nrm],  # piece, margin s
+            np.c_[eye, z3, sh.ahi[:, None], zc],  # P <= (1 - t) hiA
+            np.c_[-eye, z3, -sh.alo[:, None], zc],  # P >= (1 - t) loA
+            np.c_[z3, eye, -sh.bhi[:, None], zc],  # Q <= t hiB
+            np.c_[z3, -eye, sh.blo[:, None], zc],  # Q >= t loB
+        ]
+        rhs = np.r_[planes[:, 3], sh.ahi, -sh.alo, np.zeros(3), np.zeros(3)]
+        tests += 1
+        res = linprog(
+            np.r_[np.zeros(7), -1.0],
+            A_ub=np.concatenate(rows),
+            b_ub=rhs,
+            bounds=[(None, None)] * 6 + [(0.01, 0.99), (None, 1.0)],
+            method="highs",
+        )
+        if res.status != 0 or -res.fun <= 4 * MARGIN:
+            continue
+        t = res.x[6]
+        p = np.clip(res.x[:3] / (1 - t), sh.alo, sh.ahi)[:d]
+        q = np.clip(res.x[3:6] / t, sh.blo, sh.bhi)[:d]
+        tests += 1
+        if verify_blocked_segment(ctx.world, a, b, p, q):
+            return _seg(p, q), tests
     return None, tests

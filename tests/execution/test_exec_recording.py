@@ -120,7 +120,7 @@ def test_atom_series_and_verdict(recorded):
     assert len(texts) == 1 and "VIOLATED" in texts[0] and "visible(x,R)" in texts[0]
     t = _times(ents["/log/verdict"])
     assert t[0] == pytest.approx(rep["ticks"][400])
-    assert ents["/world/sight/x/R"]  # lines of sight were logged
+    assert ents["/world/sight/x"] and ents["/world/sight/y"]  # lines of sight were logged
     assert {"3D", "TimeSeries", "TextLog"} <= set(views)
 
 

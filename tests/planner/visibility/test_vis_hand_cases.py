@@ -79,6 +79,9 @@ CASES = {
         Z,
         Status.OCCLUDED,
     ),
+    # a wall entering the shaft [2, 38] x [10, 14] x [2, 6] by 5 cm: about 1e-4 of the segments
+    # are blocked, too few for sampling; the blocked witness is aimed at the piece
+    "grazing wall": (lambda: world([B([19, 13.95, 0], [21, 20, 20])]), A, Z, Status.PARTIAL),
     # a region under the terrain (flat ground 1 m high outside the ridge)
     "region under terrain": (
         ridge_world,

@@ -33,7 +33,8 @@ from planner.smt.problem import Problem, state_positions
 from planner.visibility import Label, Status
 from planner.world import World
 
-EAGER_PAIRS = 4000  # robot-robot pairs labelled up front when there are at most this many
+EAGER_PAIRS = 256  # robot-robot pairs labelled up front when there are at most this many;
+# beyond, pairs are labelled lazily: those an optimistic plan relies on (3D pairs cost ~0.1 s)
 
 
 @dataclass

@@ -135,10 +135,11 @@ def choose_split(
     if len(s.p):
         sh = sh or occluders.Shaft(*lift_box(a), *lift_box(b))
         m = occluders.blocker_matrix(ctx, sh, lift_points(s.p), lift_points(s.q)).astype(np.float64)
-        blocked = s.blocked
-        base = _score(m, np.ones(len(s.p), dtype=bool), blocked)
+        n = len(m)  # the first samples only (bounded memory)
+        blocked = s.blocked[:n]
+        base = _score(m, np.ones(n, dtype=bool), blocked)
         longest = max(sizes)
-        for which, bx, ends in ((True, a, s.p), (False, b, s.q)):
+        for which, bx, ends in ((True, a, s.p[:n]), (False, b, s.q[:n])):
             for k in range(bx.dims):
                 if bx.size[k] <= 0:
                     continue

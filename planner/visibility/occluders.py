@@ -39,6 +39,8 @@ from planner.visibility.geom import (
 )
 
 PAD = 1e300
+MAX_SPLIT_SAMPLES = 256  # samples and candidate occluders scored when choosing a split
+MAX_SPLIT_OCCLUDERS = 192
 
 
 @dataclass(slots=True)
@@ -240,9 +242,20 @@ def candidate_pieces(ctx: Context, sh: Shaft) -> np.ndarray:
 
 
 def blocker_matrix(ctx: Context, sh: Shaft, p: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """(s, c) bool: segment i meets candidate occluder j (pieces near the shaft, then terrain
-    columns), each shrunk by ``EPS``. Used to choose splits, never as a proof."""
-    sets = [ctx.piece_planes[candidate_pieces(ctx, sh)]]
+    """(s', c) bool: segment i meets candidate occluder j (pieces near the shaft, then terrain
+    columns), each shrunk by ``EPS``, for the first ``MAX_SPLIT_SAMPLES`` segments. Used to
+    choose splits, never as a proof."""
+    if len(p) > MAX_SPLIT_SAMPLES:  # bounded memory: (samples, occluders, planes) arrays
+        p, q = p[:MAX_SPLIT_SAMPLES], q[:MAX_SPLIT_SAMPLES]
+    cand = candidate_pieces(ctx, sh)
+    if len(cand) > MAX_SPLIT_OCCLUDERS:  # the pieces nearest the shaft's axis
+        c0 = (sh.alo + sh.ahi) / 2.0
+        ax = (sh.blo + sh.bhi) / 2.0 - c0
+        cen = (ctx.piece_lo[cand] + ctx.piece_hi[cand]) / 2.0 - c0
+        t = np.clip(cen @ ax / max(float(ax @ ax), 1e-12), 0.0, 1.0)
+        dist = np.linalg.norm(cen - t[:, None] * ax, axis=1)
+        cand = cand[np.argsort(dist, kind="stable")[:MAX_SPLIT_OCCLUDERS]]
+    sets = [ctx.piece_planes[cand]]
     cols = terrain_columns(ctx, sh)
     if cols:
         sets.append(_pad(cols))

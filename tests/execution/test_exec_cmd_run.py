@@ -235,6 +235,7 @@ def test_make_demo_under_two_minutes(tmp_path):
     for f in ("wildlife-count.rrd", "wildlife-count.report.json", "wildlife-count.png"):
         assert (work / "recordings" / f).stat().st_size > 0
     assert "verdict: SATISFIED" in proc.stdout
+    print(f"make demo: {wall:.1f} s")
     assert wall < 120.0, f"make demo took {wall:.0f} s"
     rep = json.loads((work / "recordings" / "wildlife-count.report.json").read_text())
     assert np.isfinite(rep["sim_time_s"])

@@ -62,7 +62,7 @@ def windfarm(
     tower_radius: float = 1.2,
     jitter: float = 5.0,
     relief: float = 5.0,
-    start_altitude: float | None = None,
+    start_altitude: float = 52.0,
     horizon: int = 10,
 ) -> dict[str, Any]:
     """A wind farm scene document: turbines on rolling hills, two survey regions per turbine.
@@ -84,7 +84,8 @@ def windfarm(
         spacing, hub_height, rotor_radius, tower_radius, jitter, relief: sizes in metres
             (``relief``: terrain height range).
         height: world height (default: the side, a cube).
-        start_altitude: drones' start z (default: 0.40625 x side, 52 m for 16 turbines).
+        start_altitude: drones' start z, m (above the blade tips, below the views that see
+            everything).
         horizon: plan steps.
 
     Returns:
@@ -99,7 +100,7 @@ def windfarm(
     cols, rows = grid_shape(n_turbines)
     side = cols * spacing
     height = float(side if height is None else height)
-    start_z = round(0.40625 * side, 2) if start_altitude is None else float(start_altitude)
+    start_z = float(start_altitude)
     step = 4.0
     heights = _terrain(rng, side, step, relief)
     turbines, regions = [], []

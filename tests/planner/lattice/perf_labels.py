@@ -2,7 +2,8 @@
 
 Usage:
     .venv/bin/python tests/planner/lattice/perf_labels.py [SCENE] [--depth 4]
-        [--workers 1 2] [--paper-cap-s 120] [--paper-sample 200] [--json OUT]
+        [--workers 1 2] [--paper-cap-s 120] [--paper-sample 200] [--refine-sample N]
+        [--json OUT]
 
 Prints the lattice size, then for the fast method (every pair, once per worker count) and for
 the paper method (a seeded random sample of the pairs, in-process, stopped at the time cap;
@@ -93,6 +94,11 @@ def run(args: argparse.Namespace) -> dict:
         }
         out["runs"].append(run_)
         print(json.dumps(run_), flush=True)
+    if args.refine_sample > 0 and pairs:
+        deeper = Lattice(world, radii=radii, base_depth=args.depth, max_depth=args.depth + 1)
+        assert [c for c in deeper.cells_at_depth(args.depth) if deeper.is_free(c, radius)] == cells
+        out["runs"].append(_refine_run(deeper, cells, regions, args.refine_sample))
+        print(json.dumps(out["runs"][-1]), flush=True)
     if args.paper_cap_s > 0 and pairs:
         rng = np.random.default_rng(0)
         order = rng.permutation(len(pairs))[: args.paper_sample]
@@ -131,13 +137,42 @@ def run(args: argparse.Namespace) -> dict:
     return out
 
 
+def _refine_run(lattice, cells, regions, n: int) -> dict:
+    """Algorithm 3 on a sample: label parents, refine each once, label the children."""
+    rng = np.random.default_rng(1)
+    sample = [int(c) for c in rng.choice(cells, min(n, len(cells)), replace=False)]
+    store = LabelStore(lattice, method="fast", workers=1)
+    t0 = time.perf_counter()
+    store.ensure((c, box) for c in sample for box in regions)
+    parents_s = time.perf_counter() - t0
+    computed0 = store.computed
+    kids = [k for c in sample for k in store.refine(c)]
+    t0 = time.perf_counter()
+    store.ensure((k, box) for k in kids for box in regions)
+    children_s = time.perf_counter() - t0
+    child_labels = [store.get(k, box) for k in kids for box in regions]
+    return {
+        "method": "fast",
+        "refine": True,
+        "parents": len(sample),
+        "parent_pairs": len(sample) * len(regions),
+        "parent_wall_s": round(parents_s, 3),
+        "child_pairs": len(child_labels),
+        "child_inherited": store.inherited,
+        "child_computed": store.computed - computed0,
+        "child_wall_s": round(children_s, 3),
+        "child_counts": _counts(child_labels),
+    }
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("scene", nargs="?", default=str(REPO / "scenes" / "industrial_survey.toml"))
     ap.add_argument("--depth", type=int, default=4)
-    ap.add_argument("--workers", type=int, nargs="+", default=[1, 2])
+    ap.add_argument("--workers", type=int, nargs="*", default=[1, 2])
     ap.add_argument("--paper-cap-s", type=float, default=120.0)
     ap.add_argument("--paper-sample", type=int, default=200)
+    ap.add_argument("--refine-sample", type=int, default=0, help="Algorithm 3 on N parents")
     ap.add_argument("--json", default="")
     args = ap.parse_args()
     out = run(args)

@@ -24,7 +24,8 @@ def _solved(name: str, encoding: str) -> PlanResult:
 
 def _cases(encoding: str):
     for name, ans in sorted(ANSWERS.items()):
-        marks = [pytest.mark.slow] if encoding == "paper" and ans.get("slow_paper") else []
+        slow = ans.get("slow") or (encoding == "paper" and ans.get("slow_paper"))
+        marks = [pytest.mark.slow] if slow else []
         yield pytest.param(name, id=name, marks=marks)
 
 

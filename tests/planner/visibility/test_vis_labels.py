@@ -65,3 +65,25 @@ def test_labels_are_frozen_and_hashable():
         lab.status = Status.OCCLUDED  # type: ignore[misc]
     assert {lab, Label(status=Status.FULL, proof="hull")} == {lab}
     assert lab.decided and not Label(status=Status.UNKNOWN, proof="none").decided
+
+
+def test_label_pair_validates_its_input():
+    from vis_worlds import B, world
+
+    from planner.visibility import label_pair
+
+    w = world([B([18, 0, 0], [22, 40, 10])])
+    a, b = B([2, 2, 2], [6, 6, 6]), B([30, 30, 2], [34, 34, 6])
+    with pytest.raises(ValueError):
+        label_pair(w, a, b, method="exact")
+    with pytest.raises(ValueError):
+        label_pair(w, B([2, 2], [6, 6]), b)
+    with pytest.raises(TypeError):
+        label_pair(w, (a.lo, a.hi), b)
+    # points are boxes too: a point pair is a single segment
+    lab = label_pair(w, B([2, 2, 2], [2, 2, 2]), B([34, 34, 2], [34, 34, 2]))
+    assert lab.status is Status.OCCLUDED
+    assert (
+        label_pair(w, B([2, 2, 12], [2, 2, 12]), B([34, 34, 12], [34, 34, 12])).status
+        is Status.FULL
+    )

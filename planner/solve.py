@@ -37,6 +37,13 @@ EAGER_PAIRS = 256  # robot-robot pairs labelled up front when there are at most 
 # beyond, pairs are labelled lazily: those an optimistic plan relies on (3D pairs cost ~0.1 s)
 
 
+LABEL_CHUNK = {"fast": 64, "paper": 8}  # labels computed between two time-limit checks
+
+
+class _OutOfTime(Exception):
+    pass
+
+
 @dataclass
 class _Stats:
     refinements: int = 0
@@ -161,7 +168,15 @@ class _Planner:
             else:
                 target = self._target(atom, {atom.a: 0})
                 req += [(c, target if isinstance(target, Box) else c) for c in free[atom.a]]
-        self.store.ensure(req)
+        self.label(req)
+
+    def label(self, req: list[tuple[int, Box | int]]) -> None:
+        """Compute labels in chunks, checking the time limit in between."""
+        step = LABEL_CHUNK[self.method]
+        for i in range(0, len(req), step):
+            if self.left() <= 0:
+                raise _OutOfTime
+            self.store.ensure(req[i:i + step])
 
     def left(self) -> float:
         return self.deadline - time.perf_counter()
@@ -176,6 +191,12 @@ class _Planner:
         return out
 
     def run(self) -> PlanResult:
+        try:
+            return self._run()
+        except _OutOfTime:
+            return self.result("budget_exhausted", reason="time limit (labelling)")
+
+    def _run(self) -> PlanResult:
         while True:
             self.stats.rounds += 1
             rnd = self.stats.rounds
@@ -240,7 +261,7 @@ class _Planner:
                                zip(pr, (atom.a, atom.b))) and pr not in self.pairs[atom]:
                             self.pairs[atom].add(pr)
                             label.append(pr)
-            self.store.ensure(label)
+            self.label(label)
         for c in sorted(split):
             if lat.is_leaf(c) and lat.depth(c) < maxd:
                 self.store.refine(c)

@@ -33,9 +33,14 @@ def run_plan(ns: argparse.Namespace) -> int:
     if limit is not None and not limit > 0:
         raise InputError(f"must be > 0 seconds, got {limit}", field="--time-limit")
     scene = load_scene(ns.scene)
-    result = solve_scene(scene, method=getattr(ns, "method", None),
-                         encoding=getattr(ns, "encoding", None), workers=workers,
-                         time_limit_s=limit, progress=info)
+    result = solve_scene(
+        scene,
+        method=getattr(ns, "method", None),
+        encoding=getattr(ns, "encoding", None),
+        workers=workers,
+        time_limit_s=limit,
+        progress=info,
+    )
     doc = result.to_json()
     out = getattr(ns, "out", None)
     if out:
@@ -44,8 +49,10 @@ def run_plan(ns: argparse.Namespace) -> int:
         sys.stdout.write(json.dumps(doc, indent=2) + "\n")
     s = result.stats
     if result.found:
-        info(f"plan: found, {result.horizon} steps, {s['nodes_processed']} nodes, "
-             f"{s['refinements']} refinements, {s['total_s']:.2f} s")
+        info(
+            f"plan: found, {result.horizon} steps, {s['nodes_processed']} nodes, "
+            f"{s['refinements']} refinements, {s['total_s']:.2f} s"
+        )
         return 0
     info(f"plan: {result.status} ({result.reason}), {s['total_s']:.2f} s")
     return 1
@@ -60,8 +67,9 @@ def read_plan_file(path: str) -> dict:
     try:
         obj = json.loads(text)
     except json.JSONDecodeError as exc:
-        raise PlanFileError(f"not valid JSON: {exc.msg} (line {exc.lineno}, column {exc.colno})",
-                            file=path) from None
+        raise PlanFileError(
+            f"not valid JSON: {exc.msg} (line {exc.lineno}, column {exc.colno})", file=path
+        ) from None
     PlanResult.from_json(obj, file=path)
     return obj
 

@@ -32,8 +32,17 @@ from planner.geometry import Box
 
 FORMAT = "parkrangers-plan/1"
 PLAN_STATUSES = ("found", "infeasible", "budget_exhausted")
-STAT_KEYS = ("method", "encoding", "nodes_processed", "nodes_in_smt", "refinements",
-             "label_tests", "abstraction_s", "planning_s", "total_s")
+STAT_KEYS = (
+    "method",
+    "encoding",
+    "nodes_processed",
+    "nodes_in_smt",
+    "refinements",
+    "label_tests",
+    "abstraction_s",
+    "planning_s",
+    "total_s",
+)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -83,8 +92,9 @@ class PlanResult:
             "horizon": self.horizon,
             "robots": list(self.robots),
             "cells": [{r: step[r].to_json() for r in self.robots} for step in self.cells],
-            "waypoints": {r: [[_num(v) for v in p] for p in pts]
-                          for r, pts in self.waypoints.items()},
+            "waypoints": {
+                r: [[_num(v) for v in p] for p in pts] for r, pts in self.waypoints.items()
+            },
             "certificate": [dict(e) for e in self.certificate],
             "stats": dict(self.stats),
         }
@@ -100,9 +110,17 @@ class PlanResult:
             raise bad("", f"expected a JSON object, got {type(obj).__name__}")
         if obj.get("format") != FORMAT:
             raise bad("format", f"expected {FORMAT!r}, got {obj.get('format')!r}")
-        for key, typ in (("scene", str), ("status", str), ("formula", str), ("horizon", int),
-                         ("robots", list), ("cells", list), ("waypoints", dict),
-                         ("certificate", list), ("stats", dict)):
+        for key, typ in (
+            ("scene", str),
+            ("status", str),
+            ("formula", str),
+            ("horizon", int),
+            ("robots", list),
+            ("cells", list),
+            ("waypoints", dict),
+            ("certificate", list),
+            ("stats", dict),
+        ):
             if key not in obj:
                 raise bad(key, "missing")
             if not isinstance(obj[key], typ) or (typ is int and isinstance(obj[key], bool)):
@@ -126,11 +144,20 @@ class PlanResult:
             if not isinstance(e, dict):
                 raise bad(f"certificate[{i}]", "expected an object")
         if obj["status"] == "found" and len(cells) != obj["horizon"] + 1:
-            raise bad("cells", f"expected horizon+1 = {obj['horizon'] + 1} entries, got {len(cells)}")
-        return cls(status=obj["status"], scene=obj["scene"], formula=obj["formula"],
-                   robots=robots, horizon=obj["horizon"], cells=tuple(cells),
-                   waypoints=waypoints, certificate=tuple(obj["certificate"]),
-                   stats=obj["stats"])
+            raise bad(
+                "cells", f"expected horizon+1 = {obj['horizon'] + 1} entries, got {len(cells)}"
+            )
+        return cls(
+            status=obj["status"],
+            scene=obj["scene"],
+            formula=obj["formula"],
+            robots=robots,
+            horizon=obj["horizon"],
+            cells=tuple(cells),
+            waypoints=waypoints,
+            certificate=tuple(obj["certificate"]),
+            stats=obj["stats"],
+        )
 
 
 def box_from_json(obj: Any, bad=None, where: str = "") -> Box:
@@ -139,13 +166,18 @@ def box_from_json(obj: Any, bad=None, where: str = "") -> Box:
         return Box.of(obj["min"], obj["max"])
     except (KeyError, TypeError, ValueError) as exc:
         if bad is None:
-            raise ValueError(f"{where}: expected {{'min': [..], 'max': [..]}}, got {obj!r}") from exc
+            raise ValueError(
+                f"{where}: expected {{'min': [..], 'max': [..]}}, got {obj!r}"
+            ) from exc
         raise bad(where, f"expected {{'min': [..], 'max': [..]}}, got {obj!r}"[:200]) from None
 
 
 def _is_point(p: Any) -> bool:
-    return (isinstance(p, list) and len(p) in (2, 3)
-            and all(isinstance(v, int | float) and not isinstance(v, bool) for v in p))
+    return (
+        isinstance(p, list)
+        and len(p) in (2, 3)
+        and all(isinstance(v, int | float) and not isinstance(v, bool) for v in p)
+    )
 
 
 def _num(v: float) -> float | int:
@@ -167,13 +199,27 @@ def make_waypoints(cells: Sequence[Box], start: Sequence[float]) -> list[tuple[f
     return pts
 
 
-def certificate_entry(*, step: int, robot: str, cell: Box, target: str, target_box: Box,
-                      label_json: Mapping[str, Any], moved: int = 0) -> dict:
+def certificate_entry(
+    *,
+    step: int,
+    robot: str,
+    cell: Box,
+    target: str,
+    target_box: Box,
+    label_json: Mapping[str, Any],
+    moved: int = 0,
+) -> dict:
     """One certificate entry (``label_json`` = ``Label.to_json()``)."""
     out: dict[str, Any] = {"step": step}
     if moved:
         out["moved"] = moved
-    out.update({"robot": robot, "cell": cell.to_json(), "target": target,
-                "target_box": target_box.to_json()})
+    out.update(
+        {
+            "robot": robot,
+            "cell": cell.to_json(),
+            "target": target,
+            "target_box": target_box.to_json(),
+        }
+    )
     out.update(label_json)
     return out

@@ -53,8 +53,15 @@ class _Stats:
 
 
 class _Planner:
-    def __init__(self, scene: Scene, method: str, encoding: str, workers: int,
-                 time_limit_s: float, progress: Callable[[str], None] | None) -> None:
+    def __init__(
+        self,
+        scene: Scene,
+        method: str,
+        encoding: str,
+        workers: int,
+        time_limit_s: float,
+        progress: Callable[[str], None] | None,
+    ) -> None:
         self.t0 = time.perf_counter()
         self.scene = scene
         self.method, self.encoding = method, encoding
@@ -72,13 +79,17 @@ class _Planner:
         self.min_h = 1  # shorter plans are known to fail on the current lattice
         ta = time.perf_counter()
         self.world = World(scene)
-        self.lattice = Lattice(self.world, radii=sorted(set(self.radius.values())),
-                               base_depth=min(scene.planner.base_depth, scene.planner.max_depth),
-                               max_depth=scene.planner.max_depth)
+        self.lattice = Lattice(
+            self.world,
+            radii=sorted(set(self.radius.values())),
+            base_depth=min(scene.planner.base_depth, scene.planner.max_depth),
+            max_depth=scene.planner.max_depth,
+        )
         self.build_s = time.perf_counter() - ta
         self.store = LabelStore(self.lattice, method=method, workers=workers)
-        self.pairs: dict[Atom, set[tuple[int, int]]] = {a: set() for a in self.atoms
-                                                          if self._is_pair(a)}
+        self.pairs: dict[Atom, set[tuple[int, int]]] = {
+            a: set() for a in self.atoms if self._is_pair(a)
+        }
         self.stats = _Stats()
 
     # -- atoms ----------------------------------------------------------------------------
@@ -100,8 +111,13 @@ class _Planner:
         label = self.store.get(c, self._target(atom, cells))
         if label is None:
             return None
-        return True if label.status is Status.FULL else False if label.status is Status.OCCLUDED \
+        return (
+            True
+            if label.status is Status.FULL
+            else False
+            if label.status is Status.OCCLUDED
             else None
+        )
 
     def fixed(self, relaxed: bool):
         """Undetermined values refinement cannot change (optimistic problems)."""
@@ -133,28 +149,38 @@ class _Planner:
         leaves = lat.leaves()
         cells, starts = {}, {}
         for r in self.robots:
-            ok = [c for c in leaves if lat.is_free(c, self.radius[r])
-                  or (optimistic and lat.depth(c) < maxd and not lat.is_blocked(c))]
+            ok = [
+                c
+                for c in leaves
+                if lat.is_free(c, self.radius[r])
+                or (optimistic and lat.depth(c) < maxd and not lat.is_blocked(c))
+            ]
             okset = set(ok)
             st = tuple(c for c in lat.leaves_meeting(Box.point(self.start[r])) if c in okset)
             if not st:
                 return None
             cells[r], starts[r] = ok, st
         allowed = {c for r in self.robots for c in cells[r]}
-        return Problem(robots=self.robots, horizon=self.h,
-                       min_horizon=1 if optimistic else self.min_h,
-                       formula=self.formula,
-                       start=starts, cells=cells,
-                       neighbors=lambda c: [n for n in lat.neighbors(c) if n in allowed],
-                       atom_value=self.value, pair_values=self.pair_values,
-                       fixed=self.fixed(relaxed) if optimistic else None)
+        return Problem(
+            robots=self.robots,
+            horizon=self.h,
+            min_horizon=1 if optimistic else self.min_h,
+            formula=self.formula,
+            start=starts,
+            cells=cells,
+            neighbors=lambda c: [n for n in lat.neighbors(c) if n in allowed],
+            atom_value=self.value,
+            pair_values=self.pair_values,
+            fixed=self.fixed(relaxed) if optimistic else None,
+        )
 
     def ensure_labels(self, problem: Problem) -> None:
         from planner.smt.problem import reach_distances
 
         reach = {r: reach_distances(problem, r) for r in self.robots}
-        free = {r: [c for c in reach[r] if self.lattice.is_free(c, self.radius[r])]
-                for r in self.robots}
+        free = {
+            r: [c for c in reach[r] if self.lattice.is_free(c, self.radius[r])] for r in self.robots
+        }
         req: list[tuple[int, Box | int]] = []
         for atom in self.atoms:
             if atom.pred != "visible":
@@ -176,15 +202,19 @@ class _Planner:
         for i in range(0, len(req), step):
             if self.left() <= 0:
                 raise _OutOfTime
-            self.store.ensure(req[i:i + step])
+            self.store.ensure(req[i : i + step])
 
     def left(self) -> float:
         return self.deadline - time.perf_counter()
 
     def smt(self, problem: Problem, optimistic: bool) -> smt.Outcome:
         t = time.perf_counter()
-        out = smt.solve(problem, encoding=self.encoding, optimistic=optimistic,
-                        time_limit_s=max(self.left(), 0.001))
+        out = smt.solve(
+            problem,
+            encoding=self.encoding,
+            optimistic=optimistic,
+            time_limit_s=max(self.left(), 0.001),
+        )
         self.stats.planning_s += time.perf_counter() - t
         if not optimistic:
             self.stats.nodes_in_smt = out.cells_in_smt
@@ -227,8 +257,9 @@ class _Planner:
                 relaxed = self.smt(self.problem(optimistic=True, relaxed=True), True)
                 if relaxed.status == "infeasible":
                     return self.result("infeasible", reason="no plan at any depth <= max_depth")
-                return self.result("budget_exhausted",
-                                   reason="labels still UNKNOWN at max_depth block every plan")
+                return self.result(
+                    "budget_exhausted", reason="labels still UNKNOWN at max_depth block every plan"
+                )
             if not self.refine(opt, out):
                 return self.result("budget_exhausted", reason="no refinement possible")
 
@@ -257,8 +288,12 @@ class _Planner:
                             break
                         pos = state_positions(out.steps, self.robots, (k, j))
                         pr = (pos[atom.a], pos[atom.b])
-                        if all(lat.is_free(c, self.radius[r]) for c, r in
-                               zip(pr, (atom.a, atom.b))) and pr not in self.pairs[atom]:
+                        if (
+                            all(
+                                lat.is_free(c, self.radius[r]) for c, r in zip(pr, (atom.a, atom.b))
+                            )
+                            and pr not in self.pairs[atom]
+                        ):
                             self.pairs[atom].add(pr)
                             label.append(pr)
             self.label(label)
@@ -269,26 +304,38 @@ class _Planner:
         return bool(label or split)
 
     def _say(self, rnd: int, status: str) -> None:
-        self.progress(f"round {rnd}: horizon {self.h}, cells {self.lattice.leaf_count}, "
-                      f"labels {len(self.store)}, status {status}")
+        self.progress(
+            f"round {rnd}: horizon {self.h}, cells {self.lattice.leaf_count}, "
+            f"labels {len(self.store)}, status {status}"
+        )
 
     # -- results --------------------------------------------------------------------------
     def stats_dict(self) -> dict:
         total = time.perf_counter() - self.t0
-        return {"method": self.method, "encoding": self.encoding,
-                "nodes_processed": self.lattice.nodes_processed,
-                "nodes_in_smt": self.stats.nodes_in_smt,
-                "refinements": self.stats.refinements,
-                "label_tests": self.store.label_tests,
-                "abstraction_s": round(self.build_s + self.store.label_time_s, 4),
-                "planning_s": round(self.stats.planning_s, 4),
-                "total_s": round(total, 4),
-                "rounds": self.stats.rounds, "labels": len(self.store)}
+        return {
+            "method": self.method,
+            "encoding": self.encoding,
+            "nodes_processed": self.lattice.nodes_processed,
+            "nodes_in_smt": self.stats.nodes_in_smt,
+            "refinements": self.stats.refinements,
+            "label_tests": self.store.label_tests,
+            "abstraction_s": round(self.build_s + self.store.label_time_s, 4),
+            "planning_s": round(self.stats.planning_s, 4),
+            "total_s": round(total, 4),
+            "rounds": self.stats.rounds,
+            "labels": len(self.store),
+        }
 
     def result(self, status: str, *, reason: str = "") -> PlanResult:
-        return PlanResult(status=status, scene=self.scene.name, formula=to_text(parse(
-            self.formula_text)), robots=self.robots, horizon=self.horizon,
-            stats=self.stats_dict(), reason=reason)
+        return PlanResult(
+            status=status,
+            scene=self.scene.name,
+            formula=to_text(parse(self.formula_text)),
+            robots=self.robots,
+            horizon=self.horizon,
+            stats=self.stats_dict(),
+            reason=reason,
+        )
 
     def found(self, problem: Problem, steps: list[dict[str, int]]) -> PlanResult:
         from planner.validate import validate_plan
@@ -296,8 +343,9 @@ class _Planner:
         lat = self.lattice
         K = len(steps) - 1
         cells = tuple({r: lat.box(step[r]) for r in self.robots} for step in steps)
-        waypoints = {r: tuple(make_waypoints([c[r] for c in cells], self.start[r]))
-                     for r in self.robots}
+        waypoints = {
+            r: tuple(make_waypoints([c[r] for c in cells], self.start[r])) for r in self.robots
+        }
         cert = []
         states = [(k, 0) for k in range(K + 1)]
         states += [(k, j) for k in range(K) for j in range(1, len(self.robots))]
@@ -318,23 +366,45 @@ class _Planner:
                 if lab is None or lab.status is Status.UNKNOWN:
                     continue
                 tbox = target if isinstance(target, Box) else lat.box(target)
-                cert.append(certificate_entry(step=k, moved=j, robot=atom.a,
-                                              cell=lat.box(pos[atom.a]), target=atom.b,
-                                              target_box=tbox, label_json=lab.to_json()))
-        plan = PlanResult(status="found", scene=self.scene.name,
-                          formula=to_text(parse(self.formula_text)), robots=self.robots,
-                          horizon=K, cells=cells, waypoints=waypoints, certificate=tuple(cert),
-                          stats=self.stats_dict())
+                cert.append(
+                    certificate_entry(
+                        step=k,
+                        moved=j,
+                        robot=atom.a,
+                        cell=lat.box(pos[atom.a]),
+                        target=atom.b,
+                        target_box=tbox,
+                        label_json=lab.to_json(),
+                    )
+                )
+        plan = PlanResult(
+            status="found",
+            scene=self.scene.name,
+            formula=to_text(parse(self.formula_text)),
+            robots=self.robots,
+            horizon=K,
+            cells=cells,
+            waypoints=waypoints,
+            certificate=tuple(cert),
+            stats=self.stats_dict(),
+        )
         reasons = validate_plan(self.scene, plan.to_json(), world=self.world)
         if reasons:
-            raise AssertionError("planner produced a plan that fails validation: "
-                                 + "; ".join(reasons))
+            raise AssertionError(
+                "planner produced a plan that fails validation: " + "; ".join(reasons)
+            )
         return plan
 
 
-def solve_scene(scene: Scene, *, method: str | None = None, encoding: str | None = None,
-                workers: int | None = None, time_limit_s: float | None = None,
-                progress: Callable[[str], None] | None = None) -> PlanResult:
+def solve_scene(
+    scene: Scene,
+    *,
+    method: str | None = None,
+    encoding: str | None = None,
+    workers: int | None = None,
+    time_limit_s: float | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> PlanResult:
     """Plan for a scene: abstraction, SMT planning, refinement; the plan is validated.
 
     Args:
@@ -350,9 +420,14 @@ def solve_scene(scene: Scene, *, method: str | None = None, encoding: str | None
         ``budget_exhausted``.
     """
     opts = scene.planner
-    p = _Planner(scene, method or opts.method, encoding or opts.encoding,
-                 opts.workers if workers is None else workers,
-                 opts.time_limit_s if time_limit_s is None else time_limit_s, progress)
+    p = _Planner(
+        scene,
+        method or opts.method,
+        encoding or opts.encoding,
+        opts.workers if workers is None else workers,
+        opts.time_limit_s if time_limit_s is None else time_limit_s,
+        progress,
+    )
     try:
         return p.run()
     finally:

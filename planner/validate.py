@@ -27,8 +27,9 @@ from planner.world import Occupancy, World
 TOL = 1e-9
 
 
-def validate_plan(scene: Scene, plan_dict: Mapping[str, Any], *,
-                  world: World | None = None) -> list[str]:
+def validate_plan(
+    scene: Scene, plan_dict: Mapping[str, Any], *, world: World | None = None
+) -> list[str]:
     """Reasons why the plan is not valid for the scene (empty list = valid).
 
     Args:
@@ -116,7 +117,7 @@ class _Validator:
         cells, robots = self.plan.cells, self.robots
         for k in range(len(cells)):
             for i, a in enumerate(robots):
-                for b in robots[i + 1:]:
+                for b in robots[i + 1 :]:
                     if k and cells[k][a].overlaps_interior(cells[k][b]):
                         self.bad(f"cells[{k}]: robots {a} and {b} share a cell")
                     if k + 1 < len(cells) and cells[k + 1][a].overlaps_interior(cells[k][b]):
@@ -134,15 +135,19 @@ class _Validator:
                 self.bad(f"waypoints.{rb.name}: expected {2 * self.K + 1} points, got {len(pts)}")
                 continue
             if any(abs(a - b) > 1e-6 for a, b in zip(pts[0], rb.start)) or len(pts[0]) != len(
-                    rb.start):
+                rb.start
+            ):
                 self.bad(f"waypoints.{rb.name}[0]: not the start {list(rb.start)}")
             for i, p in enumerate(pts):
                 k = i // 2
                 homes = [cells[k]] if i % 2 == 0 else [cells[k], cells[k + 1]]
                 if len(p) != self.scene.dimensions or not all(
-                        c.contains_point(p, tol=TOL) for c in homes):
-                    self.bad(f"waypoints.{rb.name}[{i}]: {list(p)} outside "
-                             + ("its cell" if i % 2 == 0 else "the shared face of its cells"))
+                    c.contains_point(p, tol=TOL) for c in homes
+                ):
+                    self.bad(
+                        f"waypoints.{rb.name}[{i}]: {list(p)} outside "
+                        + ("its cell" if i % 2 == 0 else "the shared face of its cells")
+                    )
 
     # -- certificate ----------------------------------------------------------------------
     def state_cells(self, k: int, j: int) -> dict[str, Box]:
@@ -158,9 +163,13 @@ class _Validator:
                 robot, target = str(e["robot"]), str(e["target"])
                 cell = box_from_json(e["cell"], where=f"{where}.cell")
                 tbox = box_from_json(e["target_box"], where=f"{where}.target_box")
-                label = Label.from_json({x: e[x] for x in
-                                         ("status", "proof", "free_segment", "blocked_segment")
-                                         if x in e})
+                label = Label.from_json(
+                    {
+                        x: e[x]
+                        for x in ("status", "proof", "free_segment", "blocked_segment")
+                        if x in e
+                    }
+                )
             except (KeyError, TypeError, ValueError) as exc:
                 self.bad(f"{where}: malformed entry ({exc})")
                 continue
@@ -178,8 +187,14 @@ class _Validator:
             if want is None or tbox != want:
                 self.bad(f"{where}: target_box is not the box of {target!r} in that state")
                 continue
-            key = (cell, tbox, label.status.value + label.proof + str(label.free_segment)
-                   + str(label.blocked_segment))
+            key = (
+                cell,
+                tbox,
+                label.status.value
+                + label.proof
+                + str(label.free_segment)
+                + str(label.blocked_segment),
+            )
             if key not in verified:
                 try:
                     verified[key] = bool(verify_label(self.world, cell, tbox, label))
@@ -187,8 +202,10 @@ class _Validator:
                     self.bad(f"{where}: cannot verify ({exc})")
                     continue
             if not verified[key]:
-                self.bad(f"{where}: {label.status.value} label of {robot} -> {target} at step {k}"
-                         " does not re-verify")
+                self.bad(
+                    f"{where}: {label.status.value} label of {robot} -> {target} at step {k}"
+                    " does not re-verify"
+                )
                 continue
             lk = (robot, cell, target, tbox)
             if self.labels.get(lk, label.status) != label.status:
@@ -209,14 +226,17 @@ class _Validator:
 
     def check_formula(self) -> None:
         atoms = sorted(formula_atoms(self.formula), key=str)
-        trace = [{str(a): self.atom_value(a, self.state_cells(k, 0)) for a in atoms}
-                 for k in range(self.K + 1)]
+        trace = [
+            {str(a): self.atom_value(a, self.state_cells(k, 0)) for a in atoms}
+            for k in range(self.K + 1)
+        ]
         if not evaluate(self.formula, trace):
             self.bad("formula: does not hold on the trace the certificate proves")
             return
         lits = _literals(nnf(self.formula))
         n = len(self.robots)
         for k in range(self.K):
+
             def true(state: tuple[int, int]) -> set:
                 pos = self.state_cells(*state) if state[1] else self.state_cells(state[0], 0)
                 out = set()
@@ -228,10 +248,14 @@ class _Validator:
 
             now, nxt = true((k, 0)), true((k + 1, 0))
             mids = [true((k, j)) for j in range(1, n)]
-            if not any(all(now <= m for m in mids[:p]) and all(nxt <= m for m in mids[p:])
-                       for p in range(n)):
-                self.bad(f"step {k} -> {k + 1}: moving the robots one at a time in the order "
-                         f"{list(self.robots)} passes a state that loses a required literal")
+            if not any(
+                all(now <= m for m in mids[:p]) and all(nxt <= m for m in mids[p:])
+                for p in range(n)
+            ):
+                self.bad(
+                    f"step {k} -> {k + 1}: moving the robots one at a time in the order "
+                    f"{list(self.robots)} passes a state that loses a required literal"
+                )
 
 
 def _literals(f: Formula) -> set[tuple[Atom, bool]]:

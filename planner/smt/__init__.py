@@ -15,8 +15,13 @@ ENCODINGS = ("linear", "paper")
 __all__ = ["ENCODINGS", "Outcome", "Problem", "Use", "solve"]
 
 
-def solve(problem: Problem, *, encoding: str = "linear", optimistic: bool = False,
-          time_limit_s: float = 600.0) -> Outcome:
+def solve(
+    problem: Problem,
+    *,
+    encoding: str = "linear",
+    optimistic: bool = False,
+    time_limit_s: float = 600.0,
+) -> Outcome:
     """Find a shortest plan of 1..problem.horizon steps.
 
     Args:

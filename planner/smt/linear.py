@@ -80,7 +80,8 @@ class _Values:
             else:
                 self.pairs[atom] = {
                     (c1, c2): self.p.atom_value(atom, {a: c1, b: c2})
-                    for c1 in self.dist[a] for c2 in self.dist[b]
+                    for c1 in self.dist[a]
+                    for c2 in self.dist[b]
                 }
         return self.pairs[atom]
 
@@ -101,8 +102,11 @@ class LinearEncoder:
         self.lit_vars: dict[tuple[Literal, State], z3.BoolRef] = {}
         self.sub_vars: dict[tuple[Formula, int], z3.BoolRef] = {}
         self.end: dict[int, z3.BoolRef] = {}
-        self.nodes = [g for g in subformulas(problem.formula)
-                      if not isinstance(g, Atom | Const) and not _is_neg_lit(g)]
+        self.nodes = [
+            g
+            for g in subformulas(problem.formula)
+            if not isinstance(g, Atom | Const) and not _is_neg_lit(g)
+        ]
         self.forcing = problem.safe_between_steps and self.n > 1
         self._nbrs: dict[int, list[int]] = {}
         self.built = -1
@@ -152,8 +156,11 @@ class LinearEncoder:
                 s.add(z3.AtMost(*vs, 1))
             if k > 0:
                 for c in cells:
-                    prev = [self.at[(r, k - 1, j)] for j in [c, *self.nbrs(c)]
-                            if (r, k - 1, j) in self.at]
+                    prev = [
+                        self.at[(r, k - 1, j)]
+                        for j in [c, *self.nbrs(c)]
+                        if (r, k - 1, j) in self.at
+                    ]
                     s.add(z3.Or(z3.Not(self.at[(r, k, c)]), *prev))
                 for c in self.layer[(r, k - 1)]:
                     nxt = [self.at[(r, k, j)] for j in [c, *self.nbrs(c)] if (r, k, j) in self.at]
@@ -173,7 +180,7 @@ class LinearEncoder:
         """No shared cell at step k, nor between robot i at k and a later robot at k-1."""
         s, robots = self.solver, self.p.robots
         for i, a in enumerate(robots):
-            for b in robots[i + 1:]:
+            for b in robots[i + 1 :]:
                 for c in self.layer[(a, k)]:
                     for kb in (k, k - 1):
                         if (b, kb, c) in self.at:
@@ -198,11 +205,13 @@ class LinearEncoder:
         if isinstance(g, Always):
             return z3.And(self.sub(g.arg, k), z3.Or(end_k, self.sub(g, k + 1)))
         if isinstance(g, Until):
-            return z3.Or(self.sub(g.right, k),
-                         z3.And(self.sub(g.left, k), z3.Not(end_k), self.sub(g, k + 1)))
+            return z3.Or(
+                self.sub(g.right, k), z3.And(self.sub(g.left, k), z3.Not(end_k), self.sub(g, k + 1))
+            )
         if isinstance(g, Release):
-            return z3.And(self.sub(g.right, k),
-                          z3.Or(self.sub(g.left, k), end_k, self.sub(g, k + 1)))
+            return z3.And(
+                self.sub(g.right, k), z3.Or(self.sub(g.left, k), end_k, self.sub(g, k + 1))
+            )
         raise ValueError(f"not an NNF node: {g}")
 
     def _define_literal(self, L: Literal, state: State) -> None:
@@ -299,8 +308,13 @@ class LinearEncoder:
 
     def _outcome(self, status: str, K: int, t0: float, **kw) -> Outcome:
         cells = {c for (_, _, c) in self.at}
-        return Outcome(status=status, horizon_tried=K, cells_in_smt=len(cells),
-                       time_s=time.perf_counter() - t0, **kw)
+        return Outcome(
+            status=status,
+            horizon_tried=K,
+            cells_in_smt=len(cells),
+            time_s=time.perf_counter() - t0,
+            **kw,
+        )
 
     def _decode(self, K: int, t0: float) -> Outcome:
         m = self.solver.model()
@@ -316,12 +330,20 @@ class LinearEncoder:
         for (L, (k, j)), v in self.lit_vars.items():
             if k < K or (k == K and j == 0):
                 chosen[(L, (k, j))] = z3.is_true(m.eval(v, model_completion=True))
-        return finish(self.p, steps, chosen, self.optimistic, K,
-                      cells_in_smt=len({c for (_, _, c) in self.at}), t0=t0)
+        return finish(
+            self.p,
+            steps,
+            chosen,
+            self.optimistic,
+            K,
+            cells_in_smt=len({c for (_, _, c) in self.at}),
+            t0=t0,
+        )
 
 
-def finish(problem: Problem, steps, chosen, optimistic: bool, K: int, *,
-           cells_in_smt: int, t0: float) -> Outcome:
+def finish(
+    problem: Problem, steps, chosen, optimistic: bool, K: int, *, cells_in_smt: int, t0: float
+) -> Outcome:
     """Self-check a decoded plan and compute the undetermined literals it relies on."""
     if optimistic:
         used = minimise_uses(problem, steps, chosen)
@@ -330,14 +352,21 @@ def finish(problem: Problem, steps, chosen, optimistic: bool, K: int, *,
         if not check_plan(problem, steps, val):
             raise AssertionError("decoded plan violates its specification (encoder bug)")
         used = []
-    return Outcome(status="found", steps=steps, used=used, horizon_tried=K,
-               cells_in_smt=cells_in_smt, time_s=time.perf_counter() - t0)
+    return Outcome(
+        status="found",
+        steps=steps,
+        used=used,
+        horizon_tried=K,
+        cells_in_smt=cells_in_smt,
+        time_s=time.perf_counter() - t0,
+    )
 
 
 def _is_neg_lit(g: Formula) -> bool:
     return isinstance(g, Not) and isinstance(g.arg, Atom)
 
 
-def solve_linear(problem: Problem, *, optimistic: bool = False,
-                 time_limit_s: float = 600.0) -> Outcome:
+def solve_linear(
+    problem: Problem, *, optimistic: bool = False, time_limit_s: float = 600.0
+) -> Outcome:
     return LinearEncoder(problem, optimistic=optimistic).solve(time_limit_s=time_limit_s)

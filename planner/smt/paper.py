@@ -50,7 +50,8 @@ class PaperEncoder:
         self.solver = z3.Solver()
         tag = next(_COUNTER)
         self.vis_sort, (self.FULL, self.OCC, self.UNDET) = z3.EnumSort(
-            f"Vis{tag}", ["FULL", "OCC", "UNDET"])
+            f"Vis{tag}", ["FULL", "OCC", "UNDET"]
+        )
         self.consts: dict[str, dict[int, z3.ExprRef]] = {}
         self.ids: dict[str, dict[str, int]] = {}
         self.at: dict[str, list[z3.ExprRef]] = {}
@@ -131,7 +132,8 @@ class PaperEncoder:
             else:
                 self._pairs[atom] = {
                     (c1, c2): self.p.atom_value(atom, {a: c1, b: c2})
-                    for c1 in self.allowed[a] for c2 in self.allowed[b]
+                    for c1 in self.allowed[a]
+                    for c2 in self.allowed[b]
                 }
         return self._pairs[atom]
 
@@ -153,13 +155,19 @@ class PaperEncoder:
         if isinstance(g, Always):
             return z3.And(*[self.expand(g.arg, k) for k in range(lo, K + 1)])
         if isinstance(g, Until):
-            return z3.Or(*[z3.And(self.expand(g.right, k),
-                                  *[self.expand(g.left, i) for i in range(lo, k)])
-                           for k in range(lo, K + 1)])
+            return z3.Or(
+                *[
+                    z3.And(self.expand(g.right, k), *[self.expand(g.left, i) for i in range(lo, k)])
+                    for k in range(lo, K + 1)
+                ]
+            )
         if isinstance(g, Release):
-            return z3.And(*[z3.Or(self.expand(g.right, k),
-                                  *[self.expand(g.left, i) for i in range(lo, k)])
-                            for k in range(lo, K + 1)])
+            return z3.And(
+                *[
+                    z3.Or(self.expand(g.right, k), *[self.expand(g.left, i) for i in range(lo, k)])
+                    for k in range(lo, K + 1)
+                ]
+            )
         if isinstance(g, Next):
             return self.expand(g.arg, lo + 1) if lo < K else z3.BoolVal(False)
         if isinstance(g, WeakNext):
@@ -174,15 +182,18 @@ class PaperEncoder:
             for k in range(K):
                 for i in self.allowed[r]:
                     prev = [self.is_at(r, k, i)]
-                    prev += [self.is_at(r, k, j) for j in p.neighbors(i)
-                             if j in self.consts[r] and j != i]
+                    prev += [
+                        self.is_at(r, k, j)
+                        for j in p.neighbors(i)
+                        if j in self.consts[r] and j != i
+                    ]
                     s.add(z3.Implies(self.is_at(r, k + 1, i), z3.Or(*prev)))
         if p.safe_between_steps and self.n > 1:
             for k in range(K):
                 self._dominance(k)
         if p.exclusive and self.n > 1:
             for i, a in enumerate(p.robots):
-                for b in p.robots[i + 1:]:
+                for b in p.robots[i + 1 :]:
                     for c in set(self.consts[a]) & set(self.consts[b]):
                         for k in range(1, K + 1):
                             s.add(z3.Not(z3.And(self.is_at(a, k, c), self.is_at(b, k, c))))
@@ -208,8 +219,13 @@ class PaperEncoder:
 
     def decode(self) -> tuple[list[dict[str, int]], dict]:
         m = self.solver.model()
-        steps = [{r: self.ids[r][str(m.eval(self.at[r][k], model_completion=True))]
-                  for r in self.p.robots} for k in range(self.K + 1)]
+        steps = [
+            {
+                r: self.ids[r][str(m.eval(self.at[r][k], model_completion=True))]
+                for r in self.p.robots
+            }
+            for k in range(self.K + 1)
+        ]
         chosen = {}
         for (atom, state), v in self.vis.items():
             val = m.eval(v, model_completion=True)
@@ -220,16 +236,21 @@ class PaperEncoder:
         return steps, chosen
 
 
-def solve_paper(problem: Problem, *, optimistic: bool = False,
-                time_limit_s: float = 600.0) -> Outcome:
+def solve_paper(
+    problem: Problem, *, optimistic: bool = False, time_limit_s: float = 600.0
+) -> Outcome:
     """Try horizons 1..H, a fresh fixed-horizon encoding each (the paper's procedure)."""
     t0 = time.perf_counter()
     cells = len(set().union(*[set(problem.cells[r]) for r in problem.robots]))
     for K in range(problem.min_horizon, problem.horizon + 1):
         left = time_limit_s - (time.perf_counter() - t0)
         if left <= 0:
-            return Outcome(status="unknown", horizon_tried=K, cells_in_smt=cells,
-                           time_s=time.perf_counter() - t0)
+            return Outcome(
+                status="unknown",
+                horizon_tried=K,
+                cells_in_smt=cells,
+                time_s=time.perf_counter() - t0,
+            )
         enc = PaperEncoder(problem, K, optimistic=optimistic)
         left = time_limit_s - (time.perf_counter() - t0)
         res = enc.check(max(left, 0.001))
@@ -237,7 +258,15 @@ def solve_paper(problem: Problem, *, optimistic: bool = False,
             steps, chosen = enc.decode()
             return finish(problem, steps, chosen, optimistic, K, cells_in_smt=cells, t0=t0)
         if res == z3.unknown:
-            return Outcome(status="unknown", horizon_tried=K, cells_in_smt=cells,
-                           time_s=time.perf_counter() - t0)
-    return Outcome(status="infeasible", horizon_tried=problem.horizon, cells_in_smt=cells,
-                   time_s=time.perf_counter() - t0)
+            return Outcome(
+                status="unknown",
+                horizon_tried=K,
+                cells_in_smt=cells,
+                time_s=time.perf_counter() - t0,
+            )
+    return Outcome(
+        status="infeasible",
+        horizon_tried=problem.horizon,
+        cells_in_smt=cells,
+        time_s=time.perf_counter() - t0,
+    )

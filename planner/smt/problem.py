@@ -273,8 +273,9 @@ def holds(f: Formula, n: int, lit: Callable[[Atom, bool, int], bool]) -> bool:
     return ev(f, 0)
 
 
-def transition_safe(n_robots: int, lits: Sequence[Literal], val: Callable[[Literal, State], bool],
-                    k: int) -> bool:
+def transition_safe(
+    n_robots: int, lits: Sequence[Literal], val: Callable[[Literal, State], bool], k: int
+) -> bool:
     """Whether the transition k -> k+1 satisfies the split condition (module docstring).
 
     ``val(literal, state)`` is the literal's truth in a state; step k+1 is state (k+1, 0).
@@ -303,13 +304,14 @@ def exclusive_ok(robots: Sequence[str], steps: Sequence[Mapping[str, int]]) -> b
             return False
         if k + 1 < len(steps):
             for i, a in enumerate(robots):
-                if any(steps[k + 1][a] == steps[k][b] for b in robots[i + 1:]):
+                if any(steps[k + 1][a] == steps[k][b] for b in robots[i + 1 :]):
                     return False
     return True
 
 
-def check_plan(problem: Problem, steps: Sequence[Mapping[str, int]],
-               val: Callable[[Literal, State], bool]) -> bool:
+def check_plan(
+    problem: Problem, steps: Sequence[Mapping[str, int]], val: Callable[[Literal, State], bool]
+) -> bool:
     """Formula, (if required) safe transitions and exclusive cells on a decoded plan."""
     n = len(steps)
     if problem.exclusive and not exclusive_ok(problem.robots, steps):
@@ -345,8 +347,11 @@ def pessimistic_truth(problem: Problem, steps: Sequence[Mapping[str, int]]):
     return val, value
 
 
-def minimise_uses(problem: Problem, steps: Sequence[Mapping[str, int]],
-                  chosen: Mapping[tuple[Literal, State], bool]) -> list[Use]:
+def minimise_uses(
+    problem: Problem,
+    steps: Sequence[Mapping[str, int]],
+    chosen: Mapping[tuple[Literal, State], bool],
+) -> list[Use]:
     """Greedy minimal set of open (undetermined) literals that must be true for the plan.
 
     ``chosen`` holds the model's truth of every open literal occurrence (state-normalised: a
@@ -373,7 +378,7 @@ def minimise_uses(problem: Problem, steps: Sequence[Mapping[str, int]],
         if not check_plan(problem, steps, val):
             on.add(key)
     out = []
-    for (L, state) in sorted(on, key=lambda kv: (kv[1], str(kv[0][0]), kv[0][1])):
+    for L, state in sorted(on, key=lambda kv: (kv[1], str(kv[0][0]), kv[0][1])):
         pos = state_positions(steps, problem.robots, state)
         cells = tuple((r, pos[r]) for r in problem.atom_robots(L[0]))
         out.append(Use(state=state, atom=L[0], positive=L[1], cells=cells))

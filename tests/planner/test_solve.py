@@ -44,8 +44,16 @@ def _check(name: str, encoding: str) -> PlanResult:
     res = _solved(name, encoding)
     assert res.status == ans["status"], (name, encoding, res.reason)
     assert res.stats["encoding"] == encoding
-    for key in ("method", "nodes_processed", "nodes_in_smt", "refinements", "label_tests",
-                "abstraction_s", "planning_s", "total_s"):
+    for key in (
+        "method",
+        "nodes_processed",
+        "nodes_in_smt",
+        "refinements",
+        "label_tests",
+        "abstraction_s",
+        "planning_s",
+        "total_s",
+    ):
         assert key in res.stats
     if res.found:
         assert 1 <= res.horizon <= load_scene(GOLDEN / f"{name}.toml").spec.horizon
@@ -90,8 +98,10 @@ def test_budget_exhausted_on_a_tiny_time_limit():
 def test_progress_lines_per_round():
     lines: list[str] = []
     solve_scene(load_scene(GOLDEN / "g13_peek_refine_2d.toml"), workers=1, progress=lines.append)
-    assert lines and all(ln.startswith("round ") and "cells" in ln and "labels" in ln
-                         and "status" in ln for ln in lines)
+    assert lines and all(
+        ln.startswith("round ") and "cells" in ln and "labels" in ln and "status" in ln
+        for ln in lines
+    )
     assert lines[-1].endswith("status found")
 
 
@@ -109,8 +119,11 @@ def test_two_robots_move_one_at_a_time_safely():
     """G visible(x, y): whenever both robots move in one step, the mixed state is certified."""
     res = _solved("g08_buddies_2d", "linear")
     doc = res.to_json()
-    both = [k for k in range(doc["horizon"])
-            if all(doc["cells"][k][r] != doc["cells"][k + 1][r] for r in ("x", "y"))]
+    both = [
+        k
+        for k in range(doc["horizon"])
+        if all(doc["cells"][k][r] != doc["cells"][k + 1][r] for r in ("x", "y"))
+    ]
     for k in both:
         mids = [e for e in doc["certificate"] if e["step"] == k and e.get("moved") == 1]
         assert mids and all(e["status"] == "FULL" for e in mids)

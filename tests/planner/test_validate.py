@@ -85,7 +85,9 @@ def test_certificate_entry_missing_breaks_the_formula(hide):
     scene, doc = hide
     bad = copy.deepcopy(doc)
     c0 = doc["cells"][0]["x"]
-    bad["certificate"] = [e for e in bad["certificate"] if not (e["cell"] == c0 and e["target"] == "R")]
+    bad["certificate"] = [
+        e for e in bad["certificate"] if not (e["cell"] == c0 and e["target"] == "R")
+    ]
     assert any("formula" in r for r in validate_plan(scene, bad))
 
 
@@ -101,9 +103,12 @@ def test_start_moved(hide):
     bad = copy.deepcopy(doc)
     bad["waypoints"]["x"][0] = [3.0, 3.5]
     assert any("not the start" in r for r in validate_plan(scene, bad))
-    moved = scene.__class__(**{**{f: getattr(scene, f) for f in scene.__dataclass_fields__},
-                               "robots": (scene.robots[0].__class__(
-                                   name="x", start=(6.0, 2.0), radius=0.1),)})
+    moved = scene.__class__(
+        **{
+            **{f: getattr(scene, f) for f in scene.__dataclass_fields__},
+            "robots": (scene.robots[0].__class__(name="x", start=(6.0, 2.0), radius=0.1),),
+        }
+    )
     reasons = validate_plan(moved, doc)
     assert any("does not contain the start" in r for r in reasons), reasons
 
@@ -157,7 +162,9 @@ def test_cli_plan_and_check(tmp_path, capsys):
     assert main(["check", str(HIDE), str(out)]) == 0
     assert capsys.readouterr().out.startswith("valid")
     doc = json.loads(out.read_text())
-    doc["certificate"][0]["status"] = "FULL" if doc["certificate"][0]["status"] != "FULL" else "OCCLUDED"
+    doc["certificate"][0]["status"] = (
+        "FULL" if doc["certificate"][0]["status"] != "FULL" else "OCCLUDED"
+    )
     bad = tmp_path / "bad.json"
     bad.write_text(json.dumps(doc))
     assert main(["check", str(HIDE), str(bad)]) == 1
@@ -183,7 +190,11 @@ def test_cli_infeasible_writes_status(tmp_path, capsys):
     scene = GOLDEN / "g03_reach_too_far_2d.toml"
     assert main(["plan", str(scene), "--out", str(out), "--encoding", "paper"]) == 1
     doc = json.loads(out.read_text())
-    assert doc["status"] == "infeasible" and doc["cells"] == [] and doc["format"] == "parkrangers-plan/1"
+    assert (
+        doc["status"] == "infeasible"
+        and doc["cells"] == []
+        and doc["format"] == "parkrangers-plan/1"
+    )
     assert "infeasible" in capsys.readouterr().err
     assert main(["check", str(scene), str(out)]) == 1
 

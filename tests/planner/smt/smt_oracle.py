@@ -42,8 +42,20 @@ def grid(rows: int, cols: int, offset: int = 0):
     return ids, nb
 
 
-def make_problem(*, robots, cells, nbrs, start, values, formula, horizon, pair=None,
-                 safe=True, fixed=None, exclusive=True) -> Problem:
+def make_problem(
+    *,
+    robots,
+    cells,
+    nbrs,
+    start,
+    values,
+    formula,
+    horizon,
+    pair=None,
+    safe=True,
+    fixed=None,
+    exclusive=True,
+) -> Problem:
     """values: {(atom, cell)}: value for one-robot atoms; pair: {(atom, c1, c2): value}."""
     robots = tuple(robots)
 
@@ -52,9 +64,18 @@ def make_problem(*, robots, cells, nbrs, start, values, formula, horizon, pair=N
             return (pair or {}).get((atom, pos[atom.a], pos[atom.b]))
         return values.get((atom, pos[atom.a]))
 
-    return Problem(robots=robots, horizon=horizon, formula=formula, start=start, cells=cells,
-                   neighbors=lambda c: nbrs.get(c, ()), atom_value=atom_value,
-                   safe_between_steps=safe, fixed=fixed, exclusive=exclusive)
+    return Problem(
+        robots=robots,
+        horizon=horizon,
+        formula=formula,
+        start=start,
+        cells=cells,
+        neighbors=lambda c: nbrs.get(c, ()),
+        atom_value=atom_value,
+        safe_between_steps=safe,
+        fixed=fixed,
+        exclusive=exclusive,
+    )
 
 
 # ---------------------------------------------------------------------------------------------
@@ -123,8 +144,10 @@ def executed_ok(problem: Problem, path: list[dict[str, int]], lits) -> bool:
         for j in range(1, len(robots)):
             pos = {r: (path[k + 1][r] if i < j else path[k][r]) for i, r in enumerate(robots)}
             mids.append(true_lits(problem, pos, lits))
-        if not any(all(a <= m for m in mids[:p]) and all(b <= m for m in mids[p:])
-                   for p in range(len(robots))):
+        if not any(
+            all(a <= m for m in mids[:p]) and all(b <= m for m in mids[p:])
+            for p in range(len(robots))
+        ):
             return False
     return True
 

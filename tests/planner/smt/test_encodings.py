@@ -50,8 +50,9 @@ def random_single(seed: int):
         for c in ids:
             values[(atom, c)] = [True, False, None][int(rng.integers(3))]
     f = random_formula(rng, [A, B, IN], 3)
-    return make_problem(robots=["x"], cells={"x": ids}, nbrs=nb, start={"x": 4},
-                        values=values, formula=f, horizon=4)
+    return make_problem(
+        robots=["x"], cells={"x": ids}, nbrs=nb, start={"x": 4}, values=values, formula=f, horizon=4
+    )
 
 
 def random_pair(seed: int):
@@ -60,12 +61,23 @@ def random_pair(seed: int):
     ys, nby = grid(1, 3, offset=10)
     nb = {**nbx, **nby}
     AY = Atom("visible", "y", "A")
-    values = {(atom, c): [True, False, None][int(rng.integers(3))]
-              for atom, cs in ((A, xs), (AY, ys)) for c in cs}
+    values = {
+        (atom, c): [True, False, None][int(rng.integers(3))]
+        for atom, cs in ((A, xs), (AY, ys))
+        for c in cs
+    }
     pair = {(VXY, c1, c2): [True, False, None][int(rng.integers(3))] for c1 in xs for c2 in ys}
     f = random_formula(rng, [A, AY, VXY], 3)
-    return make_problem(robots=["x", "y"], cells={"x": xs, "y": ys}, nbrs=nb,
-                        start={"x": 0, "y": 12}, values=values, pair=pair, formula=f, horizon=3)
+    return make_problem(
+        robots=["x", "y"],
+        cells={"x": xs, "y": ys},
+        nbrs=nb,
+        start={"x": 0, "y": 12},
+        values=values,
+        pair=pair,
+        formula=f,
+        horizon=3,
+    )
 
 
 @pytest.mark.parametrize("seed", range(60))
@@ -87,13 +99,19 @@ def random_shared(seed: int):
     rng = np.random.default_rng(seed)
     ids, nb = grid(2, 2)
     AY = Atom("visible", "y", "A")
-    values = {(atom, c): [True, False, None][int(rng.integers(3))]
-              for atom in (A, AY) for c in ids}
+    values = {(atom, c): [True, False, None][int(rng.integers(3))] for atom in (A, AY) for c in ids}
     pair = {(VXY, c1, c2): [True, False, None][int(rng.integers(3))] for c1 in ids for c2 in ids}
     f = random_formula(rng, [A, AY, VXY], 2)
-    return make_problem(robots=["x", "y"], cells={"x": ids, "y": ids}, nbrs=nb,
-                        start={"x": 0, "y": int(rng.integers(4))}, values=values, pair=pair,
-                        formula=f, horizon=3)
+    return make_problem(
+        robots=["x", "y"],
+        cells={"x": ids, "y": ids},
+        nbrs=nb,
+        start={"x": 0, "y": int(rng.integers(4))},
+        values=values,
+        pair=pair,
+        formula=f,
+        horizon=3,
+    )
 
 
 @pytest.mark.parametrize("seed", range(25))
@@ -113,8 +131,15 @@ def test_robots_cannot_pass_each_other_in_a_corridor(enc):
     ids, nb = grid(1, 3)
     IX, IY = Atom("in", "x", "R"), Atom("in", "y", "S")
     values = {(IX, c): c == 2 for c in ids} | {(IY, c): c == 0 for c in ids}
-    kw = dict(robots=["x", "y"], cells={"x": ids, "y": ids}, nbrs=nb, start={"x": 0, "y": 2},
-              values=values, formula=Eventually(And(IX, IY)), horizon=6)
+    kw = dict(
+        robots=["x", "y"],
+        cells={"x": ids, "y": ids},
+        nbrs=nb,
+        start={"x": 0, "y": 2},
+        values=values,
+        formula=Eventually(And(IX, IY)),
+        horizon=6,
+    )
     assert solve(make_problem(**kw), encoding=enc).status == "infeasible"
     out = solve(make_problem(**kw, exclusive=False), encoding=enc)
     assert out.status == "found" and out.horizon_tried == 2
@@ -135,8 +160,9 @@ def test_two_robots_match_brute_force(seed):
 def _decided(problem, choice):
     """The same problem with every undetermined value decided by ``choice`` (a refinement)."""
     base = problem.atom_value
-    return dataclasses.replace(problem, atom_value=lambda a, pos: (
-        v if (v := base(a, pos)) is not None else choice(a, pos)))
+    return dataclasses.replace(
+        problem, atom_value=lambda a, pos: v if (v := base(a, pos)) is not None else choice(a, pos)
+    )
 
 
 @pytest.mark.parametrize("seed", range(40))
@@ -149,8 +175,10 @@ def test_optimistic_is_a_relaxation_and_encodings_agree(seed):
     assert pess != "found" or outs["linear"].status == "found"
     rng = np.random.default_rng(seed)
     table: dict = {}
-    refined = _decided(problem, lambda a, pos: table.setdefault(
-        (a, tuple(sorted(pos.items()))), bool(rng.integers(2))))
+    refined = _decided(
+        problem,
+        lambda a, pos: table.setdefault((a, tuple(sorted(pos.items()))), bool(rng.integers(2))),
+    )
     for p in (problem, refined):
         if solve(p).status == "found":
             assert outs["linear"].status == "found"
@@ -182,9 +210,17 @@ def line_pair(*, safe: bool, horizon: int):
     IY = Atom("in", "y", "R")
     values.update({(IY, 12): True, (IY, 10): False, (IY, 11): False})
     f = And(Always(VXY), Eventually(And(IN, IY)))
-    return make_problem(robots=["x", "y"], cells={"x": xs, "y": ys}, nbrs={**nbx, **nby},
-                        start={"x": 0, "y": 10}, values=values, pair=pair, formula=f,
-                        horizon=horizon, safe=safe)
+    return make_problem(
+        robots=["x", "y"],
+        cells={"x": xs, "y": ys},
+        nbrs={**nbx, **nby},
+        start={"x": 0, "y": 10},
+        values=values,
+        pair=pair,
+        formula=f,
+        horizon=horizon,
+        safe=safe,
+    )
 
 
 @pytest.mark.parametrize("enc", ENCODINGS)
@@ -213,8 +249,15 @@ def test_single_robot_literals_are_guarded_between_steps(enc):
     IN0 = Atom("in", "x", "R")
     values.update({(IN0, 1): True, (IN0, 0): False})
     f = And(Always(Or(A, BY)), Eventually(IN0))
-    kw = dict(robots=["x", "y"], cells={"x": xs, "y": ys}, nbrs={**nbx, **nby},
-              start={"x": 0, "y": 10}, values=values, formula=f, horizon=3)
+    kw = dict(
+        robots=["x", "y"],
+        cells={"x": xs, "y": ys},
+        nbrs={**nbx, **nby},
+        start={"x": 0, "y": 10},
+        values=values,
+        formula=f,
+        horizon=3,
+    )
     assert solve(make_problem(**kw, safe=False), encoding=enc).horizon_tried == 1
     out = solve(make_problem(**kw, safe=True), encoding=enc)
     assert out.status == "found" and out.horizon_tried == 2
@@ -227,8 +270,7 @@ def test_three_valued_literals(enc):
     ids, nb = grid(1, 3)
     values = {(A, 0): False, (A, 1): None, (A, 2): True}
     kw = dict(robots=["x"], cells={"x": ids}, nbrs=nb, start={"x": 0}, values=values)
-    p = make_problem(**kw, formula=And(Always(Not(A)), Eventually(Atom("in", "x", "R"))),
-                     horizon=4)
+    p = make_problem(**kw, formula=And(Always(Not(A)), Eventually(Atom("in", "x", "R"))), horizon=4)
     assert solve(p, encoding=enc).status == "infeasible"  # R undetermined everywhere
     p = make_problem(**kw, formula=Eventually(A), horizon=4)
     out = solve(p, encoding=enc)
@@ -250,8 +292,16 @@ def test_three_valued_literals(enc):
 def test_fixed_undetermined_values_stay_false_optimistically(enc):
     ids, nb = grid(1, 3)
     values = {(A, 0): False, (A, 1): None, (A, 2): True}
-    p = make_problem(robots=["x"], cells={"x": ids}, nbrs=nb, start={"x": 0}, values=values,
-                     formula=Until(Not(A), A), horizon=4, fixed=lambda a, pos: pos["x"] == 1)
+    p = make_problem(
+        robots=["x"],
+        cells={"x": ids},
+        nbrs=nb,
+        start={"x": 0},
+        values=values,
+        formula=Until(Not(A), A),
+        horizon=4,
+        fixed=lambda a, pos: pos["x"] == 1,
+    )
     assert solve(p, encoding=enc, optimistic=True).status == "infeasible"
 
 

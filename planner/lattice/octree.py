@@ -64,6 +64,8 @@ class Lattice:
         radii: robot radii (m) the free-space split must resolve; may be empty.
         base_depth: uniform depth of the initial lattice, 0 <= base_depth <= max_depth.
         max_depth: no cell is ever split below this depth (at most 16).
+        mixed_depth: MIXED cells are split eagerly down to this depth (default ``max_depth``);
+            below it they stay MIXED leaves until refinement asks for them (lazy, Algorithm 3).
 
     Attributes:
         world, dimensions, bounds, radii, base_depth, max_depth.
@@ -72,7 +74,13 @@ class Lattice:
     """
 
     def __init__(
-        self, world: Any, *, radii: Sequence[float], base_depth: int, max_depth: int
+        self,
+        world: Any,
+        *,
+        radii: Sequence[float],
+        base_depth: int,
+        max_depth: int,
+        mixed_depth: int | None = None,
     ) -> None:
         scene = world.scene
         self.world = world
@@ -90,6 +98,11 @@ class Lattice:
         self.radii: tuple[float, ...] = radii
         self.base_depth = int(base_depth)
         self.max_depth = int(max_depth)
+        self.mixed_depth = self.max_depth if mixed_depth is None else int(mixed_depth)
+        if not self.base_depth <= self.mixed_depth <= self.max_depth:
+            raise ValueError(
+                f"mixed_depth must be in [base_depth, max_depth], got {self.mixed_depth}"
+            )
         n = 1 << self.max_depth
         self._coords: list[list[float]] = []
         for lo, hi in zip(self.bounds.lo, self.bounds.hi):
@@ -132,7 +145,7 @@ class Lattice:
         while frontier:
             nxt: list[int] = []
             for cid in frontier:
-                if self._cells[cid].depth < self.max_depth and self._needs_split(cid):
+                if self._cells[cid].depth < self.mixed_depth and self._needs_split(cid):
                     nxt.extend(self.subdivide(cid))
             frontier = nxt
 

@@ -14,6 +14,11 @@ missing labels in three passes (Algorithm 3):
 3. The rest through ``planner.visibility.label_pair`` (Algorithm 1), over a
    ``planner.visibility.pool.LabelPool`` that lives until ``close()``; identical to one worker
    (each pair's random stream derives from the pair and the seed, never from the batch).
+
+``ensure(requests, need="full")`` asks only whether pairs are FULL (an atom that occurs only
+positively in the NNF needs no more to plan pessimistically): it runs the hull test alone
+(step 1 of Algorithm 1) and stores a non-FULL answer as UNKNOWN with proof ``"deferred"``.
+A later ``ensure(..., need="any")`` replaces deferred labels by full ones.
 """
 
 from __future__ import annotations
@@ -31,6 +36,7 @@ from planner.visibility import Label, Status, label_pair
 from planner.visibility.pool import LabelPool, resolve_workers
 
 DECIDED = (Status.FULL, Status.OCCLUDED)
+DEFERRED = "deferred"  # proof of a label that only knows it is not FULL
 MIN_POOL_BATCH = 8  # smaller batches are labelled in-process (same results, no IPC)
 
 Target = Box | int
@@ -151,13 +157,26 @@ class LabelStore:
         return self.lattice.box(a), t if isinstance(t, Box) else self.lattice.box(t)
 
     # ------------------------------------------------------------------ ensure
-    def ensure(self, requests: Iterable[tuple[int, Target]]) -> None:
-        """Make ``get`` answer every requested (cell, target); see the module docstring."""
+    def is_deferred(self, cid: int, target: Target) -> bool:
+        """True if the stored label of (cell, target) only says "not FULL" (``need="full"``)."""
+        label = self._lookup(self._key(int(cid), target))
+        return label is not None and label.proof == DEFERRED
+
+    def ensure(self, requests: Iterable[tuple[int, Target]], *, need: str = "any") -> None:
+        """Make ``get`` answer every requested (cell, target); see the module docstring.
+
+        Args:
+            requests: (cell id, target) pairs; a target is a region ``Box`` or a cell id.
+            need: ``"any"`` for full labels (Algorithm 1), ``"full"`` when only FULL matters.
+        """
+        if need not in ("any", "full"):
+            raise ValueError(f"need must be 'any' or 'full', got {need!r}")
         t0 = time.perf_counter()
         todo: dict[tuple[int, Any], None] = {}
         for cid, target in requests:
             key = self._key(int(cid), target)
-            if self._lookup(key) is None:
+            old = self._lookup(key)
+            if old is None or (need == "any" and old.proof == DEFERRED):
                 todo[key] = None
         remaining = []
         for key in todo:
@@ -173,7 +192,10 @@ class LabelStore:
                 self.label_tests += label.tests
                 continue
             remaining.append(key)
-        labels = self._compute([self._boxes(k) for k in remaining])
+        if need == "full":
+            labels = [self._hull_only(*self._boxes(k)) for k in remaining]
+        else:
+            labels = self._compute([self._boxes(k) for k in remaining])
         for key, label in zip(remaining, labels):
             self._put(key, label)
             self.label_tests += label.tests
@@ -240,6 +262,12 @@ class LabelStore:
         return None
 
     # ------------------------------------------------------------------ pass 3: compute
+    def _hull_only(self, a: Box, b: Box) -> Label:
+        """Step 1 of Algorithm 1 alone: FULL (Proposition 1) or a deferred UNKNOWN."""
+        if self.world.hull_free(a, b):
+            return Label(status=Status.FULL, proof="hull", tests=1)
+        return Label(status=Status.UNKNOWN, proof=DEFERRED, tests=1)
+
     def _compute(self, pairs: list[tuple[Box, Box]]) -> list[Label]:
         if not pairs:
             return []

@@ -25,7 +25,8 @@ from dataclasses import dataclass
 from planner import smt
 from planner.geometry import Box
 from planner.lattice import LabelStore, Lattice
-from planner.ltl import Atom, nnf, parse, to_text
+from planner.lattice.store import DEFERRED
+from planner.ltl import Atom, Not, nnf, parse, to_text
 from planner.ltl.ast import atoms as formula_atoms
 from planner.plan import PlanResult, certificate_entry, make_waypoints
 from planner.scene import Scene
@@ -84,12 +85,18 @@ class _Planner:
             radii=sorted(set(self.radius.values())),
             base_depth=min(scene.planner.base_depth, scene.planner.max_depth),
             max_depth=scene.planner.max_depth,
+            # MIXED cells stay whole until an optimistic plan passes through one (lazy, §4.4)
+            mixed_depth=min(scene.planner.base_depth, scene.planner.max_depth),
         )
         self.build_s = time.perf_counter() - ta
         self.store = LabelStore(self.lattice, method=method, workers=workers)
         self.pairs: dict[Atom, set[tuple[int, int]]] = {
             a: set() for a in self.atoms if self._is_pair(a)
         }
+        # Atoms with only positive literals in the NNF need only "FULL or not" to plan
+        # pessimistically: their labels start as the hull test alone (LabelStore need="full")
+        # and are completed only when an optimistic plan relies on one.
+        self.positive_only = _positive_only(self.formula)
         self.stats = _Stats()
 
     # -- atoms ----------------------------------------------------------------------------
@@ -130,7 +137,7 @@ class _Planner:
             if atom.pred == "in":
                 return True
             label = self.store.get(ids[0], self._target(atom, cells))
-            if label is None:
+            if label is None or label.proof == DEFERRED:
                 return False
             return not (relaxed and label.status is Status.UNKNOWN)
 
@@ -182,6 +189,7 @@ class _Planner:
             r: [c for c in reach[r] if self.lattice.is_free(c, self.radius[r])] for r in self.robots
         }
         req: list[tuple[int, Box | int]] = []
+        req_full: list[tuple[int, Box | int]] = []
         for atom in self.atoms:
             if atom.pred != "visible":
                 continue
@@ -193,16 +201,18 @@ class _Planner:
                     req += [(c1, c2) for c1, c2 in pairs]
             else:
                 target = self._target(atom, {atom.a: 0})
-                req += [(c, target if isinstance(target, Box) else c) for c in free[atom.a]]
+                pairs = [(c, target if isinstance(target, Box) else c) for c in free[atom.a]]
+                (req_full if atom in self.positive_only else req).extend(pairs)
+        self.label(req_full, need="full")
         self.label(req)
 
-    def label(self, req: list[tuple[int, Box | int]]) -> None:
+    def label(self, req: list[tuple[int, Box | int]], *, need: str = "any") -> None:
         """Compute labels in chunks, checking the time limit in between."""
-        step = LABEL_CHUNK[self.method]
+        step = LABEL_CHUNK[self.method] * (16 if need == "full" else 1)
         for i in range(0, len(req), step):
             if self.left() <= 0:
                 raise _OutOfTime
-            self.store.ensure(req[i : i + step])
+            self.store.ensure(req[i : i + step], need=need)
 
     def left(self) -> float:
         return self.deadline - time.perf_counter()
@@ -267,8 +277,14 @@ class _Planner:
         lat, maxd = self.lattice, self.lattice.max_depth
         split: set[int] = set()
         label: list[tuple[int, Box | int]] = []
+        complete: list[tuple[int, Box | int]] = []
         for u in out.used:
             cells = dict(u.cells)
+            if u.atom.pred == "visible" and not self._is_pair(u.atom):
+                c, target = cells[u.atom.a], self._target(u.atom, cells)
+                if self.store.is_deferred(c, target):
+                    complete.append((c, target))  # learn the real label before splitting
+                    continue
             if self._is_pair(u.atom):
                 c1, c2 = cells[u.atom.a], cells[u.atom.b]
                 if (c1, c2) not in self.pairs[u.atom] or self.store.get(c1, c2) is None:
@@ -297,6 +313,9 @@ class _Planner:
                             self.pairs[atom].add(pr)
                             label.append(pr)
             self.label(label)
+        if complete:
+            self.label(complete)
+            return True
         for c in sorted(split):
             if lat.is_leaf(c) and lat.depth(c) < maxd:
                 self.store.refine(c)
@@ -432,3 +451,16 @@ def solve_scene(
         return p.run()
     finally:
         p.store.close()
+
+
+def _positive_only(formula) -> frozenset[Atom]:
+    """Atoms that occur in the NNF ``formula`` only as positive literals."""
+    negative: set[Atom] = set()
+    stack = [formula]
+    while stack:
+        node = stack.pop()
+        if isinstance(node, Not) and isinstance(node.arg, Atom):
+            negative.add(node.arg)
+            continue
+        stack.extend(node.children())
+    return frozenset(formula_atoms(formula) - negative)

@@ -192,3 +192,38 @@ def test_bad_targets_are_rejected():
     with pytest.raises(ValueError):
         LabelStore(lattice, method="exact")
     assert store.get(1, 2) is None and store.get(1, world.scene.regions[0].box) is None
+
+
+@pytest.mark.parametrize("dims", [2, 3])
+def test_need_full_defers_exactly_the_non_full_pairs(dims):
+    """need="full" answers FULL exactly where Algorithm 1 does; "any" later completes the rest."""
+    world = _world(dims)
+    lattice = Lattice(world, radii=[0.0], base_depth=2, max_depth=4)
+    targets = [r.box for r in world.scene.regions]
+    cells = [c for c in lattice.leaves() if lattice.is_free(c)]
+    pairs = [(c, t) for c in cells for t in targets]
+    lazy = LabelStore(lattice, workers=1, budget=16)
+    lazy.ensure(pairs, need="full")
+    assert lazy.label_tests == len(pairs)  # one hull test each
+    for c, t in pairs:
+        truth = label_pair(world, lattice.box(c), t, budget=16).status
+        assert (lazy.status(c, t) is Status.FULL) == (truth is Status.FULL)
+        assert lazy.is_deferred(c, t) == (truth is not Status.FULL)
+    lazy.ensure(pairs)  # need="any": deferred labels are replaced by full ones
+    eager = LabelStore(lattice, workers=1, budget=16)
+    eager.ensure(pairs)
+    assert not any(lazy.is_deferred(c, t) for c, t in pairs)
+    assert [lazy.status(c, t) for c, t in pairs] == [eager.status(c, t) for c, t in pairs]
+
+
+def test_lazy_mixed_cells_stay_whole_until_refined():
+    world = _world(3)
+    eager = Lattice(world, radii=[0.2], base_depth=2, max_depth=4)
+    lazy = Lattice(world, radii=[0.2], base_depth=2, max_depth=4, mixed_depth=2)
+    assert lazy.leaf_count == 4**3 < eager.leaf_count
+    mixed = [c for c in lazy.leaves() if not lazy.is_free(c, 0.2) and not lazy.is_blocked(c)]
+    assert mixed
+    children = lazy.subdivide(mixed[0])
+    assert len(children) == 8 and all(lazy.depth(k) == 3 for k in children)
+    with pytest.raises(ValueError):
+        Lattice(world, radii=[0.2], base_depth=2, max_depth=4, mixed_depth=5)

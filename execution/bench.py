@@ -37,14 +37,16 @@ PAPER_TABLE_1 = {
 }
 DEFAULT_SCENES = ("scenes/wildlife_count.toml", "scenes/industrial_survey.toml")
 PIPELINES = {"fast": ("fast", "linear"), "paper": ("paper", "paper")}
-SCALE_FAMILY = ((16, 2), (32, 2), (64, 2), (16, 4), (16, 8))
+# (turbines, drones, team): team adds "G visible(buddy, buddy)" for consecutive drone pairs
+SCALE_FAMILY = ((16, 2, False), (32, 2, False), (64, 2, False), (16, 4, False), (16, 8, False),
+                (16, 8, True))
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Job:
     label: str  # scene name as shown in the table
     scene_path: str  # "" for a generated scene
-    generated: tuple[int, int] | None  # (turbines, drones) for --scale
+    generated: tuple[int, int, bool] | None  # (turbines, drones, team) for --scale
     pipeline: str  # "fast" | "paper"
     time_limit_s: float
 
@@ -60,8 +62,12 @@ def _child(job: Job, conn: Any) -> None:
         if job.generated is not None:
             from planner.scenegen import windfarm
 
-            turbines, drones = job.generated
-            scene = scene_from_dict(windfarm(n_turbines=turbines, n_drones=drones, seed=0))
+            turbines, drones, team = job.generated
+            doc = windfarm(n_turbines=turbines, n_drones=drones, seed=0)
+            if team:
+                doc["spec"]["formula"] = with_team(doc["spec"]["formula"],
+                                                   [r["name"] for r in doc["robots"]])
+            scene = scene_from_dict(doc)
         else:
             scene = load_scene(job.scene_path)
         method, encoding = PIPELINES[job.pipeline]
@@ -86,6 +92,12 @@ def _child(job: Job, conn: Any) -> None:
     out["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     conn.send(out)
     conn.close()
+
+
+def with_team(formula: str, robots: list[str]) -> str:
+    """``formula & G (visible(r0, r1) & visible(r2, r3) & ...)``: buddies keep line of sight."""
+    pairs = [f"visible({a}, {b})" for a, b in zip(robots[0::2], robots[1::2])]
+    return f"({formula}) & G ({' & '.join(pairs)})" if pairs else formula
 
 
 def _run_job(job: Job) -> dict[str, Any]:

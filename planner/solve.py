@@ -96,7 +96,8 @@ class _Planner:
         # Atoms with only positive literals in the NNF need only "FULL or not" to plan
         # pessimistically: their labels start as the hull test alone (LabelStore need="full")
         # and are completed only when an optimistic plan relies on one.
-        self.positive_only = _positive_only(self.formula)
+        # The paper-faithful method computes every label in full, as the paper does.
+        self.positive_only = _positive_only(self.formula) if method == "fast" else frozenset()
         self.stats = _Stats()
 
     # -- atoms ----------------------------------------------------------------------------

@@ -74,15 +74,7 @@ class _Values:
 
     def pair_map(self, atom: Atom) -> dict[tuple[int, int], Value]:
         if atom not in self.pairs:
-            a, b = self.p.atom_robots(atom)
-            if self.p.pair_values is not None:
-                self.pairs[atom] = dict(self.p.pair_values(atom))
-            else:
-                self.pairs[atom] = {
-                    (c1, c2): self.p.atom_value(atom, {a: c1, b: c2})
-                    for c1 in self.dist[a]
-                    for c2 in self.dist[b]
-                }
+            self.pairs[atom] = self.p.pair_table(atom, self.dist)
         return self.pairs[atom]
 
 

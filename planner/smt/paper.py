@@ -126,15 +126,7 @@ class PaperEncoder:
 
     def _pair_map(self, atom: Atom) -> dict:
         if atom not in self._pairs:
-            a, b = self.p.atom_robots(atom)
-            if self.p.pair_values is not None:
-                self._pairs[atom] = dict(self.p.pair_values(atom))
-            else:
-                self._pairs[atom] = {
-                    (c1, c2): self.p.atom_value(atom, {a: c1, b: c2})
-                    for c1 in self.allowed[a]
-                    for c2 in self.allowed[b]
-                }
+            self._pairs[atom] = self.p.pair_table(atom, self.allowed)
         return self._pairs[atom]
 
     def expand(self, g: Formula, lo: int) -> z3.BoolRef:

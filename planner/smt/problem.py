@@ -108,6 +108,18 @@ class Problem:
             return (atom.a, atom.b)
         return (atom.a,)
 
+    def pair_table(self, atom: Atom, candidates: Mapping[str, Iterable[int]]) -> dict:
+        """Values of a robot-robot atom per (cell of a, cell of b): ``pair_values`` when given
+        (unlisted pairs are undetermined), else ``atom_value`` over the candidate cells."""
+        if self.pair_values is not None:
+            return dict(self.pair_values(atom))
+        a, b = self.atom_robots(atom)
+        return {
+            (c1, c2): self.atom_value(atom, {a: c1, b: c2})
+            for c1 in candidates[a]
+            for c2 in candidates[b]
+        }
+
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Use:

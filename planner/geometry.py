@@ -107,11 +107,11 @@ class Box:
                 lo.append(v)
                 hi.append(v)
             else:
-                l, h = max(a, c), min(b, d)
-                if l >= h:
+                low, high = max(a, c), min(b, d)
+                if low >= high:
                     return None
-                lo.append(l)
-                hi.append(h)
+                lo.append(low)
+                hi.append(high)
         if touching_axis < 0:
             return None
         return Box(tuple(lo), tuple(hi))

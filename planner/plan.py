@@ -6,8 +6,8 @@ Plans that are not found carry the scene's horizon and empty ``cells``, ``waypoi
 ``certificate``.
 
 Waypoints (per robot, 2K+1 points, scene dimensions): index 2k is where the robot rests at
-plan step k (index 0 is its start, otherwise the centre of its step-k cell), index 2k+1 is the
-centre of the face shared by its step-k and step-(k+1) cells (a copy of point 2k when it stays).
+plan step k (index 0 is its start; later the centre of its step-k cell, or the previous rest
+point when it stayed), index 2k+1 is the centre of the face shared by its step-k and step-(k+1) cells (a copy of point 2k when it stays).
 So segment 2k -> 2k+1 lies in the step-k cell and segment 2k+1 -> 2k+2 in the step-(k+1) cell;
 cells are free for the robot's radius, so every point of them is clear of obstacles by it.
 

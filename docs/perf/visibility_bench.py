@@ -1,4 +1,4 @@
-"""Measure the visibility labels (docs/perf/visibility.md): cost per label by status, fast vs
+"""Measure the visibility labels (docs/visibility.md): cost per label by status, fast vs
 paper, and the pool with 1 and 2 workers.
 
     .venv/bin/python docs/perf/visibility_bench.py [SCENE] [--pairs N] [--paper N] [--seed S]

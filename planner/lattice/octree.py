@@ -56,7 +56,8 @@ class Lattice:
     """Visibility-lattice cells: an octree (2D: quadtree) over ``world.scene.bounds``.
 
     Construction splits uniformly to ``base_depth``, then splits every leaf that is MIXED for
-    some radius in ``radii`` (or whose status differs between radii) until ``max_depth``.
+    some radius in ``radii`` (or whose status differs between radii) until ``mixed_depth``
+    (default ``max_depth``).
 
     Args:
         world: anything with ``scene.dimensions``, ``scene.bounds`` and

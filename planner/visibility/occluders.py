@@ -1,7 +1,7 @@
 """Sound OCCLUDED proofs for a box pair: convex occluder, heightfield curtain, parity shield.
 
 Each test returns True only with a proof that every segment from A to B meets an obstacle
-(closed sets). See ``docs/perf/visibility.md`` for the arguments and measured costs.
+(closed sets). See ``docs/visibility.md`` for the arguments and measured costs.
 
 - convex occluder: a closed convex set C meets every segment A→B iff it meets the 64 segments
   between their corners (if a segment pq misses C, a plane strictly separates pq from C; the

@@ -32,7 +32,7 @@ from planner.visibility.labels import Label, Status
 from planner.visibility.polytope import Poly, clip_polygon, polygon_area, separated, split
 
 TOL = 1e-9  # classification tolerance, metres (above float64 round-off, below any feature)
-LP_EPS = 1e-9  # "> 0" of eq. (2) as ">= LP_EPS" (see docs/perf/visibility.md, known gaps)
+LP_EPS = 1e-9  # "> 0" of eq. (2) as ">= LP_EPS" (see docs/visibility.md, known gaps)
 MAX_CELLS = 600
 MAX_PIECES = 200
 

@@ -235,13 +235,13 @@ def run(ns: Any) -> int:
 
     jobs: list[Job] = []
     if ns.scale:
-        for turbines, drones in SCALE_FAMILY:
-            label = f"farm-{turbines}t-{drones}d"
+        for turbines, drones, team in SCALE_FAMILY:
+            label = f"farm-{turbines}t-{drones}d" + ("-team" if team else "")
             jobs.append(
                 Job(
                     label=label,
                     scene_path="",
-                    generated=(turbines, drones),
+                    generated=(turbines, drones, team),
                     pipeline="fast",
                     time_limit_s=600.0,
                 )

@@ -9,12 +9,39 @@ action-clipping wrapper. Importing the package registers the Gymnasium id
 
 from __future__ import annotations
 
-import gymnasium
-from pettingzoo.utils import wrappers
-from pettingzoo.utils.conversions import parallel_to_aec
+import os
+import sys
 
-from envs.parallel import ParkRangersParallelEnv
-from planner.errors import InputError
+
+def _import_pybullet_quietly() -> None:
+    """Import pybullet with file descriptor 1 muted: its C extension prints a build banner to
+    stdout on import, and our stdout stays machine-readable."""
+    if "pybullet" in sys.modules:
+        return
+    try:
+        sys.stdout.flush()
+        saved, devnull = os.dup(1), os.open(os.devnull, os.O_WRONLY)
+    except (OSError, ValueError):  # no usable stdout: nothing to keep clean
+        import pybullet  # noqa: F401
+
+        return
+    try:
+        os.dup2(devnull, 1)
+        import pybullet  # noqa: F401
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+        os.close(devnull)
+
+
+_import_pybullet_quietly()
+
+import gymnasium  # noqa: E402
+from pettingzoo.utils import wrappers  # noqa: E402
+from pettingzoo.utils.conversions import parallel_to_aec  # noqa: E402
+
+from envs.parallel import ParkRangersParallelEnv  # noqa: E402
+from planner.errors import InputError  # noqa: E402
 
 GYM_ID = "parkrangers/Drones-v0"
 

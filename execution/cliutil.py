@@ -32,6 +32,26 @@ def _umask() -> int:
     return mask
 
 
+def read_json(path: str | Path) -> Any:
+    """The JSON value in a file; ``PlanFileError`` (one line naming the file) when the file is
+    unreadable, not UTF-8 or not JSON."""
+    from planner.errors import PlanFileError
+
+    file = str(path)
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except OSError as exc:
+        raise PlanFileError(f"cannot read the file: {exc.strerror or exc}", file=file) from None
+    except UnicodeDecodeError as exc:
+        raise PlanFileError(f"not UTF-8 text (byte {exc.start})", file=file) from None
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise PlanFileError(
+            f"invalid JSON: {exc.msg} (line {exc.lineno}, column {exc.colno})", file=file
+        ) from None
+
+
 def write_json(path: str | Path, obj: Any) -> None:
     write_atomic(path, json.dumps(obj, indent=2) + "\n")
 

@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from execution.cliutil import info, write_json
+from execution.cliutil import info, read_json, write_json
 from planner.errors import InputError, PlanFileError
 from planner.geometry import Box
 from planner.scene import load_scene
@@ -65,18 +65,7 @@ def read_pairs(path: str | Path, dims: int) -> tuple[list[dict], list[tuple[Box,
         PlanFileError: with the file and the field path, e.g. ``[3].a.min``.
     """
     file = str(path)
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except OSError as exc:
-        raise PlanFileError(f"cannot read the file: {exc.strerror or exc}", file=file) from None
-    except UnicodeDecodeError as exc:
-        raise PlanFileError(f"not UTF-8 text (byte {exc.start})", file=file) from None
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise PlanFileError(
-            f"invalid JSON: {exc.msg} (line {exc.lineno}, column {exc.colno})", file=file
-        ) from None
+    data = read_json(path)
     if not isinstance(data, list):
         raise PlanFileError(f"expected a list of pairs, got {type(data).__name__}", file=file)
     pairs = []

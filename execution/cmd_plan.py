@@ -15,10 +15,9 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from pathlib import Path
 
-from execution.cliutil import info, write_json
-from planner.errors import InputError, PlanFileError
+from execution.cliutil import info, read_json, write_json
+from planner.errors import InputError
 from planner.plan import PlanResult
 from planner.scene import load_scene
 
@@ -60,16 +59,7 @@ def run_plan(ns: argparse.Namespace) -> int:
 
 def read_plan_file(path: str) -> dict:
     """The JSON object of a plan file; PlanFileError (one line) if unreadable or malformed."""
-    try:
-        text = Path(path).read_text()
-    except OSError as exc:
-        raise PlanFileError(f"cannot read the file: {exc.strerror or exc}", file=path) from None
-    try:
-        obj = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise PlanFileError(
-            f"not valid JSON: {exc.msg} (line {exc.lineno}, column {exc.colno})", file=path
-        ) from None
+    obj = read_json(path)
     PlanResult.from_json(obj, file=path)
     return obj
 

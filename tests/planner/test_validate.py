@@ -183,6 +183,12 @@ def test_cli_check_bad_input(tmp_path, capsys):
     assert main(["check", str(HIDE), str(wrong)]) == 2
     assert "format" in capsys.readouterr().err
     assert main(["check", str(HIDE), str(tmp_path / "missing.json")]) == 2
+    binary = tmp_path / "binary.json"
+    binary.write_bytes(b"\xff\xfe\x00plan")
+    capsys.readouterr()
+    assert main(["check", str(HIDE), str(binary)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "binary.json" in err[0] and "UTF-8" in err[0]
 
 
 def test_cli_infeasible_writes_status(tmp_path, capsys):

@@ -41,7 +41,6 @@ from pettingzoo.utils import wrappers  # noqa: E402
 from pettingzoo.utils.conversions import parallel_to_aec  # noqa: E402
 
 from envs.parallel import ParkRangersParallelEnv  # noqa: E402
-from planner.errors import InputError  # noqa: E402
 
 GYM_ID = "parkrangers/Drones-v0"
 
@@ -51,14 +50,9 @@ DronesEnv = ParkRangersParallelEnv
 def parallel_env(scene=None, **options) -> ParkRangersParallelEnv:
     """The PettingZoo ``ParallelEnv`` for a scene (path or ``planner.scene.Scene``)."""
     if scene is None:
-        from envs.gym_env import DEFAULT_SCENE, default_scene_path
+        from envs.gym_env import require_default_scene
 
-        scene = default_scene_path()
-        if scene is None:
-            raise InputError(
-                f"no scene given and the default scenes/{DEFAULT_SCENE} was not found",
-                field="scene",
-            )
+        scene = require_default_scene()
     return ParkRangersParallelEnv(scene, **options)
 
 

@@ -26,6 +26,16 @@ def default_scene_path() -> Path | None:
     return None
 
 
+def require_default_scene() -> Path:
+    """``default_scene_path()``, or an InputError when the shipped scene is not there."""
+    scene = default_scene_path()
+    if scene is None:
+        raise InputError(
+            f"no scene given and the default scenes/{DEFAULT_SCENE} was not found", field="scene"
+        )
+    return scene
+
+
 class DronesGymEnv(gym.Env):
     """Every drone of a park-rangers scene under one central policy (``parkrangers/Drones-v0``).
 
@@ -72,12 +82,7 @@ class DronesGymEnv(gym.Env):
         self, scene: str | Path | Scene | None = None, *, render_mode: str | None = None, **options
     ) -> None:
         if scene is None:
-            scene = default_scene_path()
-            if scene is None:
-                raise InputError(
-                    f"no scene given and the default scenes/{DEFAULT_SCENE} was not found",
-                    field="scene",
-                )
+            scene = require_default_scene()
         self.par = ParkRangersParallelEnv(scene, render_mode=render_mode, **options)
         self.render_mode = render_mode
         self.robots = list(self.par.possible_agents)

@@ -249,15 +249,7 @@ class Lattice:
 
     def leaves_under(self, cid: int) -> list[int]:
         """Leaves of the subtree rooted at ``cid`` (``[cid]`` for a leaf), ascending."""
-        out, stack = [], [cid]
-        while stack:
-            c = stack.pop()
-            kids = self._children[c]
-            if kids is None:
-                out.append(c)
-            else:
-                stack.extend(kids)
-        return sorted(out)
+        return self._leaves_from(cid, None)
 
     def cells_at_depth(self, depth: int, *, leaves_only: bool = False) -> list[int]:
         """Ids of every cell created at ``depth`` (optionally only current leaves), ascending."""
@@ -382,10 +374,14 @@ class Lattice:
 
     def leaves_meeting(self, box: Box) -> list[int]:
         """Leaves whose (closed) box meets ``box`` (closed), ascending."""
-        out, stack = [], [0]
+        return self._leaves_from(0, box)
+
+    def _leaves_from(self, root: int, box: Box | None) -> list[int]:
+        """Leaves under ``root`` whose box meets ``box`` (all of them when None), ascending."""
+        out, stack = [], [root]
         while stack:
             c = stack.pop()
-            if not self._cells[c].box.intersects(box):
+            if box is not None and not self._cells[c].box.intersects(box):
                 continue
             kids = self._children[c]
             if kids is None:

@@ -10,7 +10,7 @@ import numpy as np
 from gymnasium import spaces
 
 from envs.parallel import ParkRangersParallelEnv
-from planner.errors import InputError
+from planner.core.errors import InputError
 from planner.scene import Scene
 
 DEFAULT_SCENE = "wildlife_count.toml"

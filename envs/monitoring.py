@@ -27,8 +27,8 @@ from collections.abc import Iterable, Mapping
 
 import numpy as np
 
-from planner.errors import InputError
-from planner.geometry import Box, lift_points
+from planner.core.errors import InputError
+from planner.core.geometry import Box, lift_points
 from planner.ltl.ast import Atom
 from planner.scene import Scene
 from planner.world import World

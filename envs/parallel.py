@@ -16,8 +16,8 @@ from envs.control import PIDController, Reference, clip_rpm
 from envs.monitoring import AtomMonitor, encode_value
 from envs.quadrotor import HOVER_RPM, MASS, MAX_RPM, DroneState, Quadrotor
 from envs.world_bodies import build_bodies, camera_image, connect
-from planner.errors import InputError
-from planner.geometry import lift_points
+from planner.core.errors import InputError
+from planner.core.geometry import lift_points
 from planner.ltl import Monitor, Verdict, parse
 from planner.ltl.ast import atoms as formula_atoms
 from planner.scene import Scene, load_scene

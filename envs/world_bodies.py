@@ -18,7 +18,7 @@ from collections.abc import Sequence
 import numpy as np
 import pybullet as p
 
-from planner.geometry import Solid
+from planner.core.geometry import Solid
 
 _log = logging.getLogger(__name__)
 

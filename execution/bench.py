@@ -60,7 +60,7 @@ def _child(job: Job, conn: Any) -> None:
         from planner.validate import validate_plan
 
         if job.generated is not None:
-            from planner.scenegen import windfarm
+            from planner.scene.generate import windfarm
 
             turbines, drones, team = job.generated
             doc = windfarm(n_turbines=turbines, n_drones=drones, seed=0)

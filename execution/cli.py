@@ -1,6 +1,6 @@
 """The ``parkrangers`` command line (also ``python -m execution``).
 
-Every subcommand returns an exit code; bad input raises :class:`planner.errors.InputError`,
+Every subcommand returns an exit code; bad input raises :class:`planner.core.errors.InputError`,
 printed here as one line ``parkrangers: error: <file>: <field>: <what>`` with exit code 2.
 """
 
@@ -10,7 +10,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from planner.errors import InputError, SpecSyntaxError
+from planner.core.errors import InputError, SpecSyntaxError
 
 PROG = "parkrangers"
 

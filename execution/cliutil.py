@@ -35,7 +35,7 @@ def _umask() -> int:
 def read_json(path: str | Path) -> Any:
     """The JSON value in a file; ``PlanFileError`` (one line naming the file) when the file is
     unreadable, not UTF-8 or not JSON."""
-    from planner.errors import PlanFileError
+    from planner.core.errors import PlanFileError
 
     file = str(path)
     try:

@@ -16,8 +16,8 @@ from pathlib import Path
 from typing import Any
 
 from execution.cliutil import info, read_json, write_json
-from planner.errors import InputError, PlanFileError
-from planner.geometry import Box
+from planner.core.errors import InputError, PlanFileError
+from planner.core.geometry import Box
 from planner.scene import load_scene
 
 

@@ -17,7 +17,7 @@ import json
 import sys
 
 from execution.cliutil import info, read_json, write_json
-from planner.errors import InputError
+from planner.core.errors import InputError
 from planner.plan import PlanResult
 from planner.scene import load_scene
 

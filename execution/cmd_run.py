@@ -21,7 +21,7 @@ from pathlib import Path
 
 from execution.cliutil import info, stderr_is_tty, write_atomic, write_json
 from execution.report import dumps_report
-from planner.errors import InputError
+from planner.core.errors import InputError
 from planner.scene import load_scene
 
 DEFAULT_DIR = Path("recordings")
@@ -107,7 +107,7 @@ def run(ns: argparse.Namespace) -> int:
     from execution.recording import record_run
     from execution.report import region_roles, summary_lines
     from planner.ltl import parse
-    from planner.shapes import build_solids
+    from planner.world.shapes import build_solids
 
     solids = build_solids(scene)
     roles = region_roles(parse(scene.spec.formula), [r.name for r in scene.regions])

@@ -16,9 +16,9 @@ def _vec(p) -> str:
 
 
 def triangle_count(scene: Scene) -> int | None:
-    """Triangles of all obstacle surfaces (from ``planner.shapes``), None if unavailable."""
+    """Triangles of all obstacle surfaces (from ``planner.world.shapes``), None if unavailable."""
     try:
-        from planner.shapes import build_solids
+        from planner.world.shapes import build_solids
     except ImportError:
         return None
     return sum(len(s.faces) for s in build_solids(scene))
@@ -43,7 +43,7 @@ def summary(scene: Scene) -> list[str]:
     by_type = ", ".join(f"{k} {n}" for k, n in counts.items())
     lines.append(f"obstacles: {len(scene.obstacles)}" + (f" ({by_type})" if by_type else ""))
     tris = triangle_count(scene)
-    lines.append(f"triangles: {tris if tris is not None else 'unknown (planner.shapes missing)'}")
+    lines.append(f"triangles: {tris if tris is not None else 'unknown (planner.world.shapes missing)'}")
     p = scene.planner
     lines += [
         f"formula: {scene.spec.formula}",

@@ -21,7 +21,7 @@ from matplotlib.collections import PolyCollection  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Rectangle  # noqa: E402
 
-from planner.geometry import Box  # noqa: E402
+from planner.core.geometry import Box  # noqa: E402
 from planner.scene import BoxObstacle, HeightmapObstacle, Scene  # noqa: E402
 
 ROLE_COLOURS = {"avoid": "#d62728", "target": "#2ca02c", "mixed": "#ff7f0e", "other": "#1f77b4"}
@@ -206,7 +206,7 @@ def plot_run(
         plan: the plan dict (``None``: no cells drawn).
         report: the run report (trajectory, verdict, violation tick, collisions).
         roles: region name -> avoid / target / mixed / other.
-        solids: ``planner.shapes.build_solids(scene)`` for mesh and turbine outlines.
+        solids: ``planner.world.shapes.build_solids(scene)`` for mesh and turbine outlines.
     """
     from execution.trajectory import parse_cells
 

@@ -33,7 +33,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from planner.geometry import Box, lift_points
+from planner.core.geometry import Box, lift_points
 from planner.scene import Scene
 
 ROLE_RGB = {
@@ -370,7 +370,7 @@ def record_run(
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     if solids is None:
-        from planner.shapes import build_solids
+        from planner.world.shapes import build_solids
 
         solids = build_solids(scene)
     robots = [r.name for r in scene.robots]

@@ -20,7 +20,7 @@ import copy
 import math
 from collections.abc import Mapping, Sequence
 
-from planner.geometry import Box
+from planner.core.geometry import Box
 
 FORMAT = "parkrangers-run/1"
 VERDICTS = ("SATISFIED", "VIOLATED", "INCONCLUSIVE")

@@ -24,8 +24,8 @@ import numpy as np
 from execution import report as rpt
 from execution.tracking import Tracker
 from execution.trajectory import Trajectory, box_distance, build_trajectory
-from planner.errors import InputError
-from planner.geometry import Box
+from planner.core.errors import InputError
+from planner.core.geometry import Box
 from planner.scene import Scene
 
 _PUSH = re.compile(r"^\s*(\d+)\s*:\s*([^@]+?)\s*(?:@\s*([A-Za-z0-9_,\- ]+))?\s*$")

@@ -24,8 +24,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from planner.errors import PlanFileError
-from planner.geometry import Box
+from planner.core.errors import PlanFileError
+from planner.core.geometry import Box
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

@@ -27,8 +27,8 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from planner.errors import PlanFileError
-from planner.geometry import Box
+from planner.core.errors import PlanFileError
+from planner.core.geometry import Box
 
 FORMAT = "parkrangers-plan/1"
 PLAN_STATUSES = ("found", "infeasible", "budget_exhausted")

@@ -23,14 +23,15 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from planner import smt
-from planner.geometry import Box
+from planner.core.geometry import Box
 from planner.lattice import LabelStore, Lattice
 from planner.lattice.store import DEFERRED
 from planner.ltl import Atom, Not, nnf, parse, to_text
 from planner.ltl.ast import atoms as formula_atoms
 from planner.plan import PlanResult, certificate_entry, make_waypoints
 from planner.scene import Scene
-from planner.smt.problem import Problem, state_positions
+from planner.smt.problem import Problem, reach_distances, state_positions
+from planner.validate import validate_plan
 from planner.visibility import Label, Status
 from planner.world import World
 
@@ -183,8 +184,6 @@ class _Planner:
         )
 
     def ensure_labels(self, problem: Problem) -> None:
-        from planner.smt.problem import reach_distances
-
         reach = {r: reach_distances(problem, r) for r in self.robots}
         free = {
             r: [c for c in reach[r] if self.lattice.is_free(c, self.radius[r])] for r in self.robots
@@ -358,8 +357,6 @@ class _Planner:
         )
 
     def found(self, problem: Problem, steps: list[dict[str, int]]) -> PlanResult:
-        from planner.validate import validate_plan
-
         lat = self.lattice
         K = len(steps) - 1
         cells = tuple({r: lat.box(step[r]) for r in self.robots} for step in steps)

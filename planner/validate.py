@@ -15,8 +15,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from planner.errors import InputError
-from planner.geometry import Box
+from planner.core.errors import InputError
+from planner.core.geometry import Box
 from planner.ltl import Atom, Formula, Not, evaluate, nnf, parse
 from planner.ltl.ast import atoms as formula_atoms
 from planner.plan import PlanResult, box_from_json

@@ -14,7 +14,7 @@ import json
 import sys
 from pathlib import Path
 
-from planner.scenegen import survey_witness, to_toml, windfarm
+from planner.scene.generate import survey_witness, to_toml, windfarm
 
 HERE = Path(__file__).resolve().parent
 DEFAULT_OUT = HERE / "industrial_survey.toml"

@@ -17,7 +17,7 @@ from itertools import product
 
 import numpy as np
 
-from planner.geometry import Box
+from planner.core.geometry import Box
 from planner.scene import load_scene
 from planner.visibility import label_pair, label_pairs
 from planner.world import Occupancy, World

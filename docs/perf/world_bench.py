@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from planner.geometry import Box
+from planner.core.geometry import Box
 from planner.scene import (
     HeightmapObstacle,
     PlannerOptions,
@@ -24,8 +24,8 @@ from planner.scene import (
     TurbineObstacle,
     load_scene,
 )
-from planner.shapes import heightfield_of
 from planner.world import World
+from planner.world.terrain import heightfield_of
 
 DEFAULT = Path(__file__).resolve().parents[2] / "scenes" / "industrial_survey.toml"
 

@@ -15,12 +15,10 @@ from bisect import bisect_left, bisect_right
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from itertools import product
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
-from planner.geometry import Box
-
-if TYPE_CHECKING:  # pragma: no cover
-    from planner.world import Occupancy
+from planner.core.geometry import Box
+from planner.world import Occupancy
 
 _FREE, _BLOCKED, _MIXED = "free", "blocked", "mixed"
 MAX_DEPTH_LIMIT = 16  # coordinate tables hold 2**max_depth + 1 floats per axis
@@ -172,8 +170,6 @@ class Lattice:
 
     def occupancy(self, cid: int, radius: float = 0.0) -> Occupancy:
         """The world's ``Occupancy`` of the cell for a robot of this radius (cached)."""
-        from planner.world import Occupancy
-
         return Occupancy(self._kind(cid, radius))
 
     def is_free(self, cid: int, radius: float = 0.0) -> bool:

@@ -30,7 +30,7 @@ import weakref
 from collections.abc import Iterable, Iterator
 from typing import Any
 
-from planner.geometry import Box
+from planner.core.geometry import Box
 from planner.lattice.octree import Lattice
 from planner.visibility import Label, Status, label_pair
 from planner.visibility.pool import LabelPool, resolve_workers

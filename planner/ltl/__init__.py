@@ -5,7 +5,7 @@ true, a negative literal needs it false), ``evaluate`` checks a finite trace and
 gives LTL3-style runtime verdicts. See ``docs/ltl.md``.
 """
 
-from planner.errors import SpecSyntaxError
+from planner.core.errors import SpecSyntaxError
 from planner.ltl.ast import (
     ATOM_PREDICATES,
     Always,

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Collection
 
-from planner.errors import SpecSyntaxError
+from planner.core.errors import SpecSyntaxError
 from planner.ltl.ast import Atom, Formula, atoms
 from planner.ltl.parser import AtomSite, parse_with_sites
 

@@ -23,7 +23,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 
-from planner.errors import SpecSyntaxError
+from planner.core.errors import SpecSyntaxError
 from planner.ltl.ast import (
     ATOM_PREDICATES,
     Always,

@@ -8,6 +8,8 @@ Encodings: ``linear`` (default; planner.smt.linear) and ``paper`` (planner.smt.p
 
 from __future__ import annotations
 
+from planner.smt.linear import solve_linear
+from planner.smt.paper import solve_paper
 from planner.smt.problem import Outcome, Problem, Use
 
 ENCODINGS = ("linear", "paper")
@@ -32,11 +34,7 @@ def solve(
         time_limit_s: wall-clock budget; on expiry the status is ``unknown``.
     """
     if encoding == "linear":
-        from planner.smt.linear import solve_linear
-
         return solve_linear(problem, optimistic=optimistic, time_limit_s=time_limit_s)
     if encoding == "paper":
-        from planner.smt.paper import solve_paper
-
         return solve_paper(problem, optimistic=optimistic, time_limit_s=time_limit_s)
     raise ValueError(f"encoding must be one of {ENCODINGS}, got {encoding!r}")

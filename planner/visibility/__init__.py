@@ -15,7 +15,7 @@ from __future__ import annotations
 import weakref
 from collections.abc import Sequence
 
-from planner.geometry import Box
+from planner.core.geometry import Box
 from planner.visibility.labels import Label, Status
 from planner.visibility.occluders import Context
 

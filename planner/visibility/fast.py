@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planner.geometry import Box, lift_points
+from planner.core.geometry import Box, lift_points
 from planner.visibility import occluders, witness
 from planner.visibility.geom import lift_box, pair_seed
 from planner.visibility.labels import Label, Segment, Status

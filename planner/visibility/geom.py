@@ -13,7 +13,7 @@ import hashlib
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
-from planner.geometry import Box
+from planner.core.geometry import Box
 
 # Absolute geometric margin in metres: far above float64 round-off for coordinates up to ~1e4 m,
 # far below any feature that matters.

@@ -25,7 +25,7 @@ from scipy import ndimage
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from planner.geometry import ConvexPiece
+from planner.core.geometry import ConvexPiece
 from planner.visibility.geom import (
     EPS,
     box_planes,
@@ -99,7 +99,7 @@ class Context:
         self.piece_hi = np.array([p.vertices.max(0) for p in pieces]).reshape(-1, 3)
         hfs = getattr(world, "heightfields", None)
         if hfs is None:
-            from planner.shapes import build_heightfields
+            from planner.world.terrain import build_heightfields
 
             hfs = build_heightfields(world.scene)
         self.heightfields = list(hfs.values()) if isinstance(hfs, dict) else list(hfs)

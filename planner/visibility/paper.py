@@ -25,7 +25,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import linprog, minimize
 
-from planner.geometry import Box
+from planner.core.geometry import Box
 from planner.visibility import occluders, witness
 from planner.visibility.geom import EPS, hull_planes, lift_box, pair_seed, unit_planes
 from planner.visibility.labels import Label, Status

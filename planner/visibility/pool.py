@@ -14,7 +14,7 @@ import os
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
 
-from planner.geometry import Box
+from planner.core.geometry import Box
 from planner.visibility.labels import Label
 
 # The World of this worker process (set by the pool initializer; never used in the parent).

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planner.geometry import Box
+from planner.core.geometry import Box
 from planner.visibility.labels import Segment
 
 MARGIN = 1e-6  # verification margin, metres

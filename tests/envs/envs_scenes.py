@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from planner.geometry import Box
+from planner.core.geometry import Box
 from planner.scene import BoxObstacle, PlannerOptions, Region, Robot, Scene, Spec
 
 REPO = Path(__file__).resolve().parents[2]

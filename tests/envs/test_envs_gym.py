@@ -13,7 +13,7 @@ from gymnasium.utils.env_checker import check_env
 
 import envs
 from envs.gym_env import DronesGymEnv
-from planner.errors import InputError
+from planner.core.errors import InputError
 
 
 def test_registered_at_import_and_reimport_is_harmless():

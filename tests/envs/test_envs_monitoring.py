@@ -11,7 +11,7 @@ from envs_scenes import REPO, real_scene, wall_scene
 
 import envs
 from envs.monitoring import AtomMonitor, ExactSegments, in_region
-from planner.geometry import Box
+from planner.core.geometry import Box
 from planner.ltl import atoms, parse
 from planner.scene import load_scene
 from planner.world import World

@@ -9,7 +9,7 @@ from envs_scenes import REPO, real_scene, wall_scene
 
 import envs
 from envs.quadrotor import HOVER_RPM, MAX_RPM
-from planner.errors import InputError
+from planner.core.errors import InputError
 
 ZERO = np.zeros(3, dtype=np.float32)
 

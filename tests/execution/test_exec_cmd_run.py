@@ -16,7 +16,7 @@ import pytest
 from execution.cli import main
 from execution.report import check_report
 from execution.trajectory import excursion
-from planner.geometry import Box
+from planner.core.geometry import Box
 
 DATA = Path(__file__).parent / "data"
 REPO = Path(__file__).resolve().parents[2]

@@ -15,7 +15,7 @@ from execution.report import region_roles
 from execution.rollout import parse_push, rollout
 from planner.ltl import parse
 from planner.scene import load_scene
-from planner.shapes import build_solids
+from planner.world.shapes import build_solids
 
 DATA = Path(__file__).parent / "data"
 

@@ -9,7 +9,7 @@ import pytest
 
 from execution.report import blame, check_report, dumps_report, region_roles
 from execution.rollout import parse_push, rollout
-from planner.geometry import Box
+from planner.core.geometry import Box
 from planner.ltl import evaluate, parse
 from planner.scene import load_scene
 

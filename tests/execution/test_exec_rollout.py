@@ -15,8 +15,8 @@ import pytest
 from execution.report import check_report
 from execution.rollout import parse_push, rollout
 from execution.trajectory import excursion
-from planner.errors import InputError
-from planner.geometry import Box
+from planner.core.errors import InputError
+from planner.core.geometry import Box
 from planner.scene import load_scene
 from planner.world import World
 

@@ -18,8 +18,8 @@ from execution.trajectory import (
     excursion,
     leg_duration,
 )
-from planner.errors import PlanFileError
-from planner.geometry import Box
+from planner.core.errors import PlanFileError
+from planner.core.geometry import Box
 
 DATA = Path(__file__).parent / "data"
 

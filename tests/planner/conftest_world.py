@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 import trimesh
 
-from planner.geometry import Box
+from planner.core.geometry import Box
 from planner.scene import (
     BoxObstacle,
     HeightmapObstacle,
@@ -77,7 +77,7 @@ def wind_farm(n: int = 16, *, seed: int = 0, size: float = 400.0, grid: int = 65
     obs = [t]
     k = int(np.ceil(np.sqrt(n)))
     spacing = size / (k + 1)
-    from planner.shapes import heightfield_of
+    from planner.world.terrain import heightfield_of
 
     hf = heightfield_of(t, 0.0)
     for m in range(n):

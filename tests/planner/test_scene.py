@@ -13,8 +13,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 from PIL import Image
 
-from planner.errors import InputError, SceneError, SpecSyntaxError
-from planner.geometry import Box
+from planner.core.errors import InputError, SceneError, SpecSyntaxError
+from planner.core.geometry import Box
 from planner.scene import (
     BoxObstacle,
     HeightmapObstacle,

@@ -20,9 +20,15 @@ import numpy as np
 import pytest
 from scipy.optimize import linprog
 
-from planner.geometry import Box
+from planner.core.geometry import Box
 from planner.scene import TurbineObstacle, load_scene, scene_from_dict
-from planner.scenegen import base_cells_reachable, grid_shape, survey_witness, to_toml, windfarm
+from planner.scene.generate import (
+    base_cells_reachable,
+    grid_shape,
+    survey_witness,
+    to_toml,
+    windfarm,
+)
 from planner.world import World
 
 REPO = Path(__file__).resolve().parents[2]

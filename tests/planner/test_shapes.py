@@ -7,9 +7,10 @@ import pytest
 import trimesh
 from conftest_world import box, make_scene, sphere, terrain, turbine
 
-from planner.geometry import Box
-from planner.segments import points_in_cells
-from planner.shapes import build_heightfields, build_solids, turbine_parts
+from planner.core.geometry import Box
+from planner.world.segments import points_in_cells
+from planner.world.shapes import build_solids, turbine_parts
+from planner.world.terrain import build_heightfields
 
 
 def _tm(vertices, faces) -> trimesh.Trimesh:

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from execution.cli import main
-from planner.geometry import Box
+from planner.core.geometry import Box
 from planner.scene import load_scene
 from planner.solve import solve_scene
 from planner.validate import validate_plan

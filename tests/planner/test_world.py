@@ -10,7 +10,7 @@ import pytest
 import trimesh
 from conftest_world import box, make_scene, mesh, random_world, sample_in, sphere, terrain, turbine
 
-from planner.geometry import Box
+from planner.core.geometry import Box
 from planner.world import Occupancy, World
 
 P, B = Box.point, Box.of

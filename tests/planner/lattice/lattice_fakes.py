@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planner.geometry import Box
+from planner.core.geometry import Box
 
 
 class FakeOccupancy(enum.Enum):

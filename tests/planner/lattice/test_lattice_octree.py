@@ -11,7 +11,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 from lattice_fakes import BoxWorld, brute_adjacency, brute_locate, random_subdivisions, random_world
 
-from planner.geometry import Box
+from planner.core.geometry import Box
 from planner.lattice import Lattice
 
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from lattice_fakes import code_scene, sampled_blocked
 
-from planner.geometry import Box
+from planner.core.geometry import Box
 from planner.lattice import LabelStore, Lattice
 from planner.visibility import Status, label_pair, verify_label
 from planner.world import World

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from lattice_fakes import brute_adjacency_np, code_scene
 
-from planner.geometry import Box
+from planner.core.geometry import Box
 from planner.lattice import Lattice
 from planner.scene import load_scene
 from planner.world import Occupancy, World

@@ -7,7 +7,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 from ltl_testlib import atoms_strategy, formulas
 
-from planner.errors import SpecSyntaxError
+from planner.core.errors import SpecSyntaxError
 from planner.ltl import (
     Always,
     And,

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from planner.geometry import Box
+from planner.core.geometry import Box
 from planner.scene import (
     BoxObstacle,
     HeightmapObstacle,

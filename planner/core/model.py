@@ -1,23 +1,17 @@
-"""Scene model (frozen, validated dataclasses) and the TOML loader: the only scene parser.
+"""Scene model: frozen dataclasses for a scene and everything in it (format version 1).
 
-Format version 1 is documented field by field in ``scenes/README.md``. Every problem with a
-scene file raises :class:`planner.errors.SceneError` naming the file, the field path and the
-offending value, e.g. ``scenes/x.toml: obstacles[3].max: must exceed min, got [1, 1, 0]``.
+The loader that builds them from TOML and validates every field is :mod:`planner.scene`;
+the format is documented field by field in ``scenes/README.md``.
 """
 
 from __future__ import annotations
 
-import re
-import tomllib
-from collections.abc import Mapping
 from dataclasses import dataclass, field
-from pathlib import Path
-from typing import Any, ClassVar
+from typing import ClassVar
 
 import numpy as np
 
-from planner.errors import SceneError
-from planner.geometry import Box
+from planner.core.geometry import Box
 
 FORMAT_VERSION = 1
 METHODS = ("fast", "paper")
@@ -128,56 +122,3 @@ class Scene:
         for ob in self.obstacles:
             counts[ob.kind] = counts.get(ob.kind, 0) + 1
         return counts
-
-
-# ---------------------------------------------------------------------------------------------
-# Loading
-
-
-def load_scene(path: str | Path) -> Scene:
-    """Load and validate a scene file (TOML, format version 1).
-
-    Asset paths (PNG heightmaps, meshes) are relative to the scene file's folder.
-
-    Raises:
-        SceneError: one-line message naming the file, the field path and the value.
-        SpecSyntaxError: the formula does not parse or names an unknown robot/region
-            (``field == "spec.formula"``, with the column).
-    """
-    file = str(path)
-    try:
-        raw = Path(path).read_bytes()
-    except OSError as exc:
-        raise SceneError(f"cannot read the file: {exc.strerror or exc}", file=file) from None
-    try:
-        data = tomllib.loads(raw.decode("utf-8"))
-    except UnicodeDecodeError as exc:
-        raise SceneError(f"not UTF-8 text (byte {exc.start})", file=file) from None
-    except tomllib.TOMLDecodeError as exc:
-        msg = str(exc)
-        m = re.search(r"\(at line (\d+), column (\d+)\)", msg)
-        where = f"line {m.group(1)}" if m else "end of file" if "end of document" in msg else ""
-        what = re.sub(r"\s*\(at [^)]*\)", "", msg)
-        what = f"TOML syntax error: {what}" + (f" (column {m.group(2)})" if m else "")
-        raise SceneError(what, file=file, field=where) from None
-    return scene_from_dict(data, path=file, base_dir=Path(path).parent)
-
-
-def scene_from_dict(
-    data: Mapping[str, Any], *, path: str = "", base_dir: str | Path | None = None
-) -> Scene:
-    """Validate a parsed scene document (as ``tomllib`` returns it) and build the :class:`Scene`.
-
-    Args:
-        data: the document: a mapping of TOML values (str, int, float, bool, list, dict).
-        path: file name used in error messages and stored in ``Scene.path``.
-        base_dir: folder that asset paths are relative to (default: ``path``'s folder, or the
-            current directory when ``path`` is empty).
-
-    Raises:
-        SceneError, SpecSyntaxError: as :func:`load_scene`.
-    """
-    base = Path(base_dir) if base_dir is not None else (Path(path).parent if path else Path("."))
-    from planner.scene_load import Loader
-
-    return Loader(path, base).scene(data)

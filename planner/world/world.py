@@ -2,7 +2,7 @@
 batched rays.
 
 Every method takes points and boxes in scene dimensions (2 or 3) and lifts 2D input
-(``planner.geometry``). Obstacles are closed sets: touching counts as meeting.
+(``planner.core.geometry``). Obstacles are closed sets: touching counts as meeting.
 
 Exactness: segment tests clip in float64 against the exact convex pieces (boxes, terrain
 prisms, turbine parts) and against every triangle of the other solids (meshes), each as a
@@ -21,19 +21,19 @@ import fcl
 import numpy as np
 from scipy.spatial import ConvexHull
 
-from planner.geometry import Box, ConvexPiece, Solid, lift_points
-from planner.raycast import RayCaster
-from planner.scene import Scene
-from planner.segments import (
+from planner.core.geometry import Box, ConvexPiece, Solid, lift_points
+from planner.core.model import Scene
+from planner.world.raycast import RayCaster
+from planner.world.segments import (
     PlaneSet,
     clip_segment,
     clip_segments,
     points_in_cells,
-    terrain_prisms,
     triangle_slabs,
     winding_numbers,
 )
-from planner.shapes import Heightfield, build_heightfields, build_solids
+from planner.world.shapes import build_solids
+from planner.world.terrain import Heightfield, build_heightfields, terrain_prisms
 
 _CORNER_SIGNS = np.array([[i >> 2 & 1, i >> 1 & 1, i & 1] for i in range(8)], dtype=bool)
 MESH_INSIDE = 0.05  # |winding number| above this counts as inside a mesh (faces give 0.5)

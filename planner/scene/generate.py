@@ -9,9 +9,13 @@ from __future__ import annotations
 
 import json
 import math
+from collections import deque
 from typing import Any
 
 import numpy as np
+
+from planner.core.geometry import Box
+from planner.world import Occupancy, World
 
 DRONE_NAMES = ("x", "y", "z", "w", "v", "u", "s", "t")
 
@@ -235,11 +239,6 @@ def base_cells_reachable(world: Any, start: Any, radius: float, steps: int) -> d
         ``{(i, j, k): distance}`` for every free base cell reachable in <= ``steps`` moves
         between face-adjacent free base cells (a path of leaves in any refinement).
     """
-    from collections import deque
-
-    from planner.geometry import Box
-    from planner.world import Occupancy
-
     scene = world.scene
     n = 2**scene.planner.base_depth
     lo, size = scene.bounds.lo_arr, scene.bounds.size / n
@@ -284,8 +283,6 @@ def survey_witness(scene: Any, world: Any = None) -> dict[str, Any] | None:
         None when no assignment exists on the base lattice (the scene may still be solvable
         after refinement).
     """
-    from planner.world import World
-
     world = World(scene) if world is None else world
     names = [r.name for r in scene.regions]
     options: list[list[tuple[int, frozenset[str], Any]]] = []

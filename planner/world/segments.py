@@ -5,14 +5,10 @@ generalized winding numbers. Pure numpy; shapes are documented per function.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
 
 import numpy as np
 
-from planner.geometry import ConvexPiece
-
-if TYPE_CHECKING:
-    from planner.shapes import Heightfield
+from planner.core.geometry import ConvexPiece
 
 PAD_D = 1e300  # a padding plane 0·x <= PAD_D is always satisfied
 
@@ -194,29 +190,3 @@ def clip_segments(
     return parallel_ok & (np.maximum(enter, 0.0) <= np.minimum(leave, 1.0))
 
 
-def terrain_prisms(hf: Heightfield, p: np.ndarray, q: np.ndarray, pad: float) -> np.ndarray:
-    """Indices of the terrain prisms (2 per grid square, row-major, lower triangle first) that
-    p->q may come within ``pad`` of: squares its xy projection crosses (grown by pad) where the
-    segment's lowest z over the square is at most the square's max height + pad."""
-    lo, hi = np.minimum(p, q) - pad, np.maximum(p, q) + pad
-    sl = hf.cells_overlapping(lo, hi)
-    if sl is None or lo[2] > hf.cell_max[sl].max():
-        return np.zeros(0, dtype=np.int64)
-    jj, ii = np.mgrid[sl[0], sl[1]]
-    jj, ii = jj.ravel(), ii.ravel()
-    d = q - p
-    t0, t1 = np.zeros(len(ii)), np.ones(len(ii))
-    for axis, k, step, origin in ((0, ii, hf.dx, hf.x0), (1, jj, hf.dy, hf.y0)):
-        a = origin + k * step - pad
-        b = origin + (k + 1) * step + pad
-        if d[axis] != 0:
-            ta, tb = (a - p[axis]) / d[axis], (b - p[axis]) / d[axis]
-            t0 = np.maximum(t0, np.minimum(ta, tb))
-            t1 = np.minimum(t1, np.maximum(ta, tb))
-        else:
-            out = (p[axis] < a) | (p[axis] > b)
-            t1 = np.where(out, -1.0, t1)
-    zlow = np.minimum(p[2] + t0 * d[2], p[2] + t1 * d[2])
-    keep = (t0 <= t1) & (zlow <= hf.cell_max[jj, ii] + pad)
-    sq = jj[keep] * (hf.nx - 1) + ii[keep]
-    return np.stack([2 * sq, 2 * sq + 1], axis=1).ravel()

@@ -1,21 +1,25 @@
-"""Validation of a parsed scene document: every check of format version 1, with field paths.
+"""Scene files: TOML -> :class:`planner.core.model.Scene`, every check of format version 1.
 
-Used through :func:`planner.scene.load_scene` / :func:`planner.scene.scene_from_dict`.
+The only scene parser. Format version 1 is documented field by field in ``scenes/README.md``.
+Every problem with a scene file raises :class:`planner.core.errors.SceneError` naming the
+file, the field path and the offending value, e.g.
+``scenes/x.toml: obstacles[3].max: must exceed min, got [1, 1, 0]``; the cross checks parse the
+formula (:mod:`planner.ltl`) and test every start against the obstacles (:mod:`planner.world`).
 """
 
 from __future__ import annotations
 
-import math
 import re
+import tomllib
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from planner.errors import InputError, SceneError, SpecSyntaxError
-from planner.geometry import Box
-from planner.scene import (
+from planner.core.errors import InputError, SceneError, SpecSyntaxError
+from planner.core.geometry import Box
+from planner.core.model import (
     ENCODINGS,
     FORMAT_VERSION,
     METHODS,
@@ -30,147 +34,68 @@ from planner.scene import (
     Spec,
     TurbineObstacle,
 )
-from planner.scene_assets import AssetError, read_mesh, read_png_heights
+from planner.ltl import check_names, parse
+from planner.scene.assets import AssetError, read_mesh, read_png_heights
+from planner.scene.fields import FieldReader, toml_repr
+from planner.world import Occupancy, World
 
-NAME_RE = re.compile(r"[A-Za-z_][A-Za-z0-9_-]*")
 SCENE_NAME_RE = re.compile(r"[a-z0-9-]+")
 MAX_DEPTH_LIMIT = 12
 
 
-def _fmt(v: Any) -> str:
-    """A value as the user wrote it (TOML spelling), shortened."""
-    if isinstance(v, bool):
-        s = "true" if v else "false"
-    elif isinstance(v, float):
-        s = str(int(v)) if v.is_integer() else repr(v)
-    elif isinstance(v, int):
-        s = str(v)
-    elif isinstance(v, str):
-        s = '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    elif isinstance(v, (list, tuple)):
-        s = "[" + ", ".join(_fmt(x) for x in v) + "]"
-    elif isinstance(v, Mapping):
-        s = "{" + ", ".join(f"{k} = {_fmt(x)}" for k, x in v.items()) + "}"
-    elif isinstance(v, np.ndarray):
-        s = _fmt(v.tolist())
-    else:
-        s = type(v).__name__
-    s = s.replace("\n", " ")
-    return s if len(s) <= 80 else s[:77] + "..."
+def load_scene(path: str | Path) -> Scene:
+    """Load and validate a scene file (TOML, format version 1).
+
+    Asset paths (PNG heightmaps, meshes) are relative to the scene file's folder.
+
+    Raises:
+        SceneError: one-line message naming the file, the field path and the value.
+        SpecSyntaxError: the formula does not parse or names an unknown robot/region
+            (``field == "spec.formula"``, with the column).
+    """
+    file = str(path)
+    try:
+        raw = Path(path).read_bytes()
+    except OSError as exc:
+        raise SceneError(f"cannot read the file: {exc.strerror or exc}", file=file) from None
+    try:
+        data = tomllib.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise SceneError(f"not UTF-8 text (byte {exc.start})", file=file) from None
+    except tomllib.TOMLDecodeError as exc:
+        msg = str(exc)
+        m = re.search(r"\(at line (\d+), column (\d+)\)", msg)
+        where = f"line {m.group(1)}" if m else "end of file" if "end of document" in msg else ""
+        what = re.sub(r"\s*\(at [^)]*\)", "", msg)
+        what = f"TOML syntax error: {what}" + (f" (column {m.group(2)})" if m else "")
+        raise SceneError(what, file=file, field=where) from None
+    return scene_from_dict(data, path=file, base_dir=Path(path).parent)
 
 
-def _type_name(v: Any) -> str:
-    if isinstance(v, bool):
-        return "a boolean"
-    if isinstance(v, (int, float)):
-        return "a number"
-    if isinstance(v, str):
-        return "a string"
-    if isinstance(v, list):
-        return "an array"
-    if isinstance(v, Mapping):
-        return "a table"
-    return "a " + type(v).__name__
+def scene_from_dict(
+    data: Mapping[str, Any], *, path: str = "", base_dir: str | Path | None = None
+) -> Scene:
+    """Validate a parsed scene document (as ``tomllib`` returns it) and build the :class:`Scene`.
+
+    Args:
+        data: the document: a mapping of TOML values (str, int, float, bool, list, dict).
+        path: file name used in error messages and stored in ``Scene.path``.
+        base_dir: folder that asset paths are relative to (default: ``path``'s folder, or the
+            current directory when ``path`` is empty).
+
+    Raises:
+        SceneError, SpecSyntaxError: as :func:`load_scene`.
+    """
+    base = Path(base_dir) if base_dir is not None else (Path(path).parent if path else Path("."))
+    return Loader(path, base).scene(data)
 
 
-class Loader:
+class Loader(FieldReader):
     """Validation state for one document: the file name, asset folder and dimensions."""
 
     def __init__(self, file: str, base_dir: Path) -> None:
-        self.file = file
+        super().__init__(file)
         self.base_dir = base_dir
-        self.dims = 3
-
-    # -- primitive checks ---------------------------------------------------------------------
-
-    def err(self, what: str, where: str) -> SceneError:
-        return SceneError(what, file=self.file, field=where)
-
-    def table(self, v: Any, where: str, *, required: tuple[str, ...], optional: tuple[str, ...]):
-        if not isinstance(v, Mapping):
-            raise self.err(f"must be a table, got {_type_name(v)} {_fmt(v)}", where)
-        allowed = required + optional
-        for key in v:
-            if key not in allowed:
-                sub = f"{where}.{key}" if where else str(key)
-                raise self.err(f"unknown key (allowed: {', '.join(allowed)})", sub)
-        for key in required:
-            if key not in v:
-                sub = f"{where}.{key}" if where else key
-                raise self.err("missing (required)", sub)
-        return v
-
-    def array(self, v: Any, where: str) -> list:
-        if not isinstance(v, list):
-            raise self.err(f"must be an array, got {_type_name(v)} {_fmt(v)}", where)
-        return v
-
-    def string(self, v: Any, where: str) -> str:
-        if not isinstance(v, str):
-            raise self.err(f"must be a string, got {_type_name(v)} {_fmt(v)}", where)
-        return v
-
-    def integer(self, v: Any, where: str, *, lo: int | None = None, hi: int | None = None) -> int:
-        if isinstance(v, bool) or not isinstance(v, int):
-            raise self.err(f"must be an integer, got {_type_name(v)} {_fmt(v)}", where)
-        if lo is not None and v < lo or hi is not None and v > hi:
-            rng = (
-                f"from {lo} to {hi}"
-                if lo is not None and hi is not None
-                else (f">= {lo}" if lo is not None else f"<= {hi}")
-            )
-            raise self.err(f"must be {rng}, got {v}", where)
-        return v
-
-    def number(self, v: Any, where: str, *, positive: bool = False, nonneg: bool = False) -> float:
-        if isinstance(v, bool) or not isinstance(v, (int, float)):
-            raise self.err(f"must be a number, got {_type_name(v)} {_fmt(v)}", where)
-        x = float(v)
-        if not math.isfinite(x):
-            raise self.err(f"must be finite, got {_fmt(v)}", where)
-        if positive and x <= 0:
-            raise self.err(f"must be > 0, got {_fmt(v)}", where)
-        if nonneg and x < 0:
-            raise self.err(f"must be >= 0, got {_fmt(v)}", where)
-        return x
-
-    def vector(self, v: Any, where: str, n: int) -> tuple[float, ...]:
-        arr = self.array(v, where)
-        if len(arr) != n:
-            what = f"{self.dims}D scene" if n == self.dims else f"{n} coordinates expected"
-            raise self.err(f"must have {n} coordinates ({what}), got {_fmt(v)}", where)
-        return tuple(self.number(x, f"{where}[{i}]") for i, x in enumerate(arr))
-
-    def box(self, d: Mapping, where: str, n: int, *, keys: tuple[str, str] = (".min", ".max")):
-        """Box from ``d["min"]``, ``d["max"]``; fields named ``where + keys[0|1]``."""
-        lo = self.vector(d["min"], f"{where}{keys[0]}", n)
-        hi = self.vector(d["max"], f"{where}{keys[1]}", n)
-        if any(a >= b for a, b in zip(lo, hi)):
-            what = f"must exceed min {_fmt(lo)} in every coordinate, got {_fmt(hi)}"
-            raise self.err(what, f"{where}{keys[1]}")
-        return Box(lo, hi)
-
-    def name(self, v: Any, where: str) -> str:
-        s = self.string(v, where)
-        if not NAME_RE.fullmatch(s):
-            raise self.err(f"must match [A-Za-z_][A-Za-z0-9_-]*, got {_fmt(s)}", where)
-        return s
-
-    def choice(self, v: Any, where: str, options: tuple[str, ...]) -> str:
-        s = self.string(v, where)
-        if s not in options:
-            raise self.err(f"must be one of {', '.join(options)}, got {_fmt(s)}", where)
-        return s
-
-    def tables(self, data: Mapping, key: str) -> list:
-        v = data.get(key, [])
-        arr = self.array(v, key)
-        for i, t in enumerate(arr):
-            if not isinstance(t, Mapping):
-                raise self.err(
-                    f"must be a table ([[{key}]]), got {_type_name(t)} {_fmt(t)}", f"{key}[{i}]"
-                )
-        return arr
 
     # -- sections -----------------------------------------------------------------------------
 
@@ -186,7 +111,7 @@ class Loader:
             raise self.err(f"unsupported format version {version} (this is version 1)", "version")
         name = self.string(data["name"], "name")
         if not SCENE_NAME_RE.fullmatch(name):
-            raise self.err(f"must match [a-z0-9-]+, got {_fmt(name)}", "name")
+            raise self.err(f"must match [a-z0-9-]+, got {toml_repr(name)}", "name")
         description = self.string(data.get("description", ""), "description")
         world = self.table(data["world"], "world", required=("dimensions", "bounds"), optional=())
         self.dims = dims = self.integer(world["dimensions"], "world.dimensions")
@@ -194,7 +119,7 @@ class Loader:
             raise self.err(f"must be 2 or 3, got {dims}", "world.dimensions")
         corners = self.array(world["bounds"], "world.bounds")
         if len(corners) != 2:
-            raise self.err(f"must be [min, max], got {_fmt(corners)}", "world.bounds")
+            raise self.err(f"must be [min, max], got {toml_repr(corners)}", "world.bounds")
         bounds = self.box(
             {"min": corners[0], "max": corners[1]}, "world.bounds", dims, keys=("[0]", "[1]")
         )
@@ -218,7 +143,7 @@ class Loader:
             for i, item in enumerate(items):
                 if item.name in seen:
                     raise self.err(
-                        f"duplicate name {_fmt(item.name)} (already used by "
+                        f"duplicate name {toml_repr(item.name)} (already used by "
                         f"{seen[item.name]}; robots and regions share one namespace)",
                         f"{kind}[{i}].name",
                     )
@@ -273,7 +198,7 @@ class Loader:
         start = self.vector(t["start"], f"{where}.start", self.dims)
         if not bounds.contains_point(start):
             raise self.err(
-                f"outside the world bounds {_fmt(bounds.lo)}..{_fmt(bounds.hi)}, got {_fmt(start)}",
+                f"outside the world bounds {toml_repr(bounds.lo)}..{toml_repr(bounds.hi)}, got {toml_repr(start)}",
                 f"{where}.start",
             )
         radius = self.number(t.get("radius", 0.0), f"{where}.radius", nonneg=True)
@@ -285,8 +210,8 @@ class Loader:
         box = self.box(t, where, self.dims)
         if not bounds.contains_box(box):
             raise self.err(
-                f"region {_fmt(box.lo)}..{_fmt(box.hi)} is not inside the world "
-                f"bounds {_fmt(bounds.lo)}..{_fmt(bounds.hi)}",
+                f"region {toml_repr(box.lo)}..{toml_repr(box.hi)} is not inside the world "
+                f"bounds {toml_repr(bounds.lo)}..{toml_repr(bounds.hi)}",
                 where,
             )
         return Region(name=name, box=box)
@@ -300,7 +225,7 @@ class Loader:
         kind = self.choice(t["type"], f"{where}.type", ("box", "heightmap", "mesh", "turbine"))
         if self.dims == 2 and kind != "box":
             raise self.err(
-                f"only box obstacles are allowed in a 2D scene, got {_fmt(kind)}", f"{where}.type"
+                f"only box obstacles are allowed in a 2D scene, got {toml_repr(kind)}", f"{where}.type"
             )
         if kind == "box":
             self.table(t, where, required=("type", "min", "max"), optional=())
@@ -337,7 +262,7 @@ class Loader:
         low = float(heights.min())
         if low < zmin:
             raise self.err(
-                f"heights must not go below the world's min z {_fmt(zmin)}, got {_fmt(low)}",
+                f"heights must not go below the world's min z {toml_repr(zmin)}, got {toml_repr(low)}",
                 f"{where}.{'heights' if not source else 'file'}",
             )
         heights.setflags(write=False)
@@ -411,14 +336,14 @@ class Loader:
             kw[k] = self.number(t.get(k, getattr(d, k)), f"{where}.{k}")
         if kw["rotor_radius"] >= kw["hub_height"]:
             raise self.err(
-                f"must be below hub_height {_fmt(kw['hub_height'])} (blades would "
-                f"reach the base), got {_fmt(kw['rotor_radius'])}",
+                f"must be below hub_height {toml_repr(kw['hub_height'])} (blades would "
+                f"reach the base), got {toml_repr(kw['rotor_radius'])}",
                 f"{where}.rotor_radius",
             )
         if kw["tower_radius"] >= kw["rotor_radius"]:
             raise self.err(
-                f"must be below rotor_radius {_fmt(kw['rotor_radius'])}, got "
-                f"{_fmt(kw['tower_radius'])}",
+                f"must be below rotor_radius {toml_repr(kw['rotor_radius'])}, got "
+                f"{toml_repr(kw['tower_radius'])}",
                 f"{where}.tower_radius",
             )
         position = self.vector(t["position"], f"{where}.position", 3)
@@ -428,8 +353,6 @@ class Loader:
 
     def check_formula(self, scene: Scene) -> None:
         """Parse the formula and check its names against the scene's robots and regions."""
-        from planner.ltl import check_names, parse
-
         text = scene.spec.formula
         robots = [r.name for r in scene.robots]
         regions = [r.name for r in scene.regions]
@@ -452,14 +375,12 @@ class Loader:
         """Every robot's start, grown by its radius, must miss every obstacle."""
         if not scene.obstacles:
             return
-        from planner.world import Occupancy, World
-
         world = World(scene)
         for i, r in enumerate(scene.robots):
             occ = world.box_occupancy(Box.point(r.start), radius=r.radius)
             if occ != Occupancy.FREE:
                 raise self.err(
-                    f"robot {r.name} at {_fmt(r.start)} with radius "
-                    f"{_fmt(r.radius)} touches an obstacle",
+                    f"robot {r.name} at {toml_repr(r.start)} with radius "
+                    f"{toml_repr(r.radius)} touches an obstacle",
                     f"robots[{i}].start",
                 )

@@ -82,7 +82,9 @@ class PlaneSet:
 
     def near(self, lo: np.ndarray, hi: np.ndarray, pad: float = 0.0) -> np.ndarray:
         """Indices of cells whose bounds (grown by ``pad``) meet the closed box [lo, hi]."""
-        m = np.all(self.lo - pad <= hi, axis=1) & np.all(self.hi + pad >= lo, axis=1)
+        a, b = self.lo, self.hi  # column by column: much faster than np.all over axis 1
+        m = (a[:, 0] - pad <= hi[0]) & (a[:, 1] - pad <= hi[1]) & (a[:, 2] - pad <= hi[2])
+        m &= (b[:, 0] + pad >= lo[0]) & (b[:, 1] + pad >= lo[1]) & (b[:, 2] + pad >= lo[2])
         return np.flatnonzero(m)
 
 
@@ -115,29 +117,61 @@ def triangle_slabs(vertices: np.ndarray, faces: np.ndarray, solid: int) -> Plane
     )
 
 
-def clip_segment(p: np.ndarray, q: np.ndarray, planes: np.ndarray, offset: float = 0.0):
-    """Cyrus-Beck clip of the closed segment p->q against closed convex cells.
+def clip(
+    p: np.ndarray, d: np.ndarray, planes: np.ndarray, offset: float = 0.0
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Cyrus-Beck clip of closed segments against closed convex cells: the one exact kernel.
+
+    Segment ``p + t d``, t in [0, 1], against the cell ``{x : n·x <= d_plane + offset}``; the
+    leading dimensions of the segments and the cells broadcast, so one call clips one segment
+    against many cells, row i against cell i, or every segment against every cell.
 
     Args:
-        p, q: (3,) float64 endpoints.
-        planes: (n, k, 4) cells ``n·x <= d + offset``.
+        p, d: (..., 3) float64 start points and directions (``q - p``).
+        planes: (..., k, 4) float64 rows (nx, ny, nz, d_plane); padding rows (0, 0, 0, PAD_D).
         offset: added to every plane's d (> 0 grows, < 0 shrinks a cell).
 
     Returns:
-        (hit, t0, t1): (n,) bool, and the (n,) parameter interval in [0, 1] of the part of the
-        segment inside each hit cell.
+        (hit, t0, t1) of the broadcast leading shape: hit (bool) when the segment meets the
+        cell, and the parameter interval [t0, t1] of the part inside it (meaningful where hit).
+
+    >>> cube = np.array([[[-1, 0, 0, 0], [1, 0, 0, 1], [0, -1, 0, 0], [0, 1, 0, 1],
+    ...                   [0, 0, -1, 0], [0, 0, 1, 1]]], dtype=float)
+    >>> hit, t0, t1 = clip(np.array([-1.0, 0.5, 0.5]), np.array([4.0, 0.0, 0.0]), cube)
+    >>> bool(hit[0]), float(t0[0]), float(t1[0])
+    (True, 0.25, 0.5)
     """
-    d = q - p
-    num = planes[..., 3] + offset - planes[..., :3] @ p  # >= 0: p satisfies the plane
-    den = planes[..., :3] @ d
+    normals = planes[..., :3]
+    num = planes[..., 3] + offset - (normals @ p[..., :, None])[..., 0]
+    den = (normals @ d[..., :, None])[..., 0]
     with np.errstate(divide="ignore", invalid="ignore"):
         t = num / den
     enter = np.where(den < 0, t, -np.inf).max(axis=-1, initial=-np.inf)
     leave = np.where(den > 0, t, np.inf).min(axis=-1, initial=np.inf)
-    parallel_ok = np.all((den != 0) | (num >= 0), axis=-1)
+    parallel_ok = np.all((den != 0) | (num >= 0), axis=-1)  # parallel rows: p must satisfy them
     t0 = np.maximum(enter, 0.0)
     t1 = np.minimum(leave, 1.0)
     return parallel_ok & (t0 <= t1), t0, t1
+
+
+def clip_segment(
+    p: np.ndarray, q: np.ndarray, planes: np.ndarray, offset: float = 0.0
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`clip` of one closed segment p->q ((3,) float64) against (n, k, 4) cells.
+
+    Returns:
+        (hit, t0, t1), each (n,).
+    """
+    return clip(p, q - p, planes, offset)
+
+
+def segment_hits(p: np.ndarray, q: np.ndarray, planes: np.ndarray) -> np.ndarray:
+    """(m,) bool: closed segment p[i]->q[i] ((m, 3) float64) meets closed cell planes[i].
+
+    Row-aligned :func:`clip` at offset 0 (planes (m, k, 4)): the batched exact segment test
+    behind ``World.segments_blocked_exact`` and the run-time monitor's occluder proofs.
+    """
+    return clip(p, q - p, planes)[0]
 
 
 def points_in_cells(points: np.ndarray, planes: np.ndarray, offset: float = 0.0) -> np.ndarray:
@@ -173,20 +207,3 @@ def winding_numbers(
         )
         out[s : s + step] = np.arctan2(det, den).sum(axis=1) / (2 * np.pi)
     return out
-
-
-def clip_segments(
-    P: np.ndarray, D: np.ndarray, planes: np.ndarray, offset: float = 0.0
-) -> np.ndarray:
-    """(n, m) bool: segment P[i] + t D[i], t in [0, 1], meets closed cell j (``clip_segment``
-    for many segments at once; keep n*m*k moderate)."""
-    num = planes[None, :, :, 3] + offset - np.einsum("nd,mkd->nmk", P, planes[..., :3])
-    den = np.einsum("nd,mkd->nmk", D, planes[..., :3])
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = num / den
-    enter = np.where(den < 0, t, -np.inf).max(axis=-1, initial=-np.inf)
-    leave = np.where(den > 0, t, np.inf).min(axis=-1, initial=np.inf)
-    parallel_ok = np.all((den != 0) | (num >= 0), axis=-1)
-    return parallel_ok & (np.maximum(enter, 0.0) <= np.minimum(leave, 1.0))
-
-

@@ -27,8 +27,8 @@ from planner.world.raycast import RayCaster
 from planner.world.segments import (
     PlaneSet,
     clip_segment,
-    clip_segments,
     points_in_cells,
+    segment_hits,
     triangle_slabs,
     winding_numbers,
 )
@@ -37,6 +37,9 @@ from planner.world.terrain import Heightfield, build_heightfields, terrain_prism
 
 _CORNER_SIGNS = np.array([[i >> 2 & 1, i >> 1 & 1, i & 1] for i in range(8)], dtype=bool)
 MESH_INSIDE = 0.05  # |winding number| above this counts as inside a mesh (faces give 0.5)
+SEGMENT_CHUNK = 512  # segments per batch of segments_blocked_exact
+PAIR_CHUNK = 16_384  # (segment, cell) pairs clipped at once: bounded memory
+MAX_ROW_CELLS = 2048  # a segment near more cells walks the terrain grid alone
 
 
 class Occupancy(enum.Enum):
@@ -338,38 +341,43 @@ class World:
         return self.solid_at_segment(p, q) is not None
 
     def segments_blocked_exact(self, P, Q) -> np.ndarray:
-        """(n,) bool: ``segment_blocked`` for each row (float64, one segment at a time)."""
+        """(n,) bool: ``segment_blocked`` for each row, batched (exact float64).
+
+        Every segment is clipped (:func:`~planner.world.segments.segment_hits`) against the
+        cells whose bounds meet its own, all pairs at once; a segment near very many cells
+        (e.g. a long one low over terrain) walks the terrain grid alone (``_first_hit``). Rows
+        that hit nothing are blocked when they start inside a mesh.
+
+        Args:
+            P, Q: (n, dims) segment endpoints in scene dimensions.
+        """
         P3, Q3 = self._lift(P).reshape(-1, 3), self._lift(Q).reshape(-1, 3)
         out = np.zeros(len(P3), dtype=bool)
-        step = 512
-        for s in range(0, len(P3), step):
-            p, q = P3[s : s + step], Q3[s : s + step]
-            lo, hi = np.minimum(p, q).min(axis=0), np.maximum(p, q).max(axis=0)
-            near = len(self._cells.near(lo, hi)) + len(self._slabs.near(lo, hi))
-            if near <= 512:  # a compact bundle (e.g. between two boxes): clip all at once
-                out[s : s + step] = self._batch_hits(p, q)
-            else:
-                out[s : s + step] = [self._first_hit(a, b, 0.0) is not None for a, b in zip(p, q)]
+        for s in range(0, len(P3), SEGMENT_CHUNK):
+            out[s : s + SEGMENT_CHUNK] = self._blocked_chunk(
+                P3[s : s + SEGMENT_CHUNK], Q3[s : s + SEGMENT_CHUNK]
+            )
         return out
 
-    def _batch_hits(self, p: np.ndarray, q: np.ndarray) -> np.ndarray:
-        lo = np.minimum(p, q).min(axis=0)
-        hi = np.maximum(p, q).max(axis=0)
+    def _blocked_chunk(self, p: np.ndarray, q: np.ndarray) -> np.ndarray:
         seg_lo, seg_hi = np.minimum(p, q), np.maximum(p, q)
         out = np.zeros(len(p), dtype=bool)
+        alone = np.zeros(len(p), dtype=bool)  # rows with too many candidates: one at a time
         for cells in (self._cells, self._slabs):
-            if not len(cells):
+            if not len(cells) or not len(p):
                 continue
-            idx = cells.near(lo, hi)
-            for k in range(0, len(idx), 256):
-                j = idx[k : k + 256]
-                box = np.all(cells.lo[j][None] <= seg_hi[:, None], axis=2) & np.all(
-                    cells.hi[j][None] >= seg_lo[:, None], axis=2
-                )
-                rows = np.flatnonzero(box.any(axis=1) & ~out)
-                if len(rows):
-                    hit = clip_segments(p[rows], q[rows] - p[rows], cells.planes[j]) & box[rows]
-                    out[rows] |= hit.any(axis=1)
+            idx = cells.near(seg_lo.min(axis=0), seg_hi.max(axis=0))
+            if not len(idx):
+                continue
+            near = _boxes_meet(seg_lo, seg_hi, cells.lo[idx], cells.hi[idx])
+            alone |= near.sum(axis=1) > MAX_ROW_CELLS
+            near &= ~(out | alone)[:, None]
+            rows, cols = np.nonzero(near)
+            for k in range(0, len(rows), PAIR_CHUNK):
+                r, c = rows[k : k + PAIR_CHUNK], idx[cols[k : k + PAIR_CHUNK]]
+                out[r[segment_hits(p[r], q[r], cells.planes[c])]] = True
+        for i in np.flatnonzero(alone & ~out):
+            out[i] = self._first_hit(p[i], q[i], 0.0) is not None
         for s in self._meshes:
             m = ~out & np.all(p >= s.lo, axis=1) & np.all(p <= s.hi, axis=1)
             if m.any():
@@ -449,3 +457,13 @@ class World:
 def _check_margin(margin: float) -> None:
     if not margin >= 0:
         raise ValueError(f"margin must be >= 0, got {margin}")
+
+
+def _boxes_meet(alo: np.ndarray, ahi: np.ndarray, blo: np.ndarray, bhi: np.ndarray) -> np.ndarray:
+    """(n, m) bool: closed box i of (n, 3) ``alo``/``ahi`` meets box j of (m, 3) ``blo``/``bhi``."""
+    out = blo[None, :, 0] <= ahi[:, None, 0]
+    for k in range(3):
+        if k:
+            out &= blo[None, :, k] <= ahi[:, None, k]
+        out &= bhi[None, :, k] >= alo[:, None, k]
+    return out

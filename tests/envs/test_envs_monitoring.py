@@ -10,7 +10,7 @@ import pytest
 from envs_scenes import REPO, real_scene, wall_scene
 
 import envs
-from envs.monitoring import AtomMonitor, ExactSegments, in_region
+from envs.monitoring import AtomMonitor, in_region
 from planner.core.geometry import Box
 from planner.ltl import atoms, parse
 from planner.scene import load_scene
@@ -107,14 +107,13 @@ def test_batched_exact_segments_equal_world_segment_blocked(path):
         pytest.skip(f"{path.name} is not in the checkout yet")
     scene = load_scene(path)
     world = World(scene)
-    exact = ExactSegments(world)
     rng = np.random.default_rng(3)
     lo, hi = scene.bounds.lo_arr, scene.bounds.hi_arr
     P = lo + rng.random((300, scene.dimensions)) * (hi - lo)
     Q = lo + rng.random((300, scene.dimensions)) * (hi - lo)
     Q[:100] = P[:100] + rng.normal(0, 1.0, (100, scene.dimensions))  # short segments too
     want = np.array([world.segment_blocked(p, q) for p, q in zip(P, Q)])
-    np.testing.assert_array_equal(exact.blocked(P, Q), want)
+    np.testing.assert_array_equal(world.segments_blocked_exact(P, Q), want)
     assert 0 < want.sum() < len(want)
 
 

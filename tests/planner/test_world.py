@@ -398,7 +398,7 @@ def test_segments_blocked_agrees_with_the_exact_test(rworld: World):
     # all-at-once clipping against every piece (terrain prisms included)
     some = rng.choice(len(p), 300, replace=False)
     single = np.array([rworld.segment_blocked(p[i], q[i]) for i in some])
-    np.testing.assert_array_equal(single, rworld._batch_hits(p[some], q[some]))
+    np.testing.assert_array_equal(single, rworld.segments_blocked_exact(p[some], q[some]))
     np.testing.assert_array_equal(single, exact[some])
 
 

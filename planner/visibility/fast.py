@@ -21,8 +21,10 @@ import numpy as np
 
 from planner.core.geometry import Box, lift_points
 from planner.visibility import occluders, witness
-from planner.visibility.geom import lift_box, pair_seed
+from planner.visibility.context import Context
+from planner.visibility.geom import Shaft, lift_box, pair_seed
 from planner.visibility.labels import Label, Segment, Status
+from planner.world import Occupancy, World
 
 CHILD_SAMPLES = 256  # random witness candidates per sub-pair
 
@@ -33,14 +35,12 @@ class _Run:
     tests: int = 0
 
 
-def _blocked_inside(world, box: Box) -> bool:
-    from planner.world import Occupancy
-
+def _blocked_inside(world: World, box: Box) -> bool:
     return world.box_occupancy(box) is Occupancy.BLOCKED
 
 
 def occlusion_proof(
-    ctx: occluders.Context, sh: occluders.Shaft, rng: np.random.Generator
+    ctx: Context, sh: Shaft, rng: np.random.Generator
 ) -> tuple[str | None, int]:
     """The first OCCLUDED proof found in cost order, and the tests spent."""
     ok, t = occluders.convex_occluder(ctx, sh)
@@ -58,14 +58,14 @@ def occlusion_proof(
     return None, tests
 
 
-def label_fast(ctx: occluders.Context, a: Box, b: Box, *, seed: int = 0, budget: int = 64) -> Label:
+def label_fast(ctx: Context, a: Box, b: Box, *, seed: int = 0, budget: int = 64) -> Label:
     """Label the pair with the fast method (module docstring); deterministic for a seed."""
     run = _Run(budget=max(int(budget), 0))
     lab = _label(ctx, a, b, seed, run, top=True)
     return lab.with_tests(run.tests)
 
 
-def _label(ctx: occluders.Context, a: Box, b: Box, seed: int, run: _Run, *, top: bool) -> Label:
+def _label(ctx: Context, a: Box, b: Box, seed: int, run: _Run, *, top: bool) -> Label:
     world = ctx.world
     run.tests += 1
     if world.hull_free(a, b):
@@ -83,7 +83,7 @@ def _label(ctx: occluders.Context, a: Box, b: Box, seed: int, run: _Run, *, top:
         free, t = witness.verified_free(world, a, b, s)
         run.tests += t
     if free is None:
-        sh = occluders.Shaft(*lift_box(a), *lift_box(b))
+        sh = Shaft(*lift_box(a), *lift_box(b))
         proof, t = occlusion_proof(ctx, sh, rng)
         run.tests += t
         if proof is not None:
@@ -99,7 +99,7 @@ def _label(ctx: occluders.Context, a: Box, b: Box, seed: int, run: _Run, *, top:
             blocked, t = witness.verified_blocked(world, a, b, s)
             run.tests += t
         if blocked is None:  # no blocked sample: aim at a piece that meets the shaft
-            sh = sh or occluders.Shaft(*lift_box(a), *lift_box(b))
+            sh = sh or Shaft(*lift_box(a), *lift_box(b))
             blocked, t = witness.blocked_through_pieces(ctx, a, b, sh)
             run.tests += t
         if blocked is not None:
@@ -116,7 +116,7 @@ def _cut(box: Box, ax: int, c: float) -> tuple[Box, Box]:
 
 
 def choose_split(
-    ctx, a: Box, b: Box, s: witness.Samples, sh: occluders.Shaft | None = None
+    ctx, a: Box, b: Box, s: witness.Samples, sh: Shaft | None = None
 ) -> tuple[bool, Box, Box] | None:
     """Where to split the pair: (split a?, child 1, child 2), or None (both boxes are points).
 
@@ -133,7 +133,7 @@ def choose_split(
     ax = int(np.argmax(box.size))
     best = (0.0, split_a, ax, (box.lo[ax] + box.hi[ax]) / 2.0)
     if len(s.p):
-        sh = sh or occluders.Shaft(*lift_box(a), *lift_box(b))
+        sh = sh or Shaft(*lift_box(a), *lift_box(b))
         m = occluders.blocker_matrix(ctx, sh, lift_points(s.p), lift_points(s.q)).astype(np.float64)
         n = len(m)  # the first samples only (bounded memory)
         blocked = s.blocked[:n]

@@ -9,11 +9,13 @@ False only when the contact is excluded with a margin). Shapes: points (n, 3) fl
 from __future__ import annotations
 
 import hashlib
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
 from planner.core.geometry import Box
+from planner.world.segments import PAD_D
 
 # Absolute geometric margin in metres: far above float64 round-off for coordinates up to ~1e4 m,
 # far below any feature that matters.
@@ -69,6 +71,49 @@ def hull_planes(points: np.ndarray, *, grow: float = 0.0) -> np.ndarray:
     planes = planes[np.unique(np.round(planes, 9), axis=0, return_index=True)[1]]
     planes[:, 3] += 1e-12 * (1.0 + np.abs(planes[:, 3]))  # round-off of the facet fit
     return planes
+
+
+@dataclass(slots=True)
+class Shaft:
+    """The 64 corner segments and the hull of two 3D boxes.
+
+    Attributes:
+        alo, ahi, blo, bhi: (3,) float64 box corners.
+        p, q: (64, 3) corner-to-corner segment endpoints.
+        planes: (k, 4) facets of conv(A ∪ B) grown by ``EPS``.
+        pts: (16, 3) the corners.
+        lo, hi: (3,) hull bounds.
+    """
+
+    alo: np.ndarray
+    ahi: np.ndarray
+    blo: np.ndarray
+    bhi: np.ndarray
+    p: np.ndarray = field(init=False)
+    q: np.ndarray = field(init=False)
+    planes: np.ndarray = field(init=False)
+    pts: np.ndarray = field(init=False)
+    lo: np.ndarray = field(init=False)
+    hi: np.ndarray = field(init=False)
+
+    def __post_init__(self) -> None:
+        ca, cb = corners3(self.alo, self.ahi), corners3(self.blo, self.bhi)
+        self.p = np.repeat(ca, 8, axis=0)
+        self.q = np.tile(cb, (8, 1))
+        self.pts = np.concatenate([ca, cb])
+        self.planes = hull_planes(self.pts, grow=EPS)
+        self.lo = np.minimum(self.alo, self.blo)
+        self.hi = np.maximum(self.ahi, self.bhi)
+
+
+def pad_planes(planes_list: list[np.ndarray]) -> np.ndarray:
+    """(c, k, 4) one padded row block per (k_i, 4) plane array (padding rows always hold)."""
+    k = max((len(p) for p in planes_list), default=1)
+    out = np.zeros((len(planes_list), k, 4))
+    out[:, :, 3] = PAD_D
+    for i, p in enumerate(planes_list):
+        out[i, : len(p)] = p
+    return out
 
 
 def clip_params(p: np.ndarray, q: np.ndarray, planes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -18,154 +18,27 @@ Each test returns True only with a proof that every segment from A to B meets an
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import numpy as np
 from scipy import ndimage
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from planner.core.geometry import ConvexPiece
+from planner.visibility.context import Context
 from planner.visibility.geom import (
     EPS,
+    PAD_D,
+    Shaft,
     box_planes,
     clip_params,
-    corners3,
-    hull_planes,
+    pad_planes,
     segment_crossings,
     segments_maybe_meet,
     tris_maybe_meet_box,
     tris_maybe_meet_hull,
 )
 
-PAD = 1e300
 MAX_SPLIT_SAMPLES = 256  # samples and candidate occluders scored when choosing a split
 MAX_SPLIT_OCCLUDERS = 192
-
-
-@dataclass(slots=True)
-class Shaft:
-    """The 64 corner segments and the hull of two 3D boxes.
-
-    Attributes:
-        alo, ahi, blo, bhi: (3,) float64 box corners.
-        p, q: (64, 3) corner-to-corner segment endpoints.
-        planes: (k, 4) facets of conv(A ∪ B) grown by ``EPS``.
-        pts: (16, 3) the corners.
-        lo, hi: (3,) hull bounds.
-    """
-
-    alo: np.ndarray
-    ahi: np.ndarray
-    blo: np.ndarray
-    bhi: np.ndarray
-    p: np.ndarray = field(init=False)
-    q: np.ndarray = field(init=False)
-    planes: np.ndarray = field(init=False)
-    pts: np.ndarray = field(init=False)
-    lo: np.ndarray = field(init=False)
-    hi: np.ndarray = field(init=False)
-
-    def __post_init__(self) -> None:
-        ca, cb = corners3(self.alo, self.ahi), corners3(self.blo, self.bhi)
-        self.p = np.repeat(ca, 8, axis=0)
-        self.q = np.tile(cb, (8, 1))
-        self.pts = np.concatenate([ca, cb])
-        self.planes = hull_planes(self.pts, grow=EPS)
-        self.lo = np.minimum(self.alo, self.blo)
-        self.hi = np.maximum(self.ahi, self.bhi)
-
-
-def _pad(planes_list: list[np.ndarray]) -> np.ndarray:
-    k = max((len(p) for p in planes_list), default=1)
-    out = np.zeros((len(planes_list), k, 4))
-    out[:, :, 3] = PAD
-    for i, p in enumerate(planes_list):
-        out[i, : len(p)] = p
-    return out
-
-
-class Context:
-    """Per-world precomputation shared by every label of that world (never mutated after init)."""
-
-    def __init__(self, world) -> None:
-        self.world = world
-        pieces = tuple(world.pieces) + tuple(
-            p for sol in world.solids if not sol.exact_pieces for p in convex_components(sol)
-        )
-        self.pieces = pieces
-        self.piece_planes = _pad([np.asarray(p.planes, dtype=np.float64) for p in pieces])
-        self.piece_lo = np.array([p.vertices.min(0) for p in pieces]).reshape(-1, 3)
-        self.piece_hi = np.array([p.vertices.max(0) for p in pieces]).reshape(-1, 3)
-        hfs = getattr(world, "heightfields", None)
-        if hfs is None:
-            from planner.world.terrain import build_heightfields
-
-            hfs = build_heightfields(world.scene)
-        self.heightfields = list(hfs.values()) if isinstance(hfs, dict) else list(hfs)
-        verts = np.asarray(world.vertices, dtype=np.float64).reshape(-1, 3)
-        faces = np.asarray(world.faces, dtype=np.int64).reshape(-1, 3)
-        self.tris = verts[faces]
-        self.tri_lo = self.tris.min(axis=1) if len(faces) else np.zeros((0, 3))
-        self.tri_hi = self.tris.max(axis=1) if len(faces) else np.zeros((0, 3))
-        e = np.sort(
-            np.stack([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]], axis=1), axis=2
-        )
-        uniq, inv = np.unique(e.reshape(-1, 2), axis=0, return_inverse=True)
-        self.edges = uniq  # (E, 2) vertex ids
-        self.face_edges = inv.reshape(-1, 3)  # (m, 3) edge ids
-        self.verts = verts
-        bl = world.scene.bounds.lifted()
-        self.scale = float(np.max(np.abs(np.concatenate([bl.lo_arr, bl.hi_arr]))) + 1.0)
-
-
-def convex_components(sol) -> list[ConvexPiece]:
-    """Exact convex pieces of a mesh solid: each closed, outward, convex component.
-
-    A closed outward-oriented component whose vertices all lie on the inner side of every face
-    plane bounds exactly the intersection of those halfspaces (its convex hull).
-    """
-    faces = np.asarray(sol.faces, dtype=np.int64)
-    verts = np.asarray(sol.vertices, dtype=np.float64)
-    if len(faces) == 0:
-        return []
-    e = np.sort(np.stack([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]], axis=1), axis=2)
-    uniq, inv = np.unique(e.reshape(-1, 2), axis=0, return_inverse=True)
-    nf = len(faces)
-    g = coo_matrix(
-        (np.ones(3 * nf), (np.repeat(np.arange(nf), 3), nf + inv.ravel())),
-        shape=(nf + len(uniq), nf + len(uniq)),
-    )
-    _, comp = connected_components(g, directed=False)
-    out = []
-    for c in np.unique(comp[:nf]):
-        f = faces[comp[:nf] == c]
-        ids = np.unique(f)
-        # closed: every edge used by exactly two faces of the component
-        ce = np.sort(np.stack([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]], axis=1), axis=2).reshape(
-            -1, 2
-        )
-        _, cnt = np.unique(ce, axis=0, return_counts=True)
-        if np.any(cnt != 2):
-            continue
-        a, b, cc = verts[f[:, 0]], verts[f[:, 1]], verts[f[:, 2]]
-        n = np.cross(b - a, cc - a)
-        nn = np.linalg.norm(n, axis=1)
-        if np.any(nn <= 1e-12):
-            continue
-        n /= nn[:, None]
-        d = np.einsum("ij,ij->i", n, a)
-        v = verts[ids]
-        scale = 1e-9 * (1.0 + np.abs(v).max())
-        if np.any(v @ n.T - d > scale):
-            continue
-        # outward: the centroid is strictly inside every face plane
-        if np.any(v.mean(axis=0) @ n.T - d >= -scale):
-            continue
-        planes = np.c_[n, d]
-        planes = planes[np.unique(np.round(planes, 9), axis=0, return_index=True)[1]]
-        out.append(ConvexPiece(vertices=v, planes=planes, solid=sol.index))
-    return out
 
 
 # ---------------------------------------------------------------- convex occluder
@@ -258,7 +131,7 @@ def blocker_matrix(ctx: Context, sh: Shaft, p: np.ndarray, q: np.ndarray) -> np.
     sets = [ctx.piece_planes[cand]]
     cols = terrain_columns(ctx, sh)
     if cols:
-        sets.append(_pad(cols))
+        sets.append(pad_planes(cols))
     sets = [x for x in sets if len(x)]
     if not sets:
         return np.zeros((len(p), 0), dtype=bool)
@@ -266,7 +139,7 @@ def blocker_matrix(ctx: Context, sh: Shaft, p: np.ndarray, q: np.ndarray) -> np.
     planes = np.concatenate(
         [np.pad(x, ((0, 0), (0, k - x.shape[1]), (0, 0)), constant_values=0.0) for x in sets]
     )
-    planes[np.all(planes == 0, axis=2), 3] = PAD
+    planes[np.all(planes == 0, axis=2), 3] = PAD_D
     planes = planes.copy()
     planes[..., 3] -= EPS
     t0, t1 = clip_params(p, q, planes)
@@ -285,7 +158,7 @@ def convex_occluder(ctx: Context, sh: Shaft) -> tuple[bool, int]:
         return True, tests
     cols = terrain_columns(ctx, sh)
     tests += len(cols)
-    if cols and _blocks_all(_pad(cols), sh, shrink=EPS).any():
+    if cols and _blocks_all(pad_planes(cols), sh, shrink=EPS).any():
         return True, tests
     return False, tests
 

@@ -26,8 +26,17 @@ import numpy as np
 from scipy.optimize import linprog, minimize
 
 from planner.core.geometry import Box
-from planner.visibility import occluders, witness
-from planner.visibility.geom import EPS, hull_planes, lift_box, pair_seed, unit_planes
+from planner.visibility import witness
+from planner.visibility.context import Context
+from planner.visibility.geom import (
+    EPS,
+    box_planes,
+    corners3,
+    hull_planes,
+    lift_box,
+    pair_seed,
+    unit_planes,
+)
 from planner.visibility.labels import Label, Status
 from planner.visibility.polytope import Poly, clip_polygon, polygon_area, separated, split
 
@@ -40,8 +49,8 @@ MAX_PIECES = 200
 class Decomposition:
     """BSP cells of H minus the convex pieces, their adjacency and the cells meeting A and B."""
 
-    def __init__(self, ctx: occluders.Context, alo, ahi, blo, bhi) -> None:
-        pts = np.concatenate([occluders.corners3(alo, ahi), occluders.corners3(blo, bhi)])
+    def __init__(self, ctx: Context, alo, ahi, blo, bhi) -> None:
+        pts = np.concatenate([corners3(alo, ahi), corners3(blo, bhi)])
         self.hull = unit_planes(hull_planes(pts, grow=EPS))
         lo, hi = pts.min(axis=0) - 1.0, pts.max(axis=0) + 1.0
         cell = Poly.box(lo, hi)
@@ -86,7 +95,7 @@ class Decomposition:
             out[i, js] |= np.any(low > TOL, axis=1)
         return out | out.T
 
-    def _cut(self, cells: list[Poly], ctx: occluders.Context, pts: np.ndarray) -> list[Poly]:
+    def _cut(self, cells: list[Poly], ctx: Context, pts: np.ndarray) -> list[Poly]:
         sh_lo, sh_hi = pts.min(axis=0), pts.max(axis=0)
         cand: list[int] = []
         if len(ctx.pieces):
@@ -136,8 +145,6 @@ class Decomposition:
         return cells
 
     def _meets_box(self, i: int, lo: np.ndarray, hi: np.ndarray) -> bool:
-        from planner.visibility.geom import box_planes, corners3
-
         return not separated(
             self.verts[i], self.cells[i].planes, corners3(lo, hi), box_planes(lo, hi), TOL
         )
@@ -340,7 +347,7 @@ def _nlp(
 
 
 def label_paper(
-    ctx: occluders.Context, a: Box, b: Box, *, seed: int = 0, budget: int = 64
+    ctx: Context, a: Box, b: Box, *, seed: int = 0, budget: int = 64
 ) -> Label:
     """Label the pair with Algorithm 1 (module docstring)."""
     world = ctx.world

@@ -15,10 +15,14 @@ from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
 
 from planner.core.geometry import Box
+from planner.core.model import Scene
+from planner.visibility.labelling import label_pair
 from planner.visibility.labels import Label
+from planner.world import World
 
-# The World of this worker process (set by the pool initializer; never used in the parent).
-_WORKER: dict = {}
+# The World of this worker process: set by the pool initializer in each worker (the only way
+# ProcessPoolExecutor hands state to its tasks); never used in the parent.
+_WORKER: dict[str, World] = {}
 MIN_POOL_PAIRS = 32  # fewer pairs are labelled in this process (start-up would dominate)
 
 
@@ -34,15 +38,11 @@ def _context() -> mp.context.BaseContext:
     return mp.get_context("spawn")
 
 
-def _init(scene) -> None:
-    from planner.world import World
-
+def _init(scene: Scene) -> None:
     _WORKER["world"] = World(scene)
 
 
 def _work(job: tuple) -> list[Label]:
-    from planner.visibility import label_pair
-
     chunk, method, seed, budget = job
     w = _WORKER["world"]
     return [label_pair(w, a, b, method=method, seed=seed, budget=budget) for a, b in chunk]
@@ -62,7 +62,7 @@ class LabelPool:
     """
 
     def __init__(
-        self, scene, *, workers: int = 0, method: str = "fast", seed: int = 0, budget: int = 64
+        self, scene: Scene, *, workers: int = 0, method: str = "fast", seed: int = 0, budget: int = 64
     ) -> None:
         self.workers = resolve_workers(workers)
         self.method, self.seed, self.budget = method, seed, budget
@@ -94,8 +94,8 @@ class LabelPool:
         self.close()
 
 
-def run_pairs(
-    world,
+def label_pairs(
+    world: World,
     pairs: Sequence[tuple[Box, Box]],
     *,
     method: str = "fast",
@@ -103,10 +103,13 @@ def run_pairs(
     seed: int = 0,
     budget: int = 64,
 ) -> list[Label]:
-    """Label every pair; in this process when one worker suffices or the job is small (fewer
-    than ``MIN_POOL_PAIRS`` pairs), else over a LabelPool. The labels are the same either way."""
-    from planner.visibility import label_pair
+    """Label many pairs over a process pool (``workers`` processes, 0 = one per core).
 
+    Results are identical for any number of workers: each pair's randomness derives from the
+    pair itself. In this process when one worker suffices or the job is small (fewer than
+    ``MIN_POOL_PAIRS`` pairs), else over a :class:`LabelPool`, whose workers rebuild the World
+    from ``world.scene`` once per process.
+    """
     pairs = list(pairs)
     n = min(resolve_workers(workers), len(pairs))
     if n <= 1 or len(pairs) < MIN_POOL_PAIRS:

@@ -11,8 +11,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.optimize import linprog
 
 from planner.core.geometry import Box
+from planner.visibility import occluders
+from planner.visibility.context import Context
+from planner.visibility.geom import Shaft, lift_box
 from planner.visibility.labels import Segment
 
 MARGIN = 1e-6  # verification margin, metres
@@ -147,13 +151,10 @@ def verified_blocked(world, a: Box, b: Box, s: Samples) -> tuple[Segment | None,
 
 
 def find_blocked(
-    ctx, a: Box, b: Box, rng: np.random.Generator, *, n: int = 256
+    ctx: Context, a: Box, b: Box, rng: np.random.Generator, *, n: int = 256
 ) -> tuple[Segment | None, int]:
     """A verified blocked segment: the centre segment, else cast samples, else a segment aimed
     at a convex piece in the shaft (:func:`blocked_through_pieces`)."""
-    from planner.visibility.geom import lift_box
-    from planner.visibility.occluders import Shaft
-
     world = ctx.world
     c = _seg(a.center, b.center)
     if verify_blocked_segment(world, a, b, *c):
@@ -168,7 +169,7 @@ def find_blocked(
 
 
 def blocked_through_pieces(
-    ctx, a: Box, b: Box, sh, *, max_lp: int = 24
+    ctx: Context, a: Box, b: Box, sh: Shaft, *, max_lp: int = 24
 ) -> tuple[Segment | None, int]:
     """A verified blocked segment aimed at a convex piece that meets the shaft.
 
@@ -177,10 +178,6 @@ def blocked_through_pieces(
     the piece (maximal inscribed-ball radius s). Used when sampling found no blocked segment
     although the hull is not free (e.g. a blade tip grazing the shaft).
     """
-    from scipy.optimize import linprog
-
-    from planner.visibility import occluders
-
     cand = occluders.candidate_pieces(ctx, sh)
     tests = 0
     d = a.dims

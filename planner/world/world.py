@@ -60,6 +60,7 @@ class World:
         heightfields: the Heightfield of every heightmap obstacle.
         bounds: the world bounds in 3D (2D bounds lifted like a cell).
         delta: growth (m) applied to FCL queries so that touching reads as contact.
+        derived: per-world data of later stages, keyed by their module (built on first use).
     """
 
     def __init__(self, scene: Scene) -> None:
@@ -109,6 +110,9 @@ class World:
         )
         self._caster = RayCaster(self.vertices, self.faces)
         self._mesh_casters = [RayCaster(s.vertices, s.faces) for s in self._meshes]
+        # precomputations of later stages, built on first use and kept with this world (e.g.
+        # planner.visibility.context); a pickled World starts with none
+        self.derived: dict[str, object] = {}
 
     def __reduce__(self):
         """Pickle as the scene only (FCL and embree objects are rebuilt): process pools can

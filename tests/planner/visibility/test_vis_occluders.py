@@ -12,8 +12,10 @@ from vis_worlds import B, l_prism_mesh, world
 from planner.visibility import context, occluders
 from planner.visibility.geom import (
     EPS,
+    Shaft,
     corners3,
     hull_planes,
+    pad_planes,
     segment_crossings,
     segments_meet,
     tris_maybe_meet_box,
@@ -37,8 +39,8 @@ def test_corner_test_matches_dense_sampling():
         planes = _random_convex(rng)
         alo = rng.uniform(-8, -4, 3) * [1, 0.3, 0.3]
         blo = rng.uniform(4, 8, 3) * [1, 0.3, 0.3]
-        sh = occluders.Shaft(alo, alo + rng.uniform(0.1, 3, 3), blo, blo + rng.uniform(0.1, 3, 3))
-        got = occluders._blocks_all(occluders._pad([planes]), sh, shrink=EPS)[0]
+        sh = Shaft(alo, alo + rng.uniform(0.1, 3, 3), blo, blo + rng.uniform(0.1, 3, 3))
+        got = occluders._blocks_all(pad_planes([planes]), sh, shrink=EPS)[0]
         p = sh.alo + rng.random((4000, 3)) * (sh.ahi - sh.alo)
         q = sh.blo + rng.random((4000, 3)) * (sh.bhi - sh.blo)
         meet = segments_meet(p, q, planes, shrink=0.0)
@@ -122,7 +124,7 @@ def test_bsp_split_keeps_the_volume():
 def _shaft(a, b):
     from planner.visibility.geom import lift_box
 
-    return occluders.Shaft(*lift_box(a), *lift_box(b))
+    return Shaft(*lift_box(a), *lift_box(b))
 
 
 def test_curtain_proves_a_diagonal_ridge_that_no_column_blocks():

@@ -23,23 +23,14 @@ from scipy.spatial import ConvexHull
 
 from planner.core.geometry import Box, ConvexPiece, Solid, lift_points
 from planner.core.model import Scene
+from planner.world.exact import MESH_INSIDE, ExactSegments
 from planner.world.raycast import RayCaster
-from planner.world.segments import (
-    PlaneSet,
-    clip_segment,
-    points_in_cells,
-    segment_hits,
-    triangle_slabs,
-    winding_numbers,
-)
+from planner.world.segments import PlaneSet, points_in_cells, winding_numbers
 from planner.world.shapes import build_solids
-from planner.world.terrain import Heightfield, build_heightfields, terrain_prisms
+from planner.world.terrain import Heightfield, build_heightfields
 
 _CORNER_SIGNS = np.array([[i >> 2 & 1, i >> 1 & 1, i & 1] for i in range(8)], dtype=bool)
-MESH_INSIDE = 0.05  # |winding number| above this counts as inside a mesh (faces give 0.5)
 SEGMENT_CHUNK = 512  # segments per batch of segments_blocked_exact
-PAIR_CHUNK = 16_384  # (segment, cell) pairs clipped at once: bounded memory
-MAX_ROW_CELLS = 2048  # a segment near more cells walks the terrain grid alone
 
 
 class Occupancy(enum.Enum):
@@ -89,21 +80,14 @@ class World:
             self.face_solid = np.zeros(0, dtype=np.int64)
         self._solid_lo = np.array([s.lo for s in self.solids]).reshape(-1, 3)
         self._solid_hi = np.array([s.hi for s in self.solids]).reshape(-1, 3)
-        # exact cells: non-terrain pieces (containment, box inside, clipping), terrain prisms
-        # per heightfield (clipping after a grid traversal), and all of them (batched clipping)
+        # exact non-terrain pieces (containment, box inside); the segment engine adds the
+        # terrain prisms and the mesh triangles (planner.world.exact)
         hm = {s.index for s in self.solids if s.kind == "heightmap"}
         self._solid_cells = PlaneSet.of_pieces([p for p in self.pieces if p.solid not in hm])
         # voxel prefilter of _solid_cells, built on first bulk contains()
         self._mask: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
-        by_index = {s.index: s for s in self.solids}
-        self._terrain = [
-            (hf, PlaneSet.of_pieces(by_index[hf.solid].pieces)) for hf in self.heightfields
-        ]
-        self._cells = PlaneSet.concat([self._solid_cells] + [c for _, c in self._terrain])
-        self._meshes = [s for s in self.solids if not s.exact_pieces]
-        self._slabs = PlaneSet.concat(
-            [triangle_slabs(s.vertices, s.faces, s.index) for s in self._meshes]
-        )
+        self._exact = ExactSegments(self.solids, self.heightfields, self._solid_cells)
+        self._meshes = self._exact.meshes
         self._fcl = [self._fcl_object(s) for s in self.solids]
         self._request = fcl.CollisionRequest(
             num_max_contacts=1, enable_contact=False, gjk_solver_type=fcl.GJKSolverType.GST_LIBCCD
@@ -303,40 +287,10 @@ class World:
 
     # ------------------------------------------------------------------ exact segments
 
-    def _candidates(self, p: np.ndarray, q: np.ndarray, pad: float):
-        """(cells, indices) to clip p->q against: every cell that may lie within ``pad``."""
-        lo, hi = np.minimum(p, q), np.maximum(p, q)
-        for cells in (self._solid_cells, self._slabs):
-            if len(cells):
-                yield cells, cells.near(lo, hi, pad)
-        for hf, cells in self._terrain:
-            yield cells, terrain_prisms(hf, p, q, pad)
-
-    def _first_hit(self, p: np.ndarray, q: np.ndarray, offset: float) -> tuple[float, int] | None:
-        """(t, solid) of the earliest contact of p->q with the cells grown by ``offset``."""
-        best: tuple[float, int] | None = None
-        for cells, idx in self._candidates(p, q, max(offset, 0.0)):
-            if len(idx) == 0:
-                continue
-            hit, t0, _ = clip_segment(p, q, cells.planes[idx], offset)
-            if hit.any():
-                j = int(np.argmin(np.where(hit, t0, np.inf)))
-                if best is None or t0[j] < best[0]:
-                    best = (float(t0[j]), int(cells.solid[idx[j]]))
-        if best is None or best[0] > 0:
-            for s in self._meshes:
-                if (
-                    np.all(p >= s.lo)
-                    and np.all(p <= s.hi)
-                    and abs(winding_numbers(p[None], s.vertices, s.faces)[0]) > MESH_INSIDE
-                ):
-                    return 0.0, s.index
-        return best
-
     def solid_at_segment(self, p, q) -> int | None:
         """Index of the obstacle the closed segment p->q meets first, or None (float64)."""
         p3, q3 = self._lift(p).reshape(3), self._lift(q).reshape(3)
-        hit = self._first_hit(p3, q3, 0.0)
+        hit = self._exact.first_hit(p3, q3, 0.0)
         return None if hit is None else hit[1]
 
     def segment_blocked(self, p, q) -> bool:
@@ -348,9 +302,7 @@ class World:
         """(n,) bool: ``segment_blocked`` for each row, batched (exact float64).
 
         Every segment is clipped (:func:`~planner.world.segments.segment_hits`) against the
-        cells whose bounds meet its own, all pairs at once; a segment near very many cells
-        (e.g. a long one low over terrain) walks the terrain grid alone (``_first_hit``). Rows
-        that hit nothing are blocked when they start inside a mesh.
+        cells whose bounds meet its own, all pairs at once (:mod:`planner.world.exact`).
 
         Args:
             P, Q: (n, dims) segment endpoints in scene dimensions.
@@ -358,90 +310,23 @@ class World:
         P3, Q3 = self._lift(P).reshape(-1, 3), self._lift(Q).reshape(-1, 3)
         out = np.zeros(len(P3), dtype=bool)
         for s in range(0, len(P3), SEGMENT_CHUNK):
-            out[s : s + SEGMENT_CHUNK] = self._blocked_chunk(
+            out[s : s + SEGMENT_CHUNK] = self._exact.blocked(
                 P3[s : s + SEGMENT_CHUNK], Q3[s : s + SEGMENT_CHUNK]
             )
-        return out
-
-    def _blocked_chunk(self, p: np.ndarray, q: np.ndarray) -> np.ndarray:
-        seg_lo, seg_hi = np.minimum(p, q), np.maximum(p, q)
-        out = np.zeros(len(p), dtype=bool)
-        alone = np.zeros(len(p), dtype=bool)  # rows with too many candidates: one at a time
-        for cells in (self._cells, self._slabs):
-            if not len(cells) or not len(p):
-                continue
-            idx = cells.near(seg_lo.min(axis=0), seg_hi.max(axis=0))
-            if not len(idx):
-                continue
-            near = _boxes_meet(seg_lo, seg_hi, cells.lo[idx], cells.hi[idx])
-            alone |= near.sum(axis=1) > MAX_ROW_CELLS
-            near &= ~(out | alone)[:, None]
-            rows, cols = np.nonzero(near)
-            for k in range(0, len(rows), PAIR_CHUNK):
-                r, c = rows[k : k + PAIR_CHUNK], idx[cols[k : k + PAIR_CHUNK]]
-                out[r[segment_hits(p[r], q[r], cells.planes[c])]] = True
-        for i in np.flatnonzero(alone & ~out):
-            out[i] = self._first_hit(p[i], q[i], 0.0) is not None
-        for s in self._meshes:
-            m = ~out & np.all(p >= s.lo, axis=1) & np.all(p <= s.hi, axis=1)
-            if m.any():
-                w = winding_numbers(p[m], s.vertices, s.faces)
-                out[np.flatnonzero(m)[np.abs(w) > MESH_INSIDE]] = True
         return out
 
     def verify_free(self, p, q, *, margin: float = 1e-6) -> bool:
         """Proof that every point of p->q is farther than ``margin`` from every obstacle."""
         _check_margin(margin)
         p3, q3 = self._lift(p).reshape(3), self._lift(q).reshape(3)
-        return self._first_hit(p3, q3, float(margin)) is None
+        return self._exact.first_hit(p3, q3, float(margin)) is None
 
     def verify_blocked(self, p, q, *, margin: float = 1e-6) -> bool:
         """Proof that p->q meets an obstacle's interior: a point of the segment whose
         ``margin``-ball lies inside one obstacle."""
         _check_margin(margin)
         p3, q3 = self._lift(p).reshape(3), self._lift(q).reshape(3)
-        lo, hi = np.minimum(p3, q3), np.maximum(p3, q3)
-        for cells, idx in self._candidates(p3, q3, 0.0):
-            if cells is self._slabs or len(idx) == 0:
-                continue
-            if clip_segment(p3, q3, cells.planes[idx], -float(margin))[0].any():
-                return True
-        for hf in self.heightfields:
-            if self._terrain_deep_point(hf, p3, q3, float(margin)):
-                return True
-        for s in self._meshes:
-            if not (np.all(s.lo <= hi) and np.all(s.hi >= lo)):
-                continue
-            if self._mesh_deep_point(s, p3, q3, float(margin)):
-                return True
-        return False
-
-    @staticmethod
-    def _terrain_deep_point(hf: Heightfield, p: np.ndarray, q: np.ndarray, margin: float) -> bool:
-        """A sampled point x of p->q with the box x ± margin under the terrain's cell minima
-        (covers segments along the shared faces of terrain prisms)."""
-        for t in np.linspace(0.0, 1.0, 17):
-            x = p + t * (q - p)
-            if x[2] - margin >= hf.zbot and x[2] + margin <= hf.min_under(x - margin, x + margin):
-                return True
-        return False
-
-    def _mesh_deep_point(self, s: Solid, p: np.ndarray, q: np.ndarray, margin: float) -> bool:
-        """A point of p->q between two surface crossings, inside the mesh, margin-far from it."""
-        own = self._slabs.solid == s.index
-        planes = self._slabs.planes[own]
-        hit, t0, _ = clip_segment(p, q, planes, 0.0)
-        ts = np.unique(np.concatenate([[0.0, 1.0], t0[hit]]))
-        cand = np.concatenate([ts, (ts[:-1] + ts[1:]) / 2])
-        x = p + cand[:, None] * (q - p)
-        w = np.abs(winding_numbers(x, s.vertices, s.faces))
-        x = x[w > 0.75]
-        if len(x) == 0:
-            return False
-        close = np.zeros(len(x), dtype=bool)
-        for k in range(0, len(planes), 4096):
-            close |= points_in_cells(x, planes[k : k + 4096], margin).any(axis=1)
-        return bool((~close).any())
+        return self._exact.deep_point(p3, q3, float(margin))
 
     # ------------------------------------------------------------------ batched rays
 
@@ -461,13 +346,3 @@ class World:
 def _check_margin(margin: float) -> None:
     if not margin >= 0:
         raise ValueError(f"margin must be >= 0, got {margin}")
-
-
-def _boxes_meet(alo: np.ndarray, ahi: np.ndarray, blo: np.ndarray, bhi: np.ndarray) -> np.ndarray:
-    """(n, m) bool: closed box i of (n, 3) ``alo``/``ahi`` meets box j of (m, 3) ``blo``/``bhi``."""
-    out = blo[None, :, 0] <= ahi[:, None, 0]
-    for k in range(3):
-        if k:
-            out &= blo[None, :, k] <= ahi[:, None, k]
-        out &= bhi[None, :, k] >= alo[:, None, k]
-    return out

@@ -32,7 +32,6 @@ from __future__ import annotations
 
 from collections import deque
 from collections.abc import Mapping
-from typing import Any
 
 from planner.ltl.ast import (
     Always,
@@ -52,17 +51,15 @@ from planner.ltl.ast import (
 from planner.ltl.bdd import FALSE as B_FALSE
 from planner.ltl.bdd import TRUE as B_TRUE
 from planner.ltl.bdd import Bdd
+from planner.ltl.expr import E_AND, E_F, E_LIT, E_OR, E_T, E_WXM, E_XM, Expressions
 
 __all__ = ["Automaton", "State"]
 
 State = int  # a BDD node of the automaton's manager: 0 false, 1 true
 UNKNOWN = None  # answer of a search that ran out of budget
 
-# Expression kinds (hash-consed, children by id).
-_T, _F, _LIT, _XM, _WXM, _AND, _OR = range(7)
 
-
-class Automaton:
+class Automaton(Expressions):
     """Progression automaton of one NNF formula (see the module docstring).
 
     Args:
@@ -71,19 +68,13 @@ class Automaton:
     """
 
     def __init__(self, f: Formula, *, budget: int = 200_000) -> None:
+        super().__init__()
         self.budget = budget
         self.bdd = Bdd()
         self.nodes: list[Formula] = []
         node_id: dict[Formula, int] = {}
         atom_id: dict[Atom, int] = {}
         self.atom_keys: list[str] = []
-        self._kind: list[int] = []
-        self._data: list[Any] = []  # per kind: None, (atom, positive), node id, child ids
-        self._index: dict[tuple[int, object], int] = {}
-        self._pure: list[bool] = []  # per expression: no markers inside (propositional)
-        self.TRUE = self._mk(_T, None)
-        self.FALSE = self._mk(_F, None)
-        self._lits: dict[int, frozenset[tuple[int, bool]]] = {}
         self.sym: list[int] = []
         for node in subformulas(f):
             node_id[node] = len(self.nodes)
@@ -96,65 +87,6 @@ class Automaton:
         self._valid: dict[State, bool | None] = {}
         self._sat: dict[State, tuple[bool | None, list[dict[int, bool]]]] = {}
         self._work = 0
-
-    # ---- hash-consed positive expressions -------------------------------------------------
-    def _mk(self, kind: int, data: Any) -> int:
-        key = (kind, data)
-        found = self._index.get(key)
-        if found is None:
-            found = len(self._kind)
-            self._kind.append(kind)
-            self._data.append(data)
-            self._index[key] = found
-            if kind in (_AND, _OR):
-                self._pure.append(all(self._pure[c] for c in data))
-            else:
-                self._pure.append(kind not in (_XM, _WXM))
-        return found
-
-    def lit(self, atom: int, positive: bool) -> int:
-        return self._mk(_LIT, (atom, positive))
-
-    def conj(self, parts) -> int:  # noqa: ANN001
-        flat: set[int] = set()
-        for p in parts:
-            k = self._kind[p]
-            if k == _F:
-                return self.FALSE
-            if k == _T:
-                continue
-            if k == _AND:
-                flat.update(self._data[p])
-            else:
-                flat.add(p)
-        for p in flat:  # a literal and its complement cannot both hold at one step
-            if self._kind[p] == _LIT:
-                atom, positive = self._data[p]
-                if self._index.get((_LIT, (atom, not positive))) in flat:
-                    return self.FALSE
-        if not flat:
-            return self.TRUE
-        if len(flat) == 1:
-            return next(iter(flat))
-        return self._mk(_AND, frozenset(flat))
-
-    def disj(self, parts) -> int:  # noqa: ANN001
-        flat: set[int] = set()
-        for p in parts:
-            k = self._kind[p]
-            if k == _T:
-                return self.TRUE
-            if k == _F:
-                continue
-            if k == _OR:
-                flat.update(self._data[p])
-            else:
-                flat.add(p)
-        if not flat:
-            return self.FALSE
-        if len(flat) == 1:
-            return next(iter(flat))
-        return self._mk(_OR, frozenset(flat))
 
     def _expand(self, node: Formula, node_id: dict[Formula, int], atom_id: dict) -> int:  # noqa: ANN001
         """One-step expansion of an NNF node (children already expanded)."""
@@ -174,34 +106,20 @@ class Automaton:
         if isinstance(node, Or):
             return self.disj((self.sym[node_id[node.left]], self.sym[node_id[node.right]]))
         if isinstance(node, Next):
-            return self._mk(_XM, node_id[node.arg])
+            return self._mk(E_XM, node_id[node.arg])
         if isinstance(node, WeakNext):
-            return self._mk(_WXM, node_id[node.arg])
+            return self._mk(E_WXM, node_id[node.arg])
         if isinstance(node, Eventually):
-            return self.disj((self.sym[node_id[node.arg]], self._mk(_XM, me)))
+            return self.disj((self.sym[node_id[node.arg]], self._mk(E_XM, me)))
         if isinstance(node, Always):
-            return self.conj((self.sym[node_id[node.arg]], self._mk(_WXM, me)))
+            return self.conj((self.sym[node_id[node.arg]], self._mk(E_WXM, me)))
         if isinstance(node, Until):
             a, b = self.sym[node_id[node.left]], self.sym[node_id[node.right]]
-            return self.disj((b, self.conj((a, self._mk(_XM, me)))))
+            return self.disj((b, self.conj((a, self._mk(E_XM, me)))))
         if isinstance(node, Release):
             a, b = self.sym[node_id[node.left]], self.sym[node_id[node.right]]
-            return self.conj((b, self.disj((a, self._mk(_WXM, me)))))
+            return self.conj((b, self.disj((a, self._mk(E_WXM, me)))))
         raise ValueError(f"formula is not in NNF: {node}")
-
-    def lits(self, e: int) -> frozenset[tuple[int, bool]]:
-        """Literals (atom id, positive) occurring in ``e`` outside markers."""
-        found = self._lits.get(e)
-        if found is None:
-            k = self._kind[e]
-            if k == _LIT:
-                found = frozenset({self._data[e]})
-            elif k in (_AND, _OR):
-                found = frozenset().union(*(self.lits(c) for c in self._data[e]))
-            else:
-                found = frozenset()
-            self._lits[e] = found
-        return found
 
     def marker_state(self, h: int) -> State:
         """The state "the rest satisfies node h" (constants folded)."""
@@ -235,16 +153,16 @@ class Automaton:
         if self._pure[e]:  # propositional: a plain, short-circuiting truth value
             v = self._prop(e, value)
             out = (v, B_TRUE if v else B_FALSE)
-        elif k == _T:
+        elif k == E_T:
             out = (True, B_TRUE)
-        elif k == _F:
+        elif k == E_F:
             out = (False, B_FALSE)
-        elif k == _LIT:
+        elif k == E_LIT:
             v = value(*self._data[e])
             out = (v, B_TRUE if v else B_FALSE)
-        elif k in (_XM, _WXM):
-            out = (k == _WXM, self.marker_state(self._data[e]))
-        elif k == _AND:
+        elif k in (E_XM, E_WXM):
+            out = (k == E_WXM, self.marker_state(self._data[e]))
+        elif k == E_AND:
             fin, nxt = True, B_TRUE
             for c in self._data[e]:
                 cf, cn = self._resolve(c, value, memo)
@@ -258,16 +176,6 @@ class Automaton:
             out = (fin, nxt)
         memo[e] = out
         return out
-
-    def _prop(self, e: int, value) -> bool:  # noqa: ANN001
-        k = self._kind[e]
-        if k == _LIT:
-            return value(*self._data[e])
-        if k == _AND:
-            return all(self._prop(c, value) for c in self._data[e])
-        if k == _OR:
-            return any(self._prop(c, value) for c in self._data[e])
-        return k == _T
 
     def step(self, state: State, values: Mapping[int, bool | None]) -> tuple[bool, State]:
         """Read one observation (atom id -> True/False/None) in ``state``.
@@ -346,14 +254,14 @@ class Automaton:
             return got
         self._work += 1
         k = self._kind[e]
-        if k == _LIT:
+        if k == E_LIT:
             atom, positive = self._data[e]
             out = (
                 e if atom not in assign else (self.TRUE if assign[atom] is positive else self.FALSE)
             )
-        elif k in (_AND, _OR) and any(a in assign for a, _ in self.lits(e)):
+        elif k in (E_AND, E_OR) and any(a in assign for a, _ in self.lits(e)):
             parts = [self._subst(c, assign, memo) for c in self._data[e]]
-            out = self.conj(parts) if k == _AND else self.disj(parts)
+            out = self.conj(parts) if k == E_AND else self.disj(parts)
         else:
             out = e
         memo[e] = out

@@ -5,12 +5,18 @@
 its AEC form with PettingZoo's standard wrappers, ``raw_env(...)`` the AEC form without the
 action-clipping wrapper. Importing the package registers the Gymnasium id
 ``parkrangers/Drones-v0`` (:class:`envs.gym_env.DronesGymEnv`, all drones under one policy).
+
+Modules: :mod:`envs.config` (options), :mod:`envs.spaces` (observation / action layout),
+:mod:`envs.engine` (the PyBullet team: :mod:`envs.quadrotor`, :mod:`envs.control`,
+:mod:`envs.world_bodies`), :mod:`envs.monitoring` (atom values), :mod:`envs.parallel` (the env).
 """
 
 from __future__ import annotations
 
 import os
 import sys
+from pathlib import Path
+from typing import Any
 
 
 def _import_pybullet_quietly() -> None:
@@ -39,43 +45,39 @@ _import_pybullet_quietly()
 import gymnasium  # noqa: E402
 from pettingzoo.utils import wrappers  # noqa: E402
 from pettingzoo.utils.conversions import parallel_to_aec  # noqa: E402
+from pettingzoo.utils.env import AECEnv  # noqa: E402
 
+from envs.config import require_default_scene  # noqa: E402
 from envs.parallel import ParkRangersParallelEnv  # noqa: E402
+from planner.scene import Scene  # noqa: E402
 
 GYM_ID = "parkrangers/Drones-v0"
 
-DronesEnv = ParkRangersParallelEnv
 
-
-def parallel_env(scene=None, **options) -> ParkRangersParallelEnv:
-    """The PettingZoo ``ParallelEnv`` for a scene (path or ``planner.scene.Scene``)."""
+def parallel_env(scene: str | Path | Scene | None = None, **options: Any) -> ParkRangersParallelEnv:
+    """The PettingZoo ``ParallelEnv`` for a scene (path or ``planner.scene.Scene``; default:
+    the shipped ``scenes/wildlife_count.toml``); ``options`` as for ``EnvConfig``."""
     if scene is None:
-        from envs.gym_env import require_default_scene
-
         scene = require_default_scene()
     return ParkRangersParallelEnv(scene, **options)
 
 
-def raw_env(scene=None, **options):
+def raw_env(scene: str | Path | Scene | None = None, **options: Any) -> AECEnv:
     """The AEC form (``parallel_to_aec``, which adds PettingZoo's order enforcing)."""
     return parallel_to_aec(parallel_env(scene, **options))
 
 
-def env(scene=None, **options):
+def env(scene: str | Path | Scene | None = None, **options: Any) -> AECEnv:
     """The AEC form with PettingZoo's standard wrapper for ``Box`` actions (clip + warn)."""
     return wrappers.ClipOutOfBoundsWrapper(raw_env(scene, **options))
 
 
 def _register() -> None:
-    if GYM_ID in gymnasium.envs.registry:
-        return
-    from envs.gym_env import default_scene_path
-
-    path = default_scene_path()
-    kwargs = {"scene": str(path)} if path is not None else {}
-    gymnasium.register(id=GYM_ID, entry_point="envs.gym_env:DronesGymEnv", kwargs=kwargs)
+    """Register ``GYM_ID``; the default scene is looked up when the env is made, not here."""
+    if GYM_ID not in gymnasium.envs.registry:
+        gymnasium.register(id=GYM_ID, entry_point="envs.gym_env:DronesGymEnv")
 
 
 _register()
 
-__all__ = ["GYM_ID", "DronesEnv", "ParkRangersParallelEnv", "env", "parallel_env", "raw_env"]
+__all__ = ["GYM_ID", "ParkRangersParallelEnv", "env", "parallel_env", "raw_env"]

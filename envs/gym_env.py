@@ -9,34 +9,16 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from envs.config import require_default_scene
+from envs.monitoring import AtomMonitor
 from envs.parallel import ParkRangersParallelEnv
 from planner.core.errors import InputError
+from planner.ltl import Monitor
 from planner.scene import Scene
-
-DEFAULT_SCENE = "wildlife_count.toml"
-
-
-def default_scene_path() -> Path | None:
-    """The shipped wildlife scene (``scenes/wildlife_count.toml`` next to the package), if any."""
-    here = Path(__file__).resolve().parent
-    for base in (here.parent / "scenes", Path.cwd() / "scenes"):
-        candidate = base / DEFAULT_SCENE
-        if candidate.is_file():
-            return candidate
-    return None
+from planner.world import World
 
 
-def require_default_scene() -> Path:
-    """``default_scene_path()``, or an InputError when the shipped scene is not there."""
-    scene = default_scene_path()
-    if scene is None:
-        raise InputError(
-            f"no scene given and the default scenes/{DEFAULT_SCENE} was not found", field="scene"
-        )
-    return scene
-
-
-class DronesGymEnv(gym.Env):
+class DronesGymEnv(gym.Env[np.ndarray, np.ndarray]):
     """Every drone of a park-rangers scene under one central policy (``parkrangers/Drones-v0``).
 
     ## Description
@@ -79,7 +61,11 @@ class DronesGymEnv(gym.Env):
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 48}
 
     def __init__(
-        self, scene: str | Path | Scene | None = None, *, render_mode: str | None = None, **options
+        self,
+        scene: str | Path | Scene | None = None,
+        *,
+        render_mode: str | None = None,
+        **options: Any,
     ) -> None:
         if scene is None:
             scene = require_default_scene()
@@ -103,14 +89,18 @@ class DronesGymEnv(gym.Env):
             self.obs_slices[a] = slice(start, start + s.shape[0])
             start += s.shape[0]
 
-    def reset(self, *, seed: int | None = None, options: dict | None = None):
+    def reset(
+        self, *, seed: int | None = None, options: dict | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Start an episode: the stacked observation and the team info (see the class doc)."""
         super().reset(seed=seed)
         inner = int(self.np_random.integers(2**62))
         obs, infos = self.par.reset(seed=inner, options=options)
         self._last = dict(obs)
         return self._stack(self._last), self._info(infos)
 
-    def step(self, action):
+    def step(self, action: object) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """Apply row i of ``action`` to robot i for one control step."""
         arr = np.asarray(action, dtype=np.float64)
         if arr.shape != self.action_space.shape:
             raise InputError(
@@ -142,32 +132,46 @@ class DronesGymEnv(gym.Env):
 
     # hooks for execution/ (same meaning as on the parallel env)
     @property
-    def world(self):
+    def world(self) -> World:
+        """The scene's ``planner.world.World``."""
         return self.par.world
 
     @property
-    def monitor(self):
+    def monitor(self) -> Monitor:
+        """The current ``planner.ltl.Monitor``."""
         return self.par.monitor
 
     @property
+    def atom_monitor(self) -> AtomMonitor:
+        """The atom evaluator (``envs.monitoring.AtomMonitor``)."""
+        return self.par.atom_monitor
+
+    @property
     def atom_values(self) -> dict[str, bool | None]:
+        """Atom values of the last tick."""
         return self.par.atom_values
 
     @property
     def sim_time(self) -> float:
+        """Simulated time in s."""
         return self.par.sim_time
 
     def positions(self) -> dict[str, np.ndarray]:
+        """Every robot's position (scene dims)."""
         return self.par.positions()
 
-    def set_position(self, agent: str, position) -> None:
+    def set_position(self, agent: str, position: object) -> None:
+        """Teleport a live drone (as on the parallel env)."""
         self.par.set_position(agent, position)
 
-    def push(self, agent: str, displacement) -> None:
+    def push(self, agent: str, displacement: object) -> None:
+        """Displace a live drone (as on the parallel env)."""
         self.par.push(agent, displacement)
 
-    def render(self):
+    def render(self) -> np.ndarray | None:
+        """The parallel env's frame."""
         return self.par.render()
 
     def close(self) -> None:
+        """Release the simulator."""
         self.par.close()

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pybullet as p
 
-URDF_PATH = Path(__file__).resolve().parent / "assets" / "crazyflie.urdf"
+URDF_NAME = "crazyflie.urdf"  # in envs/assets, found when a body is loaded
 
 MASS = 0.027  # kg
 ARM = 0.0397  # m, centre to rotor axis
@@ -33,6 +33,11 @@ _H = ARM / np.sqrt(2.0)
 ROTOR_POSITIONS = ((_H, -_H, 0.0), (-_H, -_H, 0.0), (-_H, _H, 0.0), (_H, _H, 0.0))
 # yaw torque sign of each rotor (0 and 2 spin one way, 1 and 3 the other)
 YAW_SIGNS = np.array([-1.0, 1.0, -1.0, 1.0])
+
+
+def urdf_path() -> Path:
+    """The Crazyflie body description shipped in ``envs/assets``."""
+    return Path(__file__).resolve().parent / "assets" / URDF_NAME
 
 
 @dataclass(slots=True)
@@ -67,7 +72,7 @@ class Quadrotor:
         self.client = client
         self.rpm = np.zeros(4)
         self.body = p.loadURDF(
-            str(URDF_PATH),
+            str(urdf_path()),
             [float(v) for v in position],
             p.getQuaternionFromEuler([0.0, 0.0, yaw]),
             flags=p.URDF_USE_INERTIA_FROM_FILE,

@@ -24,7 +24,7 @@ def test_hover_holds_position_within_5cm_for_10s():
     env.reset(seed=0)
     start = env.positions()["x"].copy()
     worst = 0.0
-    for _ in range(10 * env.control_hz):
+    for _ in range(10 * env.config.control_hz):
         env.step({"x": ZERO})
         worst = max(worst, float(np.linalg.norm(env.positions()["x"] - start)))
     assert env.sim_time == pytest.approx(10.0)
@@ -37,7 +37,7 @@ def test_hover_in_gusts_stays_close(wind, bound):
     env.reset(seed=3)
     start = env.positions()["x"].copy()
     dev = []
-    for _ in range(10 * env.control_hz):
+    for _ in range(10 * env.config.control_hz):
         env.step({"x": ZERO})
         dev.append(float(np.linalg.norm(env.positions()["x"] - start)))
     assert 0.005 < max(dev) < bound  # the gusts push the drone, the controller holds it
@@ -48,9 +48,9 @@ def test_velocity_step_is_tracked():
     env.reset(seed=0)
     cmd = np.array([1.0, 0.0, 0.0], dtype=np.float32)
     speeds = []
-    for k in range(3 * env.control_hz):
+    for k in range(3 * env.config.control_hz):
         obs, *_ = env.step({"x": cmd})
-        if k >= 2 * env.control_hz:
+        if k >= 2 * env.config.control_hz:
             speeds.append(obs["x"][3:6].astype(np.float64))
     v = np.array(speeds)
     assert np.all(np.abs(v[:, 0] - 1.0) < 0.1)
@@ -61,7 +61,7 @@ def test_waypoint_is_reached():
     env = _solo(action_type="waypoint", vmax=1.5)
     env.reset(seed=0)
     target = np.array([5.0, 6.0, 5.0], dtype=np.float32)
-    for _ in range(8 * env.control_hz):
+    for _ in range(8 * env.config.control_hz):
         env.step({"x": target})
     assert np.linalg.norm(env.positions()["x"] - target) < 0.1
     assert np.linalg.norm(env.drone_state("x").vel) < 0.1
@@ -70,7 +70,7 @@ def test_waypoint_is_reached():
 def test_free_fall_and_full_thrust_without_damping():
     env = _solo(action_type="rpm", start=(3.0, 3.0, 9.0))
     env.reset(seed=0)
-    n = env.control_hz // 2  # 0.5 s
+    n = env.config.control_hz // 2  # 0.5 s
     for _ in range(n):
         env.step({"x": np.zeros(4, dtype=np.float32)})
     vz = env.drone_state("x").vel[2]
@@ -90,7 +90,7 @@ def test_flying_into_the_wall_ends_the_agent_with_collision_info():
     env = _solo(start=(6.0, 10.0, 4.0))
     env.reset(seed=0)
     cmd = np.array([1.0, 0.0, 0.0], dtype=np.float32)
-    for _ in range(10 * env.control_hz):
+    for _ in range(10 * env.config.control_hz):
         obs, rew, term, trunc, infos = env.step({"x": cmd})
         if term.get("x"):
             break
@@ -107,7 +107,7 @@ def test_drones_colliding_with_each_other():
     env = envs.parallel_env(scene)
     env.reset(seed=0)
     acts = {"x": np.array([1, 0, 0], np.float32), "y": np.array([-1, 0, 0], np.float32)}
-    for _ in range(4 * env.control_hz):
+    for _ in range(4 * env.config.control_hz):
         _, _, term, _, infos = env.step(acts)
         if any(term.values()):
             break
@@ -119,7 +119,7 @@ def test_drones_colliding_with_each_other():
 def test_leaving_the_bounds_is_a_collision():
     env = _solo(start=(3.0, 3.0, 9.5))
     env.reset(seed=0)
-    for _ in range(5 * env.control_hz):
+    for _ in range(5 * env.config.control_hz):
         _, _, term, _, infos = env.step({"x": np.array([0, 0, 2], np.float32)})
         if term["x"]:
             break
@@ -142,7 +142,7 @@ def test_verdict_reward_and_termination():
     obs, infos = env.reset(seed=0)
     assert infos["x"]["atoms"] == {"in(x,G)": False} and obs["x"][13] == 0.0
     total, steps = 0.0, 0
-    for steps in range(1, 20 * env.control_hz):  # noqa: B007
+    for steps in range(1, 20 * env.config.control_hz):  # noqa: B007
         obs, rew, term, trunc, infos = env.step({"x": np.array([0, 1, 0], np.float32)})
         total += rew["x"]
         if term["x"]:
@@ -198,7 +198,7 @@ def test_2d_scene_flies_in_the_lifted_plane():
     _, infos = env.reset(seed=0)
     assert infos["x"]["position"] == [2.0, 2.0]
     assert env.atom_values == {"visible(x,G)": False, "visible(x,R)": False}  # behind the wall
-    for _ in range(12 * env.control_hz):
+    for _ in range(12 * env.config.control_hz):
         _, _, term, _, infos = env.step({"x": np.array([1.0, 0.0, 0.0], np.float32)})
         if term["x"]:
             break
@@ -211,7 +211,7 @@ def test_2d_scene_flies_in_the_lifted_plane():
 def test_terrain_and_turbines_are_collision_bodies():
     env = envs.parallel_env(real_scene("wildlife_count.toml"))
     env.reset(seed=0, options={"start": {"x": (52.0, 10.0, 6.0)}})
-    for _ in range(10 * env.control_hz):
+    for _ in range(10 * env.config.control_hz):
         _, _, term, _, infos = env.step({"x": np.array([0, 0, -1.5], np.float32)})
         if term["x"]:
             break
@@ -223,7 +223,7 @@ def test_terrain_and_turbines_are_collision_bodies():
     x0, y0, z0 = tower.position
     start = (x0 - 6.0, y0, z0 + 0.3 * tower.hub_height)
     env.reset(seed=0, options={"start": {"x": start}})
-    for _ in range(10 * env.control_hz):
+    for _ in range(10 * env.config.control_hz):
         _, _, term, _, infos = env.step(
             {"x": np.array([1.5, 0, 0], np.float32), "y": np.zeros(3, np.float32)}
         )

@@ -28,8 +28,9 @@ demo: $(STAMP)
 	    --plot recordings/wildlife-count.png
 
 lint: $(TEST_STAMP)
-	$(BIN)/ruff check planner envs execution tests scenes
+	$(BIN)/ruff check planner envs execution tests scenes docs
 	$(BIN)/lint-imports
+	$(BIN)/mypy
 
 test: lint
 	$(BIN)/python -m pytest -n 2 -q; rc=$$?; if [ $$rc -eq 5 ]; then echo "no tests collected"; exit 1; fi; exit $$rc

@@ -21,7 +21,8 @@ from typing import Any
 
 def _import_pybullet_quietly() -> None:
     """Import pybullet with file descriptor 1 muted: its C extension prints a build banner to
-    stdout on import, and our stdout stays machine-readable."""
+    stdout on import, and our stdout stays machine-readable.
+    """
     if "pybullet" in sys.modules:
         return
     try:
@@ -56,7 +57,8 @@ GYM_ID = "parkrangers/Drones-v0"
 
 def parallel_env(scene: str | Path | Scene | None = None, **options: Any) -> ParkRangersParallelEnv:
     """The PettingZoo ``ParallelEnv`` for a scene (path or ``planner.scene.Scene``; default:
-    the shipped ``scenes/wildlife_count.toml``); ``options`` as for ``EnvConfig``."""
+    the shipped ``scenes/wildlife_count.toml``); ``options`` as for ``EnvConfig``.
+    """
     if scene is None:
         scene = require_default_scene()
     return ParkRangersParallelEnv(scene, **options)

@@ -110,7 +110,8 @@ def _bad(field: str, what: str) -> None:
 
 def default_scene_path() -> Path | None:
     """The shipped wildlife scene (``scenes/wildlife_count.toml`` next to the package or in
-    the current directory), if any; looked up at call time."""
+    the current directory), if any; looked up at call time.
+    """
     here = Path(__file__).resolve().parent
     for base in (here.parent / "scenes", Path.cwd() / "scenes"):
         candidate = base / DEFAULT_SCENE

@@ -255,13 +255,14 @@ class AtomMonitor:
 
     def _occluders_block(self, points, boxes, pieces) -> np.ndarray:
         """(m,) bool, exact: piece ``pieces[i]`` meets the segments from ``points[i]`` to every
-        corner of ``boxes[i]`` (hence every segment from the point to the box)."""
+        corner of ``boxes[i]`` (hence every segment from the point to the box).
+        """
         c = [self._box_corners(b) for b in boxes]
         k = len(c[0])
         P = np.repeat(lift_points(np.asarray(points, dtype=np.float64)), k, axis=0)
         Q = np.concatenate(c)
         planes = np.repeat(self._pieces.planes[np.asarray(pieces, dtype=np.int64)], k, axis=0)
-        return segment_hits(P, Q, planes).reshape(-1, k).all(axis=1)
+        return np.asarray(segment_hits(P, Q, planes).reshape(-1, k).all(axis=1))
 
     def _find_occluder(self, p: np.ndarray, box: Box) -> int | None:
         """A convex piece blocking every segment from p to ``box`` (exact), or None."""

@@ -268,7 +268,8 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
 
     def set_position(self, agent: str, position: object) -> None:
         """Teleport a live drone (keeps attitude and velocity; the controller's reference moves
-        with it). Takes effect in the physics now and in the monitor at the next tick."""
+        with it). Takes effect in the physics now and in the monitor at the next tick.
+        """
         if agent not in self.agents:
             raise InputError(f"{agent!r} is not a live agent (live: {self.agents})", field="agent")
         dims = self.world.dimensions

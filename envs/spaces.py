@@ -47,7 +47,8 @@ def observation_space(lo: np.ndarray, hi: np.ndarray, n_atoms: int) -> spaces.Bo
 
 def action_space(action_type: str, vmax: float, lo: np.ndarray, hi: np.ndarray) -> spaces.Box:
     """The action ``Box``: velocity (3,) in [-vmax, vmax] m/s, waypoint (3,) inside the (3,)
-    bounds ``lo``/``hi`` in m, or rpm (4,) in [0, MAX_RPM]."""
+    bounds ``lo``/``hi`` in m, or rpm (4,) in [0, MAX_RPM].
+    """
     if action_type == "velocity":
         return spaces.Box(-vmax, vmax, (3,), dtype=np.float32)
     if action_type == "waypoint":

@@ -107,7 +107,8 @@ def _body(client: int, solid: Solid, *, visual: bool) -> int:
 
 def connect(*, gui: bool = False) -> int:
     """A new PyBullet client: the GUI when asked and a display exists, else DIRECT (PyBullet
-    ends the whole process when its GUI cannot reach an X server; one GUI per process)."""
+    ends the whole process when its GUI cannot reach an X server; one GUI per process).
+    """
     headless = sys.platform.startswith("linux") and not (
         os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
     )
@@ -123,7 +124,8 @@ def connect(*, gui: bool = False) -> int:
 
 def camera_image(client: int, target, dist: float, *, size=(320, 240), far: float = 100.0):
     """(H, W, 3) uint8 TinyRenderer image looking at ``target`` (3,) m from ``dist`` m,
-    yaw 45 deg, pitch -35 deg, 60 deg vertical field of view; ``size`` is (W, H)."""
+    yaw 45 deg, pitch -35 deg, 60 deg vertical field of view; ``size`` is (W, H).
+    """
     w, h = int(size[0]), int(size[1])
     view = p.computeViewMatrixFromYawPitchRoll(
         [float(v) for v in target], float(dist), 45.0, -35.0, 0.0, 2, physicsClientId=client

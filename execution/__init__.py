@@ -1,0 +1,1 @@
+"""Plan -> waypoints -> controller -> rollouts, reports, rerun recordings and the CLI."""

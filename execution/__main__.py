@@ -1,5 +1,8 @@
+"""``python -m execution``: the ``parkrangers`` command line."""
+
 import sys
 
 from execution.cli import main
 
-sys.exit(main())
+if __name__ == "__main__":
+    sys.exit(main())

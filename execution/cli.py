@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from typing import NoReturn
 
 from planner.core.errors import InputError, SpecSyntaxError
 
@@ -16,12 +17,13 @@ PROG = "parkrangers"
 
 
 class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # argparse usage errors: one line, exit 2
+    def error(self, message: str) -> NoReturn:  # argparse usage errors: one line, exit 2
         print(f"{PROG}: error: {message}", file=sys.stderr)
         raise SystemExit(2)
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The ``parkrangers`` argument parser with every subcommand (see ``docs/running.md``)."""
     p = _Parser(prog=PROG, description="Plan and fly drone teams under visibility requirements.")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
@@ -84,6 +86,7 @@ def _dispatch(ns: argparse.Namespace) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line on ``argv`` (default: ``sys.argv[1:]``); returns the exit code."""
     ns = build_parser().parse_args(argv)
     try:
         return _dispatch(ns)

@@ -34,7 +34,8 @@ def _umask() -> int:
 
 def read_json(path: str | Path) -> Any:
     """The JSON value in a file; ``PlanFileError`` (one line naming the file) when the file is
-    unreadable, not UTF-8 or not JSON."""
+    unreadable, not UTF-8 or not JSON.
+    """
     from planner.core.errors import PlanFileError
 
     file = str(path)
@@ -53,10 +54,12 @@ def read_json(path: str | Path) -> Any:
 
 
 def write_json(path: str | Path, obj: Any) -> None:
+    """Write ``obj`` as indented JSON, atomically."""
     write_atomic(path, json.dumps(obj, indent=2) + "\n")
 
 
 def stderr_is_tty() -> bool:
+    """Whether stderr is a terminal (progress bars) rather than a file or pipe (lines)."""
     return sys.stderr.isatty()
 
 

@@ -61,6 +61,7 @@ def read_pairs(path: str | Path, dims: int) -> tuple[list[dict], list[tuple[Box,
 
     Returns:
         (the raw entries, the box pairs).
+
     Raises:
         PlanFileError: with the file and the field path, e.g. ``[3].a.min``.
     """

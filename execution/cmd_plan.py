@@ -23,6 +23,7 @@ from planner.scene import load_scene
 
 
 def run_plan(ns: argparse.Namespace) -> int:
+    """``parkrangers plan``: 0 plan found, 1 no plan (infeasible or budget)."""
     from planner.solve import solve_scene
 
     workers = getattr(ns, "workers", None)
@@ -65,6 +66,7 @@ def read_plan_file(path: str) -> dict:
 
 
 def run_check(ns: argparse.Namespace) -> int:
+    """``parkrangers check``: 0 valid, 1 invalid (the reasons on stderr)."""
     from planner.validate import validate_plan
 
     scene = load_scene(ns.scene)

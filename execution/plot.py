@@ -30,6 +30,7 @@ OBSTACLE_COLOUR = "#6b6b6b"
 
 
 def robot_colour(i: int) -> str:
+    """The matplotlib colour of robot ``i`` (scene order)."""
     return ROBOT_COLOURS[i % len(ROBOT_COLOURS)]
 
 

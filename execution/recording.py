@@ -188,12 +188,12 @@ def log_drones(
     times = rr.TimeColumn("sim_time", duration=ticks)
     for i, r in enumerate(robots):
         pos = _lift(report["trajectory"][r])
-        cols = {"translation": pos}
         q = attitudes.get(r)
-        if q is not None and len(q) == len(pos):
-            cols["quaternion"] = np.asarray(q, dtype=np.float64)
+        quat = np.asarray(q, dtype=np.float64) if q is not None and len(q) == len(pos) else None
         rec.send_columns(
-            f"world/drones/{_esc(r)}", indexes=[times], columns=rr.Transform3D.columns(**cols)
+            f"world/drones/{_esc(r)}",
+            indexes=[times],
+            columns=rr.Transform3D.columns(translation=pos, quaternion=quat),
         )
         rec.log(
             f"world/drones/{_esc(r)}/body",

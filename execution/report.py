@@ -86,7 +86,7 @@ def relied_atoms(
 
 
 def _in_atoms(formula: str, scene) -> dict[str, list[str]]:
-    """robot -> regions R of the ``in(robot, R)`` atoms in the formula."""
+    """Robot -> regions R of the ``in(robot, R)`` atoms in the formula."""
     from planner.ltl import parse
     from planner.ltl.ast import atoms
 
@@ -314,7 +314,8 @@ def atom_polarity(formula) -> dict[str, set[bool]]:
 
 def region_roles(formula, regions: Sequence[str]) -> dict[str, str]:
     """Region name -> ``avoid`` (only in negative visible/in literals), ``target`` (only in
-    positive ones), ``mixed`` (both) or ``other`` (not in the formula)."""
+    positive ones), ``mixed`` (both) or ``other`` (not in the formula).
+    """
     from planner.ltl.ast import atoms
 
     pol: dict[str, set[bool]] = {}

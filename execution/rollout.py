@@ -303,6 +303,7 @@ def rollout(
 
 
 def monitor_formula(text: str):
+    """The parsed formula the run's monitor checks."""
     from planner.ltl import parse
 
     return parse(text)

@@ -12,6 +12,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 import numpy as np
+from gymnasium.spaces import Box
 
 from execution.trajectory import Trajectory
 
@@ -34,7 +35,7 @@ class Tracker:
         trajectory: Trajectory,
         *,
         action_type: str = "velocity",
-        spaces: Mapping[str, object],
+        spaces: Mapping[str, Box],
         kp: float = 0.3,
     ) -> None:
         if action_type not in ACTION_TYPES:

@@ -20,6 +20,8 @@ ENCODINGS = ("linear", "paper")
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Robot:
+    """A drone: its name, start position (scene dims) and collision radius."""
+
     name: str
     start: tuple[float, ...]
     radius: float = 0.0  # metres; 0 = point robot
@@ -35,12 +37,16 @@ class Region:
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Spec:
+    """The requirement: an LTLf formula over the plan steps and the horizon."""
+
     formula: str  # as written in the file
     horizon: int  # maximum number of plan steps (transitions), >= 1
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class PlannerOptions:
+    """The ``[planner]`` table: visibility method, encoding, depths, budget, workers."""
+
     method: str = "fast"  # "fast" | "paper"
     encoding: str = "linear"  # "linear" | "paper"
     max_depth: int = 7  # octree depth limit
@@ -51,6 +57,8 @@ class PlannerOptions:
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class BoxObstacle:
+    """An axis-aligned box (2D or 3D, scene dims)."""
+
     kind: ClassVar[str] = "box"
     index: int
     box: Box
@@ -69,6 +77,8 @@ class HeightmapObstacle:
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class MeshObstacle:
+    """A closed triangle mesh read from a file, scaled then translated."""
+
     kind: ClassVar[str] = "mesh"
     index: int
     file: str  # as written (relative to the scene file)
@@ -99,6 +109,8 @@ Obstacle = BoxObstacle | HeightmapObstacle | MeshObstacle | TurbineObstacle
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Scene:
+    """A validated scene: world, spec, planner options, robots, regions and obstacles."""
+
     path: str  # file it was loaded from ("" when built in code)
     name: str
     description: str

@@ -71,6 +71,8 @@ class Formula:
 
 @dataclass(frozen=True, slots=True, eq=False)
 class Const(Formula):
+    """``true`` or ``false``."""
+
     value: bool
 
     def _leaf_key(self) -> tuple:
@@ -97,6 +99,8 @@ class Atom(Formula):
 
 @dataclass(frozen=True, slots=True, eq=False)
 class Not(Formula):
+    """Negation ``!``."""
+
     arg: Formula
 
     def children(self) -> tuple[Formula, ...]:
@@ -134,11 +138,15 @@ class WeakNext(_Unary):
 
 @dataclass(frozen=True, slots=True, eq=False)
 class Eventually(_Unary):
+    """``F``: at some position from here to the end of the trace."""
+
     op = "F"
 
 
 @dataclass(frozen=True, slots=True, eq=False)
 class Always(_Unary):
+    """``G``: at every position from here to the end of the trace."""
+
     op = "G"
 
 
@@ -157,21 +165,29 @@ class _Binary(Formula):
 
 @dataclass(frozen=True, slots=True, eq=False)
 class And(_Binary):
+    """Conjunction ``&``."""
+
     op = "&"
 
 
 @dataclass(frozen=True, slots=True, eq=False)
 class Or(_Binary):
+    """Disjunction ``|``."""
+
     op = "|"
 
 
 @dataclass(frozen=True, slots=True, eq=False)
 class Implies(_Binary):
+    """Implication ``->``."""
+
     op = "->"
 
 
 @dataclass(frozen=True, slots=True, eq=False)
 class Iff(_Binary):
+    """Equivalence ``<->``."""
+
     op = "<->"
 
 

@@ -91,7 +91,8 @@ class Monitor:
 
     def copy(self) -> Monitor:
         """An independent monitor in the same position (shares the automaton and its caches,
-        which never change meaning); ``copy.deepcopy`` does the same, cheaply."""
+        which never change meaning); ``copy.deepcopy`` does the same, cheaply.
+        """
         other = Monitor.__new__(Monitor)
         other.__dict__.update(self.__dict__)
         return other

@@ -78,7 +78,7 @@ def _suffix_all(v: np.ndarray) -> np.ndarray:
 
 
 def _until(a: np.ndarray, b: np.ndarray, n: int) -> np.ndarray:
-    """a U b at every i: some j >= i has b, and a holds on i..j-1 (first b before first !a)."""
+    """A U b at every i: some j >= i has b, and a holds on i..j-1 (first b before first !a)."""
     nb = _next_index(b, n)
     return (nb < n) & (nb <= _next_index(~a, n))
 

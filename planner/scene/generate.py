@@ -40,8 +40,11 @@ def _terrain(rng: np.random.Generator, side: float, step: float, relief: float) 
     return np.round(h * relief, 2)
 
 
-def _terrain_min(heights: np.ndarray, step: float, x: float, y: float, r: float) -> float:
+def _terrain_min(
+    heights: np.ndarray, step: float, centre: tuple[float, float], r: float
+) -> float:
     """Lowest grid height among the grid squares touched by the square [x-r, x+r]x[y-r, y+r]."""
+    x, y = centre
     n = heights.shape[0]
     i0, i1 = max(int((x - r) // step), 0), min(int((x + r) // step) + 1, n - 1)
     j0, j1 = max(int((y - r) // step), 0), min(int((y + r) // step) + 1, n - 1)
@@ -112,7 +115,7 @@ def windfarm(
         i, j = k % cols, k // cols
         x = (i + 0.5) * side / cols + rng.uniform(-jitter, jitter)
         y = (j + 0.5) * side / rows + rng.uniform(-jitter, jitter)
-        base_z = _terrain_min(heights, step, x, y, tower_radius) - 0.5
+        base_z = _terrain_min(heights, step, (x, y), tower_radius) - 0.5
         hub = hub_height + rng.uniform(-2.0, 2.0)
         yaw = rng.uniform(-20.0, 20.0)
         rotor = rng.uniform(0.0, 120.0)

@@ -139,7 +139,11 @@ class Loader(FieldReader):
             for i, t in enumerate(self.tables(data, "regions"))
         )
         seen: dict[str, str] = {}
-        for kind, items in (("robots", robots), ("regions", regions)):
+        named: tuple[tuple[str, tuple[Robot | Region, ...]], ...] = (
+            ("robots", robots),
+            ("regions", regions),
+        )
+        for kind, items in named:
             for i, item in enumerate(items):
                 if item.name in seen:
                     raise self.err(
@@ -272,7 +276,7 @@ class Loader(FieldReader):
         rows = self.array(v, where)
         if len(rows) < 2:
             raise self.err(f"needs at least 2 rows (a 2x2 grid), got {len(rows)}", where)
-        out = []
+        out: list[list[float]] = []
         for j, row in enumerate(rows):
             row = self.array(row, f"{where}[{j}]")
             if len(row) < 2:
@@ -305,7 +309,8 @@ class Loader(FieldReader):
     def mesh(self, t: Mapping, index: int, where: str) -> MeshObstacle:
         self.table(t, where, required=("type", "file"), optional=("translate", "scale"))
         rel = self.string(t["file"], f"{where}.file")
-        translate = self.vector(t.get("translate", [0.0, 0.0, 0.0]), f"{where}.translate", 3)
+        tx, ty, tz = self.vector(t.get("translate", [0.0, 0.0, 0.0]), f"{where}.translate", 3)
+        translate = (tx, ty, tz)
         scale = self.number(t.get("scale", 1.0), f"{where}.scale", positive=True)
         try:
             vertices, faces = read_mesh(self.asset(rel, f"{where}.file"))
@@ -318,7 +323,7 @@ class Loader(FieldReader):
             index=index,
             file=rel,
             translate=translate,
-            scale=scale,  # type: ignore[arg-type]
+            scale=scale,
             vertices=vertices,
             faces=faces,
         )

@@ -61,11 +61,11 @@ def occlusion_proof(
 def label_fast(ctx: Context, a: Box, b: Box, *, seed: int = 0, budget: int = 64) -> Label:
     """Label the pair with the fast method (module docstring); deterministic for a seed."""
     run = _Run(budget=max(int(budget), 0))
-    lab = _label(ctx, a, b, seed, run, top=True)
+    lab = _label(ctx, a, b, seed=seed, run=run, top=True)
     return lab.with_tests(run.tests)
 
 
-def _label(ctx: Context, a: Box, b: Box, seed: int, run: _Run, *, top: bool) -> Label:
+def _label(ctx: Context, a: Box, b: Box, *, seed: int, run: _Run, top: bool) -> Label:
     world = ctx.world
     run.tests += 1
     if world.hull_free(a, b):
@@ -89,7 +89,7 @@ def _label(ctx: Context, a: Box, b: Box, seed: int, run: _Run, *, top: bool) -> 
         if proof is not None:
             return Label(status=Status.OCCLUDED, proof=proof)
         if top:  # no proof: look harder for a line of sight before splitting
-            s = witness.extend(world, a, b, rng, s, 3072)
+            s = witness.extend(world, a, b, rng, samples=s, n=3072)
             run.tests += 1
             if s.any_free:
                 free, t = witness.verified_free(world, a, b, s)
@@ -106,7 +106,7 @@ def _label(ctx: Context, a: Box, b: Box, seed: int, run: _Run, *, top: bool) -> 
             return Label(
                 status=Status.PARTIAL, proof="witness", free_segment=free, blocked_segment=blocked
             )
-    return _split(ctx, a, b, seed, run, s, free, blocked, sh)
+    return _split(ctx, a, b, seed=seed, run=run, s=s, free=free, blocked=blocked, sh=sh)
 
 
 def _cut(box: Box, ax: int, c: float) -> tuple[Box, Box]:
@@ -116,7 +116,7 @@ def _cut(box: Box, ax: int, c: float) -> tuple[Box, Box]:
 
 
 def choose_split(
-    ctx, a: Box, b: Box, s: witness.Samples, sh: Shaft | None = None
+    ctx: Context, a: Box, b: Box, s: witness.Samples, *, sh: Shaft | None = None
 ) -> tuple[bool, Box, Box] | None:
     """Where to split the pair: (split a?, child 1, child 2), or None (both boxes are points).
 
@@ -160,7 +160,8 @@ def choose_split(
 
 def _score(m: np.ndarray, sel: np.ndarray, blocked: np.ndarray) -> float:
     """Share of the selected samples covered by the best single occluder, or 1 if the selection
-    is all free (a likely FULL child); 0 for an empty selection."""
+    is all free (a likely FULL child); 0 for an empty selection.
+    """
     n = int(sel.sum())
     if n == 0:
         return 0.0
@@ -172,9 +173,10 @@ def _score(m: np.ndarray, sel: np.ndarray, blocked: np.ndarray) -> float:
 
 
 def _split(
-    ctx,
+    ctx: Context,
     a: Box,
     b: Box,
+    *,
     seed: int,
     run: _Run,
     s: witness.Samples,
@@ -185,7 +187,7 @@ def _split(
     unknown = Label(status=Status.UNKNOWN, proof="none")
     if run.budget < 2:
         return unknown
-    choice = choose_split(ctx, a, b, s, sh)
+    choice = choose_split(ctx, a, b, s, sh=sh)
     if choice is None:
         return unknown
     split_a, *parts = choice
@@ -193,7 +195,7 @@ def _split(
     run.budget -= 2
     kids = []
     for ca, cb in pairs:
-        lab = _label(ctx, ca, cb, seed, run, top=False)
+        lab = _label(ctx, ca, cb, seed=seed, run=run, top=False)
         if lab.status is Status.PARTIAL:
             return Label(
                 status=Status.PARTIAL,
@@ -216,7 +218,7 @@ def _split(
         if free is None and lab.status is Status.FULL:
             run.tests += 1
             c = (tuple(ca.center.tolist()), tuple(cb.center.tolist()))
-            if witness.verify_free_segment(world, a, b, *c):
+            if witness.verify_free_segment(world, a, b, c):
                 free = c
     if free is None:
         return unknown

@@ -123,6 +123,7 @@ def clip_params(p: np.ndarray, q: np.ndarray, planes: np.ndarray) -> tuple[np.nd
         p, q: (s, 3) segment endpoints.
         planes: (..., k, 4) planes; leading dimensions broadcast against the segments as
             (..., k, s).
+
     Returns:
         t0, t1 of shape (..., s); the segment meets the polytope iff t0 <= t1.
     """
@@ -240,7 +241,8 @@ def tris_maybe_meet_hull(
 def segment_crossings(p: np.ndarray, q: np.ndarray, tris: np.ndarray) -> np.ndarray | None:
     """Crossings of the segment p→q with each (n, 3, 3) triangle: (n,) bool, or None if any
     triangle is too close to call (segment near an edge, a vertex or the triangle's plane at an
-    endpoint, or nearly parallel and near the plane)."""
+    endpoint, or nearly parallel and near the plane).
+    """
     d = q - p
     e1 = tris[:, 1] - tris[:, 0]
     e2 = tris[:, 2] - tris[:, 0]

@@ -41,6 +41,7 @@ def label_pair(
         seed: the pair's random stream is derived from (a, b, seed), never from call order.
         budget: fast method: at most this many sub-pairs are labelled when splitting; paper
             method: scales the path / LP limits.
+
     Returns:
         the Label; ``tests`` counts the elementary tests spent.
     """
@@ -67,8 +68,8 @@ def verify_label(world: World, a: Box, b: Box, label: Label) -> bool:
         if f is None or g is None:
             return False
         return witness.verify_free_segment(
-            world, a, b, *f, tol=1e-7
-        ) and witness.verify_blocked_segment(world, a, b, *g, tol=1e-7)
+            world, a, b, f, tol=1e-7
+        ) and witness.verify_blocked_segment(world, a, b, g, tol=1e-7)
     if label.status is Status.OCCLUDED:
         if label_pair(world, a, b, method="fast", budget=256).status is Status.OCCLUDED:
             return True

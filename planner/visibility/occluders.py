@@ -36,6 +36,7 @@ from planner.visibility.geom import (
     tris_maybe_meet_box,
     tris_maybe_meet_hull,
 )
+from planner.world.terrain import Heightfield
 
 MAX_SPLIT_SAMPLES = 256  # samples and candidate occluders scored when choosing a split
 MAX_SPLIT_OCCLUDERS = 192
@@ -65,7 +66,8 @@ def terrain_columns(ctx: Context, sh: Shaft) -> list[np.ndarray]:
     """Boxes (as (6, 4) planes) inside the terrain solid that cross the shaft: for each
     heightfield, slabs one and two grid squares wide across the main horizontal direction of
     A→B, spanning the hull's other horizontal extent, from the solid's bottom up to the minimum
-    surface height over the slab."""
+    surface height over the slab.
+    """
     out: list[np.ndarray] = []
     d = (sh.blo + sh.bhi - sh.alo - sh.ahi) / 2.0
     axis = 0 if abs(d[0]) >= abs(d[1]) else 1
@@ -117,7 +119,8 @@ def candidate_pieces(ctx: Context, sh: Shaft) -> np.ndarray:
 def blocker_matrix(ctx: Context, sh: Shaft, p: np.ndarray, q: np.ndarray) -> np.ndarray:
     """(s', c) bool: segment i meets candidate occluder j (pieces near the shaft, then terrain
     columns), each shrunk by ``EPS``, for the first ``MAX_SPLIT_SAMPLES`` segments. Used to
-    choose splits, never as a proof."""
+    choose splits, never as a proof.
+    """
     if len(p) > MAX_SPLIT_SAMPLES:  # bounded memory: (samples, occluders, planes) arrays
         p, q = p[:MAX_SPLIT_SAMPLES], q[:MAX_SPLIT_SAMPLES]
     cand = candidate_pieces(ctx, sh)
@@ -207,20 +210,22 @@ def curtain(ctx: Context, sh: Shaft) -> tuple[bool, int]:
             border[:, -1] = True
         outside = set(np.unique(lab[border & open_]).tolist()) - {0}
 
-        ca = _components(hf, sl, lab, outside, sh.alo, sh.ahi)
-        cb = _components(hf, sl, lab, outside, sh.blo, sh.bhi)
+        ca = _components(hf, sl, lab, outside, lo=sh.alo, hi=sh.ahi)
+        cb = _components(hf, sl, lab, outside, lo=sh.blo, hi=sh.bhi)
         if not (ca & cb):
             return True, tests
     return False, tests
 
 
-def _components(hf, sl, lab, outside: set[int], blo, bhi) -> set[int]:
+def _components(
+    hf: Heightfield, sl: tuple[slice, slice], lab: np.ndarray, outside: set[int], *, lo, hi
+) -> set[int]:
     """Open components (labels in the window ``sl``) under the box's footprint; -1 = outside."""
     s: set[int] = set()
     fp = hf.footprint
-    if not fp.contains_box(type(fp).of(blo[:2], bhi[:2])):
+    if not fp.contains_box(type(fp).of(lo[:2], hi[:2])):
         s.add(-1)
-    c = hf.cells_overlapping(blo[:2], bhi[:2])
+    c = hf.cells_overlapping(lo[:2], hi[:2])
     if c is not None:
         jj = np.arange(c[0].start, c[0].stop)
         ii = np.arange(c[1].start, c[1].stop)

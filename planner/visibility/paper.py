@@ -1,7 +1,7 @@
-"""The ``paper`` method: Algorithm 1 as written (hull, decomposition graph, LP, NLP).
+r"""The ``paper`` method: Algorithm 1 as written (hull, decomposition graph, LP, NLP).
 
 1. FULL iff ``World.hull_free``.
-2. Convex freespace decomposition of H \\ W, H = conv(A⁺ ∪ B⁺) (boxes grown by EPS): H is cut
+2. Convex freespace decomposition of H \ W, H = conv(A⁺ ∪ B⁺) (boxes grown by EPS): H is cut
    by the facet planes of every convex obstacle piece that may meet it (a BSP; each piece is
    shrunk by EPS first and cells within ``TOL`` of its inside are dropped, so a dropped cell
    lies inside the obstacle). Cells that touch at all (shared facet, edge or vertex; tested
@@ -49,7 +49,7 @@ MAX_PIECES = 200
 class Decomposition:
     """BSP cells of H minus the convex pieces, their adjacency and the cells meeting A and B."""
 
-    def __init__(self, ctx: Context, alo, ahi, blo, bhi) -> None:
+    def __init__(self, ctx: Context, *, alo, ahi, blo, bhi) -> None:
         pts = np.concatenate([corners3(alo, ahi), corners3(blo, bhi)])
         self.hull = unit_planes(hull_planes(pts, grow=EPS))
         lo, hi = pts.min(axis=0) - 1.0, pts.max(axis=0) + 1.0
@@ -75,7 +75,8 @@ class Decomposition:
 
     def _separations(self) -> np.ndarray:
         """(n, n) bool: a facet plane of cell i or of cell j has every vertex of the other
-        beyond TOL (the cells are disjoint); False means they may touch."""
+        beyond TOL (the cells are disjoint); False means they may touch.
+        """
         n = len(self.cells)
         if n == 0:
             return np.zeros((0, 0), dtype=bool)
@@ -126,7 +127,7 @@ class Decomposition:
             pv = ctx.pieces[k].vertices
             out: list[Poly] = []
             for c in cells:
-                if separated(c.vertices, c.planes, pv, planes, TOL):
+                if separated(c.vertices, c.planes, pv, planes, tol=TOL):
                     out.append(c)
                     continue
                 rest: Poly | None = c
@@ -146,7 +147,7 @@ class Decomposition:
 
     def _meets_box(self, i: int, lo: np.ndarray, hi: np.ndarray) -> bool:
         return not separated(
-            self.verts[i], self.cells[i].planes, corners3(lo, hi), box_planes(lo, hi), TOL
+            self.verts[i], self.cells[i].planes, corners3(lo, hi), box_planes(lo, hi), tol=TOL
         )
 
     def connected(self) -> bool:
@@ -265,7 +266,7 @@ def _search(dec: Decomposition, max_lp: int) -> tuple[list[list[int]], bool, int
 
 
 def _nlp(
-    dec: Decomposition, path: list[int], alo, ahi, blo, bhi
+    dec: Decomposition, path: list[int], *, alo, ahi, blo, bhi
 ) -> tuple[np.ndarray, np.ndarray] | None:
     """Eq. (4)-(5) with SLSQP: a segment through the shared facets of ``path``."""
     facets = []
@@ -356,7 +357,7 @@ def label_paper(
         return Label(status=Status.FULL, proof="hull", tests=tests)
     alo, ahi = lift_box(a)
     blo, bhi = lift_box(b)
-    dec = Decomposition(ctx, alo, ahi, blo, bhi)
+    dec = Decomposition(ctx, alo=alo, ahi=ahi, blo=blo, bhi=bhi)
     tests += 1
     if not dec.connected():
         return Label(status=Status.OCCLUDED, proof="bsp-graph", tests=tests)
@@ -368,12 +369,12 @@ def label_paper(
     d = a.dims
     for path in paths[:4]:
         tests += 1
-        cand = _nlp(dec, path, alo, ahi, blo, bhi)
+        cand = _nlp(dec, path, alo=alo, ahi=ahi, blo=blo, bhi=bhi)
         if cand is None:
             continue
         p, q = cand[0][:d], cand[1][:d]
         tests += 1
-        if not witness.verify_free_segment(world, a, b, p, q, tol=1e-9):
+        if not witness.verify_free_segment(world, a, b, (p, q), tol=1e-9):
             continue
         blocked, t = witness.find_blocked(ctx, a, b, rng)
         tests += t

@@ -79,7 +79,7 @@ def polygon_area(poly: np.ndarray) -> float:
 
 
 def _clip(p: Poly, n: np.ndarray, d: float, tol: float) -> Poly | None:
-    """p ∩ {n·x <= d} (callers have checked that the plane cuts p)."""
+    """P ∩ {n·x <= d} (callers have checked that the plane cuts p)."""
     faces: list[tuple[int, np.ndarray]] = []
     cap: list[np.ndarray] = []
     for row, v in p.faces:
@@ -118,7 +118,8 @@ def _clip(p: Poly, n: np.ndarray, d: float, tol: float) -> Poly | None:
 
 def split(p: Poly, plane: np.ndarray, tol: float) -> tuple[Poly | None, Poly | None]:
     """(p ∩ {n·x <= d}, p ∩ {n·x >= d}); a side is None when empty (up to ``tol``), and p is
-    returned whole when all its vertices lie within ``tol`` of one side."""
+    returned whole when all its vertices lie within ``tol`` of one side.
+    """
     n, d = np.asarray(plane[:3], float), float(plane[3])
     s = p.vertices @ n - d
     if np.all(s <= tol):
@@ -128,9 +129,12 @@ def split(p: Poly, plane: np.ndarray, tol: float) -> tuple[Poly | None, Poly | N
     return _clip(p, n, d, tol), _clip(p, -n, -d, tol)
 
 
-def separated(vi: np.ndarray, pi: np.ndarray, vj: np.ndarray, pj: np.ndarray, tol: float) -> bool:
+def separated(
+    vi: np.ndarray, pi: np.ndarray, vj: np.ndarray, pj: np.ndarray, *, tol: float
+) -> bool:
     """True if a facet plane of one polytope has all the other's vertices beyond ``tol``: the
-    polytopes are disjoint. False means they may touch (conservative)."""
+    polytopes are disjoint. False means they may touch (conservative).
+    """
     if len(vi) == 0 or len(vj) == 0:
         return True
     si = vj @ pi[:, :3].T - pi[:, 3]

@@ -28,7 +28,8 @@ MIN_POOL_PAIRS = 32  # fewer pairs are labelled in this process (start-up would 
 
 def _context() -> mp.context.BaseContext:
     """``forkserver`` where available (workers fork from a clean server that has imported the
-    planner once; no threads or FCL/embree state are inherited), else ``spawn``."""
+    planner once; no threads or FCL/embree state are inherited), else ``spawn``.
+    """
     if "forkserver" in mp.get_all_start_methods():
         ctx = mp.get_context("forkserver")
         ctx.set_forkserver_preload(

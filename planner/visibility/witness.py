@@ -8,6 +8,7 @@ lie in the boxes.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -18,6 +19,10 @@ from planner.visibility import occluders
 from planner.visibility.context import Context
 from planner.visibility.geom import Shaft, lift_box
 from planner.visibility.labels import Segment
+from planner.world import World
+
+# a segment as two points: a Segment, or a pair of (d,) arrays
+SegmentLike = tuple[Sequence[float] | np.ndarray, Sequence[float] | np.ndarray]
 
 MARGIN = 1e-6  # verification margin, metres
 INSET = 0.01  # corner samples sit this fraction of the box size inside the box
@@ -61,6 +66,7 @@ def corner_pairs(a: Box, b: Box, rng: np.random.Generator) -> tuple[np.ndarray, 
 
 
 def random_pairs(a: Box, b: Box, rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """``n`` random segment endpoints (p in a, q in b), inset from the faces: (n, d) each."""
     u = INSET + (1 - 2 * INSET) * rng.random((n, a.dims))
     w = INSET + (1 - 2 * INSET) * rng.random((n, b.dims))
     return in_box(a, u), in_box(b, w)
@@ -70,7 +76,8 @@ def search(
     world, a: Box, b: Box, rng: np.random.Generator, *, n_random: int = 1024, n_more: int = 3072
 ) -> tuple[Samples, int]:
     """Corner pairs then ``n_random`` random pairs, cast in one batch; if every candidate reads
-    blocked, ``n_more`` further random pairs. Returns the samples and the number of batches."""
+    blocked, ``n_more`` further random pairs. Returns the samples and the number of batches.
+    """
     pc, qc = corner_pairs(a, b, rng)
     pr, qr = random_pairs(a, b, rng, n_random)
     p, q = np.concatenate([pc, pr]), np.concatenate([qc, qr])
@@ -88,14 +95,16 @@ def search(
     return Samples(p=p, q=q, blocked=blocked), batches
 
 
-def extend(world, a: Box, b: Box, rng: np.random.Generator, s: Samples, n: int) -> Samples:
+def extend(
+    world: World, a: Box, b: Box, rng: np.random.Generator, *, samples: Samples, n: int
+) -> Samples:
     """The samples plus ``n`` more random pairs, cast in one batch."""
     p, q = random_pairs(a, b, rng, n)
     blocked = np.asarray(world.segments_blocked(p, q), dtype=bool)
     return Samples(
-        p=np.concatenate([s.p, p]),
-        q=np.concatenate([s.q, q]),
-        blocked=np.concatenate([s.blocked, blocked]),
+        p=np.concatenate([samples.p, p]),
+        q=np.concatenate([samples.q, q]),
+        blocked=np.concatenate([samples.blocked, blocked]),
     )
 
 
@@ -103,9 +112,11 @@ def _seg(p: np.ndarray, q: np.ndarray) -> Segment:
     return (tuple(float(v) for v in p), tuple(float(v) for v in q))
 
 
-def verify_free_segment(world, a: Box, b: Box, p, q, *, tol: float = 1e-9) -> bool:
-    """Proof that p→q is a free segment from a to b (endpoints in the boxes, outside solids)."""
-    p, q = np.asarray(p, dtype=np.float64), np.asarray(q, dtype=np.float64)
+def verify_free_segment(world: World, a: Box, b: Box, seg: SegmentLike, *, tol: float = 1e-9) -> bool:
+    """Proof that ``seg`` = (p, q) is a free segment from a to b (endpoints in the boxes,
+    outside solids).
+    """
+    p, q = (np.asarray(v, dtype=np.float64) for v in seg)
     if not (a.contains_point(p, tol=tol) and b.contains_point(q, tol=tol)):
         return False
     if np.asarray(world.contains(np.stack([p, q]))).any():
@@ -113,9 +124,11 @@ def verify_free_segment(world, a: Box, b: Box, p, q, *, tol: float = 1e-9) -> bo
     return bool(world.verify_free(p, q, margin=MARGIN))
 
 
-def verify_blocked_segment(world, a: Box, b: Box, p, q, *, tol: float = 1e-9) -> bool:
-    """Proof that p→q is a blocked segment from a to b."""
-    p, q = np.asarray(p, dtype=np.float64), np.asarray(q, dtype=np.float64)
+def verify_blocked_segment(
+    world: World, a: Box, b: Box, seg: SegmentLike, *, tol: float = 1e-9
+) -> bool:
+    """Proof that ``seg`` = (p, q) is a blocked segment from a to b."""
+    p, q = (np.asarray(v, dtype=np.float64) for v in seg)
     if not (a.contains_point(p, tol=tol) and b.contains_point(q, tol=tol)):
         return False
     return bool(world.verify_blocked(p, q, margin=MARGIN))
@@ -135,7 +148,7 @@ def verified_free(world, a: Box, b: Box, s: Samples) -> tuple[Segment | None, in
     tests = 0
     for i in _order(np.flatnonzero(~s.blocked), s, a, b)[:TRIES]:
         tests += 1
-        if verify_free_segment(world, a, b, s.p[i], s.q[i]):
+        if verify_free_segment(world, a, b, (s.p[i], s.q[i])):
             return _seg(s.p[i], s.q[i]), tests
     return None, tests
 
@@ -145,7 +158,7 @@ def verified_blocked(world, a: Box, b: Box, s: Samples) -> tuple[Segment | None,
     tests = 0
     for i in _order(np.flatnonzero(s.blocked), s, a, b)[:TRIES]:
         tests += 1
-        if verify_blocked_segment(world, a, b, s.p[i], s.q[i]):
+        if verify_blocked_segment(world, a, b, (s.p[i], s.q[i])):
             return _seg(s.p[i], s.q[i]), tests
     return None, tests
 
@@ -154,10 +167,11 @@ def find_blocked(
     ctx: Context, a: Box, b: Box, rng: np.random.Generator, *, n: int = 256
 ) -> tuple[Segment | None, int]:
     """A verified blocked segment: the centre segment, else cast samples, else a segment aimed
-    at a convex piece in the shaft (:func:`blocked_through_pieces`)."""
+    at a convex piece in the shaft (:func:`blocked_through_pieces`).
+    """
     world = ctx.world
     c = _seg(a.center, b.center)
-    if verify_blocked_segment(world, a, b, *c):
+    if verify_blocked_segment(world, a, b, c):
         return c, 1
     s, batches = search(world, a, b, rng, n_random=n, n_more=0)
     seg, t = verified_blocked(world, a, b, s)
@@ -209,6 +223,6 @@ def blocked_through_pieces(
         p = np.clip(res.x[:3] / (1 - t), sh.alo, sh.ahi)[:d]
         q = np.clip(res.x[3:6] / t, sh.blo, sh.bhi)[:d]
         tests += 1
-        if verify_blocked_segment(ctx.world, a, b, p, q):
+        if verify_blocked_segment(ctx.world, a, b, (p, q)):
             return _seg(p, q), tests
     return None, tests

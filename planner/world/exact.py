@@ -161,7 +161,8 @@ class ExactSegments:
 
 def _terrain_deep_point(hf: Heightfield, p: np.ndarray, q: np.ndarray, margin: float) -> bool:
     """A sampled point x of p->q with the box x ± margin under the terrain's cell minima
-    (covers segments along the shared faces of terrain prisms)."""
+    (covers segments along the shared faces of terrain prisms).
+    """
     for t in np.linspace(0.0, 1.0, 17):
         x = p + t * (q - p)
         if x[2] - margin >= hf.zbot and x[2] + margin <= hf.min_under(x - margin, x + margin):

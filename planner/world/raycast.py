@@ -46,7 +46,8 @@ class RayCaster:
 
     def inside(self, origins: np.ndarray, dirs: np.ndarray) -> np.ndarray:
         """(n,) bool guess that each origin lies inside a solid: the first triangle hit along
-        the (unbounded) ray o + t d is one the ray leaves through (outward normal along d)."""
+        the (unbounded) ray o + t d is one the ray leaves through (outward normal along d).
+        """
         n = len(origins)
         if self.empty or n == 0:
             return np.zeros(n, dtype=bool)

@@ -111,7 +111,8 @@ class Heightfield:
 
     def min_under(self, lo, hi) -> float:
         """A lower bound of the surface height over the 2D box [lo, hi] (``-inf`` if it leaves the
-        footprint): the terrain column ``[lo, hi] x [zbot, min_under]`` lies inside the solid."""
+        footprint): the terrain column ``[lo, hi] x [zbot, min_under]`` lies inside the solid.
+        """
         fp = self.footprint
         if not fp.contains_box(Box.of(lo[:2], hi[:2])):
             return -np.inf
@@ -266,7 +267,8 @@ def _hf_reindexed(hf: Heightfield, k: int) -> Heightfield:
 def terrain_prisms(hf: Heightfield, p: np.ndarray, q: np.ndarray, pad: float) -> np.ndarray:
     """Indices of the terrain prisms (2 per grid square, row-major, lower triangle first) that
     p->q may come within ``pad`` of: squares its xy projection crosses (grown by pad) where the
-    segment's lowest z over the square is at most the square's max height + pad."""
+    segment's lowest z over the square is at most the square's max height + pad.
+    """
     lo, hi = np.minimum(p, q) - pad, np.maximum(p, q) + pad
     sl = hf.cells_overlapping(lo, hi)
     if sl is None or lo[2] > hf.cell_max[sl].max():

@@ -34,6 +34,8 @@ SEGMENT_CHUNK = 512  # segments per batch of segments_blocked_exact
 
 
 class Occupancy(enum.Enum):
+    """How a box relates to the obstacles (see :meth:`World.box_occupancy`)."""
+
     FREE = "free"
     BLOCKED = "blocked"
     MIXED = "mixed"
@@ -100,7 +102,8 @@ class World:
 
     def __reduce__(self):
         """Pickle as the scene only (FCL and embree objects are rebuilt): process pools can
-        ship a World to workers."""
+        ship a World to workers.
+        """
         return (World, (self.scene,))
 
     # ------------------------------------------------------------------ building blocks
@@ -185,7 +188,8 @@ class World:
         cells: PlaneSet, res: int = 64
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(origin, step, mask): a res^3 grid over the cells' bounds marking every voxel that a
-        cell's bounding box meets (a point in an unmarked voxel is in no cell)."""
+        cell's bounding box meets (a point in an unmarked voxel is in no cell).
+        """
         glo, ghi = cells.lo.min(axis=0), cells.hi.max(axis=0)
         step = np.maximum(ghi - glo, 1e-9) / res
         mask = np.zeros((res, res, res), dtype=bool)
@@ -197,7 +201,8 @@ class World:
 
     def _contains_cells(self, pts: np.ndarray, cells: PlaneSet) -> np.ndarray:
         """Many points against many cells: voxel prefilter, sort by x, then per cell test only
-        the points in its x-slab."""
+        the points in its x-slab.
+        """
         out = np.zeros(len(pts), dtype=bool)
         if self._mask is None:
             self._mask = self._voxel_mask(cells)
@@ -227,7 +232,8 @@ class World:
 
     def box_occupancy(self, box: Box, *, radius: float = 0.0) -> Occupancy:
         """FREE: the box grown by ``radius`` misses every obstacle (touching is not free);
-        BLOCKED: the box itself lies inside obstacles; else MIXED. Sound both ways."""
+        BLOCKED: the box itself lies inside obstacles; else MIXED. Sound both ways.
+        """
         if not radius >= 0:
             raise ValueError(f"radius must be >= 0, got {radius}")
         b = self._lift_box(box)
@@ -259,7 +265,8 @@ class World:
 
     def hull_points(self, a: Box, b: Box) -> np.ndarray:
         """(16, 3) corners of a and b (lifted) grown by ``delta``: their hull is the FULL test's
-        query, always full-dimensional."""
+        query, always full-dimensional.
+        """
         out = np.empty((16, 3))
         for k, bx in enumerate((self._lift_box(a), self._lift_box(b))):
             lo = np.asarray(bx.lo) - self.delta
@@ -269,7 +276,8 @@ class World:
 
     def hull_free(self, a: Box, b: Box) -> bool:
         """FULL test: conv(a ∪ b) grown by ``delta`` misses every obstacle, including the case of
-        a hull wholly inside a solid. True only if proven (up to FCL's GJK)."""
+        a hull wholly inside a solid. True only if proven (up to FCL's GJK).
+        """
         pts = self.hull_points(a, b)
         lo, hi = pts.min(axis=0), pts.max(axis=0)
         if len(self._near_solids(lo, hi)) == 0:
@@ -295,7 +303,8 @@ class World:
 
     def segment_blocked(self, p, q) -> bool:
         """Exact float64 reference: the closed segment p->q meets an obstacle (including a
-        segment wholly inside a solid)."""
+        segment wholly inside a solid).
+        """
         return self.solid_at_segment(p, q) is not None
 
     def segments_blocked_exact(self, P, Q) -> np.ndarray:
@@ -323,7 +332,8 @@ class World:
 
     def verify_blocked(self, p, q, *, margin: float = 1e-6) -> bool:
         """Proof that p->q meets an obstacle's interior: a point of the segment whose
-        ``margin``-ball lies inside one obstacle."""
+        ``margin``-ball lies inside one obstacle.
+        """
         _check_margin(margin)
         p3, q3 = self._lift(p).reshape(3), self._lift(q).reshape(3)
         return self._exact.deep_point(p3, q3, float(margin))
@@ -333,7 +343,8 @@ class World:
     def segments_blocked(self, P, Q) -> np.ndarray:
         """(n,) bool guess (embree, float32): segment P[i]->Q[i] meets a triangle, or lies wholly
         inside a solid (float64 ``contains`` of the start of every missed segment). Near-grazing segments may read either way: confirm with
-        ``verify_free`` / ``verify_blocked`` before relying on an answer."""
+        ``verify_free`` / ``verify_blocked`` before relying on an answer.
+        """
         P3, Q3 = self._lift(P).reshape(-1, 3), self._lift(Q).reshape(-1, 3)
         D = Q3 - P3
         hit = self._caster.occluded(P3, D)

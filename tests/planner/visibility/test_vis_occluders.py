@@ -116,9 +116,9 @@ def test_bsp_split_keeps_the_volume():
         for c in pieces:
             assert np.all(c.vertices @ c.planes[:, :3].T - c.planes[:, 3] <= 1e-9)
     a, b = Poly.box(np.zeros(3), np.ones(3)), Poly.box(np.array([1.0, 1, 1]), np.array([2.0, 2, 2]))
-    assert not separated(a.vertices, a.planes, b.vertices, b.planes, 1e-9)  # vertex contact
+    assert not separated(a.vertices, a.planes, b.vertices, b.planes, tol=1e-9)  # vertex contact
     c = Poly.box(np.array([1.1, 0, 0]), np.array([2.0, 1, 1]))
-    assert separated(a.vertices, a.planes, c.vertices, c.planes, 1e-9)
+    assert separated(a.vertices, a.planes, c.vertices, c.planes, tol=1e-9)
 
 
 def _shaft(a, b):

@@ -113,8 +113,8 @@ def violations(w, a, b, lab, rng) -> list[str]:
                 break
     elif lab.status is Status.PARTIAL:
         if not (
-            verify_free_segment(w, a, b, *lab.free_segment)
-            and verify_blocked_segment(w, a, b, *lab.blocked_segment)
+            verify_free_segment(w, a, b, lab.free_segment)
+            and verify_blocked_segment(w, a, b, lab.blocked_segment)
         ):
             out.append("PARTIAL witness does not verify")
         if w.segment_blocked(*lab.free_segment) or not w.segment_blocked(*lab.blocked_segment):

@@ -8,6 +8,7 @@ reports its figures and its own peak resident memory. Figures, not pass/fail: ex
 from __future__ import annotations
 
 import multiprocessing as mp
+import os
 import platform
 import resource
 import sys
@@ -17,6 +18,10 @@ from pathlib import Path
 from typing import Any
 
 from execution.cliutil import info, write_json
+from planner.scene import load_scene, scene_from_dict
+from planner.scene.generate import windfarm
+from planner.solve import solve_scene
+from planner.validate import validate_plan
 
 # The paper's Table 1 (24-thread Ryzen 9, CGAL + Z3, 14 labelling threads); plans of 10 steps.
 PAPER_TABLE_1 = {
@@ -55,13 +60,7 @@ def _child(job: Job, conn: Any) -> None:
     """Runs in a spawned process: plan, validate, measure; send one dict back."""
     out: dict[str, Any] = {"scene": job.label, "pipeline": job.pipeline}
     try:
-        from planner.scene import load_scene, scene_from_dict
-        from planner.solve import solve_scene
-        from planner.validate import validate_plan
-
         if job.generated is not None:
-            from planner.scene.generate import windfarm
-
             turbines, drones, team = job.generated
             doc = windfarm(n_turbines=turbines, n_drones=drones, seed=0)
             if team:
@@ -220,8 +219,6 @@ def render_table(rows: list[dict[str, Any]]) -> str:
 
 
 def machine() -> dict[str, Any]:
-    import os
-
     return {
         "python": platform.python_version(),
         "platform": platform.platform(),
@@ -231,8 +228,6 @@ def machine() -> dict[str, Any]:
 
 
 def run(ns: Any) -> int:
-    from planner.scene import load_scene
-
     jobs: list[Job] = []
     if ns.scale:
         for turbines, drones, team in SCALE_FAMILY:

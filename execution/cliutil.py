@@ -9,6 +9,8 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+from planner.core.errors import PlanFileError
+
 
 def write_atomic(path: str | Path, data: str | bytes) -> None:
     """Write ``data`` to ``path`` through a temporary file in the same folder and a rename."""
@@ -36,8 +38,6 @@ def read_json(path: str | Path) -> Any:
     """The JSON value in a file; ``PlanFileError`` (one line naming the file) when the file is
     unreadable, not UTF-8 or not JSON.
     """
-    from planner.core.errors import PlanFileError
-
     file = str(path)
     try:
         text = Path(path).read_text(encoding="utf-8")

@@ -19,6 +19,8 @@ from execution.cliutil import info, read_json, write_json
 from planner.core.errors import InputError, PlanFileError
 from planner.core.geometry import Box
 from planner.scene import load_scene
+from planner.visibility import label_pairs
+from planner.world import World
 
 
 def _vector(v: Any, dims: int, *, file: str, field: str) -> tuple[float, ...]:
@@ -91,9 +93,6 @@ def read_pairs(path: str | Path, dims: int) -> tuple[list[dict], list[tuple[Box,
 
 def run(ns: argparse.Namespace) -> int:
     """Label the pairs; 0 on success (bad input raises an InputError: exit 2 in the CLI)."""
-    from planner.visibility import label_pairs
-    from planner.world import World
-
     scene = load_scene(ns.scene)
     entries, pairs = read_pairs(ns.pairs, scene.dimensions)
     method = ns.method or scene.planner.method

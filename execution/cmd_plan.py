@@ -20,12 +20,12 @@ from execution.cliutil import info, read_json, write_json
 from planner.core.errors import InputError
 from planner.plan import PlanResult
 from planner.scene import load_scene
+from planner.solve import solve_scene
+from planner.validate import validate_plan
 
 
 def run_plan(ns: argparse.Namespace) -> int:
     """``parkrangers plan``: 0 plan found, 1 no plan (infeasible or budget)."""
-    from planner.solve import solve_scene
-
     workers = getattr(ns, "workers", None)
     if workers is not None and workers < 0:
         raise InputError(f"must be >= 0, got {workers}", field="--workers")
@@ -67,8 +67,6 @@ def read_plan_file(path: str) -> dict:
 
 def run_check(ns: argparse.Namespace) -> int:
     """``parkrangers check``: 0 valid, 1 invalid (the reasons on stderr)."""
-    from planner.validate import validate_plan
-
     scene = load_scene(ns.scene)
     obj = read_plan_file(ns.plan)
     reasons = validate_plan(scene, obj)

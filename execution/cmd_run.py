@@ -17,14 +17,86 @@ import math
 import os
 import sys
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
 
+from execution.analysis import region_roles
 from execution.cliutil import info, stderr_is_tty, write_atomic, write_json
-from execution.report import dumps_report
+from execution.cmd_plan import read_plan_file
+from execution.faults import Push, parse_push
+from execution.plot import plot_run, save_plot
+from execution.recording import record_run
+from execution.report import dumps_report, summary_lines
+from execution.rollout import RolloutResult, rollout
 from planner.core.errors import InputError
+from planner.core.model import Scene
+from planner.ltl import parse
 from planner.scene import load_scene
+from planner.solve import solve_scene
+from planner.validate import validate_plan
+from planner.world.shapes import build_solids
 
 DEFAULT_DIR = Path("recordings")
+
+
+@dataclass(slots=True, kw_only=True)
+class RunRequest:
+    """The validated options of one ``run``: faults, seed, GUI and the output paths."""
+
+    pushes: list[Push]
+    wind: float
+    seed: int
+    gui: bool
+    given_plan: str | None
+    paths: dict[str, Path] = field(default_factory=dict)
+
+
+def run(ns: argparse.Namespace) -> int:
+    """Run the ``run`` subcommand; returns the exit code (see the module docstring)."""
+    scene = load_scene(ns.scene)
+    req = _request(ns, scene)
+    t0 = time.perf_counter()
+    plan, plan_path = _get_plan(ns, scene)
+    if plan is None:
+        return 1
+    plan_s = time.perf_counter() - t0
+    if plan_path is None:  # planned here: keep the plan next to the report
+        plan_path = req.paths["report"].parent / f"{scene.name}.plan.json"
+        write_json(plan_path, plan)
+    res = _fly(scene, plan, req)
+    written = _write_outputs(scene, plan, res, req)
+    written = {"plan": str(plan_path), **written}
+    for key in ("report", "recording", "plot"):
+        _publish(req.paths[key])
+    if not req.given_plan:
+        _publish(plan_path)
+    rep = res.report
+    print(f"scene: {scene.name}  ({ns.scene})")
+    for line in summary_lines(rep, files=written):
+        print(line)
+    what = "plan validation" if req.given_plan else "planning"
+    print(f"{what}: {plan_s:.2f} s   total wall time: {time.perf_counter() - t0:.2f} s")
+    ok = rep["verdict"] == "SATISFIED" and not rep["collisions"]
+    return 0 if ok else 1
+
+
+def _request(ns: argparse.Namespace, scene: Scene) -> RunRequest:
+    """The run's options, checked before any planning or flying (InputError: exit 2)."""
+    robots = [r.name for r in scene.robots]
+    pushes = [parse_push(t, dims=scene.dimensions, robots=robots) for t in (ns.push or [])]
+    wind = float(getattr(ns, "wind", 0.0) or 0.0)
+    if not math.isfinite(wind) or wind < 0:
+        raise InputError(f"must be a finite number >= 0, got {wind}", field="--wind")
+    req = RunRequest(
+        pushes=pushes,
+        wind=wind,
+        seed=int(getattr(ns, "seed", 0) or 0),
+        gui=bool(getattr(ns, "gui", False)),
+        given_plan=getattr(ns, "plan", None),
+        paths=_outputs(ns, scene.name),
+    )
+    _check_outputs(req.paths)
+    return req
 
 
 def _outputs(ns: argparse.Namespace, name: str) -> dict[str, Path]:
@@ -51,32 +123,8 @@ def _check_outputs(paths: dict[str, Path]) -> None:
             raise InputError(f"must end in {suffix}, got {str(p)!r}", field=opt)
 
 
-def run(ns: argparse.Namespace) -> int:
-    """Run the ``run`` subcommand; returns the exit code (see the module docstring)."""
-    from execution.rollout import parse_push
-
-    scene = load_scene(ns.scene)
-    robots = [r.name for r in scene.robots]
-    pushes = [parse_push(t, dims=scene.dimensions, robots=robots) for t in (ns.push or [])]
-    wind = float(getattr(ns, "wind", 0.0) or 0.0)
-    if not math.isfinite(wind) or wind < 0:
-        raise InputError(f"must be a finite number >= 0, got {wind}", field="--wind")
-    seed = int(getattr(ns, "seed", 0) or 0)
-    paths = _outputs(ns, scene.name)
-    _check_outputs(paths)
-
-    t0 = time.perf_counter()
-    given = getattr(ns, "plan", None)
-    plan, plan_path = _get_plan(ns, scene)
-    if plan is None:
-        return 1
-    plan_s = time.perf_counter() - t0
-    if plan_path is None:  # planned here: keep the plan next to the report
-        plan_path = paths["report"].parent / f"{scene.name}.plan.json"
-        write_json(plan_path, plan)
-
-    from execution.rollout import rollout
-
+def _fly(scene: Scene, plan: dict, req: RunRequest) -> RolloutResult:
+    """Fly the plan with progress on stderr (a counter on a terminal, a line every 10 s else)."""
     last = [0.0]
 
     def progress(t: float, total: float) -> None:
@@ -87,28 +135,20 @@ def run(ns: argparse.Namespace) -> int:
             info(f"flying: {t:.1f} / {total:.1f} s sim")
             last[0] = now
 
-    info(f"flying {len(robots)} drone(s) through {len(plan['cells']) - 1} plan steps")
+    info(f"flying {len(scene.robots)} drone(s) through {len(plan['cells']) - 1} plan steps")
     res = rollout(
-        scene,
-        plan,
-        seed=seed,
-        wind=wind,
-        pushes=pushes,
-        gui=bool(getattr(ns, "gui", False)),
-        progress=progress,
+        scene, plan, seed=req.seed, wind=req.wind, pushes=req.pushes, gui=req.gui, progress=progress
     )
     if stderr_is_tty():
         print(file=sys.stderr)
-    rep = res.report
+    return res
+
+
+def _write_outputs(scene: Scene, plan: dict, res: RolloutResult, req: RunRequest) -> dict[str, str]:
+    """Write the report, the recording and the picture; returns what was written where."""
+    rep, paths = res.report, req.paths
     write_atomic(paths["report"], dumps_report(rep))
-    written = {"plan": str(plan_path), "report": str(paths["report"])}
-
-    from execution.plot import plot_run, save_plot
-    from execution.recording import record_run
-    from execution.report import region_roles, summary_lines
-    from planner.ltl import parse
-    from planner.world.shapes import build_solids
-
+    written = {"report": str(paths["report"])}
     solids = build_solids(scene)
     roles = region_roles(parse(scene.spec.formula), [r.name for r in scene.regions])
     if record_run(
@@ -128,16 +168,7 @@ def run(ns: argparse.Namespace) -> int:
         info("recording: skipped (RERUN=off in the environment)")
     save_plot(paths["plot"], plot_run(scene, plan, rep, roles=roles, solids=solids))
     written["plot"] = str(paths["plot"])
-
-    for p in [paths["report"], paths["recording"], paths["plot"]] + ([] if given else [plan_path]):
-        _publish(p)
-    print(f"scene: {scene.name}  ({ns.scene})")
-    for line in summary_lines(rep, files=written):
-        print(line)
-    what = "plan validation" if given else "planning"
-    print(f"{what}: {plan_s:.2f} s   total wall time: {time.perf_counter() - t0:.2f} s")
-    ok = rep["verdict"] == "SATISFIED" and not rep["collisions"]
-    return 0 if ok else 1
+    return written
 
 
 def _publish(path: Path) -> None:
@@ -148,13 +179,10 @@ def _publish(path: Path) -> None:
         os.chmod(path, 0o666 & ~umask)
 
 
-def _get_plan(ns: argparse.Namespace, scene) -> tuple[dict | None, Path | None]:
+def _get_plan(ns: argparse.Namespace, scene: Scene) -> tuple[dict | None, Path | None]:
     """The plan dict (validated) and the file it came from; (None, None) when there is none."""
     given = getattr(ns, "plan", None)
     if given:
-        from execution.cmd_plan import read_plan_file
-        from planner.validate import validate_plan
-
         plan = read_plan_file(given)  # PlanFileError (exit 2) when malformed
         reasons = validate_plan(scene, plan)
         if reasons:
@@ -163,8 +191,6 @@ def _get_plan(ns: argparse.Namespace, scene) -> tuple[dict | None, Path | None]:
                 info(f"  {r}")
             return None, None
         return plan, Path(given)
-    from planner.solve import solve_scene
-
     info(f"planning {scene.name} ...")
     result = solve_scene(scene, progress=info)
     if not result.found:

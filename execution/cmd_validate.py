@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from planner.scene import Scene, load_scene
+from planner.world.shapes import build_solids
 
 
 def _num(v: float) -> str:
@@ -15,12 +16,8 @@ def _vec(p) -> str:
     return "[" + ", ".join(_num(v) for v in p) + "]"
 
 
-def triangle_count(scene: Scene) -> int | None:
-    """Triangles of all obstacle surfaces (from ``planner.world.shapes``), None if unavailable."""
-    try:
-        from planner.world.shapes import build_solids
-    except ImportError:
-        return None
+def triangle_count(scene: Scene) -> int:
+    """Triangles of all obstacle surfaces (``planner.world.shapes``)."""
     return sum(len(s.faces) for s in build_solids(scene))
 
 

@@ -8,6 +8,7 @@ for its planned cells (dashed outlines, numbered by plan step) and its flown pat
 
 from __future__ import annotations
 
+import io
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -21,6 +22,8 @@ from matplotlib.collections import PolyCollection  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Rectangle  # noqa: E402
 
+from execution.cliutil import write_atomic  # noqa: E402
+from execution.trajectory import parse_cells  # noqa: E402
 from planner.core.geometry import Box  # noqa: E402
 from planner.scene import BoxObstacle, HeightmapObstacle, Scene  # noqa: E402
 
@@ -209,8 +212,6 @@ def plot_run(
         roles: region name -> avoid / target / mixed / other.
         solids: ``planner.world.shapes.build_solids(scene)`` for mesh and turbine outlines.
     """
-    from execution.trajectory import parse_cells
-
     roles = roles or {}
     robots = [r.name for r in scene.robots]
     cells = parse_cells(plan, scene.dimensions)[1] if plan else ()
@@ -285,10 +286,6 @@ def plot_run(
 
 def save_plot(path: str | Path, fig) -> None:
     """Write the figure as PNG atomically (temporary file in the same folder, then rename)."""
-    import io
-
-    from execution.cliutil import write_atomic
-
     buf = io.BytesIO()
     fig.savefig(buf, format="png")
     plt.close(fig)

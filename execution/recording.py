@@ -35,6 +35,7 @@ import rerun.blueprint as rrb
 
 from planner.core.geometry import Box, lift_points
 from planner.scene import Scene
+from planner.world.shapes import build_solids
 
 ROLE_RGB = {
     "avoid": (214, 39, 40),
@@ -370,8 +371,6 @@ def record_run(
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     if solids is None:
-        from planner.world.shapes import build_solids
-
         solids = build_solids(scene)
     robots = [r.name for r in scene.robots]
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".rrd", dir=path.parent)

@@ -225,7 +225,7 @@ def parse_cells(plan: Mapping, dims: int) -> tuple[tuple[str, ...], tuple[dict[s
 
 def build_trajectory(
     plan: Mapping,
-    starts: Mapping[str, Sequence[float]],
+    starts: Mapping[str, Sequence[float] | np.ndarray],
     *,
     cruise: float = 2.0,
     accel: float = 2.0,

@@ -10,9 +10,10 @@ import numpy as np
 import pytest
 from rerun.chunk import RrdReader
 
+from execution.analysis import region_roles
+from execution.faults import parse_push
 from execution.recording import record_run
-from execution.report import region_roles
-from execution.rollout import parse_push, rollout
+from execution.rollout import rollout
 from planner.ltl import parse
 from planner.scene import load_scene
 from planner.world.shapes import build_solids

@@ -7,8 +7,10 @@ from pathlib import Path
 
 import pytest
 
-from execution.report import blame, check_report, dumps_report, region_roles
-from execution.rollout import parse_push, rollout
+from execution.analysis import blame, region_roles
+from execution.faults import parse_push
+from execution.report import FORMAT, RunReport, check_report, dumps_report
+from execution.rollout import rollout
 from planner.core.geometry import Box
 from planner.ltl import evaluate, parse
 from planner.scene import load_scene
@@ -17,21 +19,21 @@ DATA = Path(__file__).parent / "data"
 
 
 def _minimal() -> dict:
-    return {
-        "format": "parkrangers-run/1",
-        "scene": "s",
-        "formula": "G !visible(x,R)",
-        "verdict": "VIOLATED",
-        "violation_tick": 1,
-        "collisions": [{"tick": 1, "robot": "x", "with": "obstacle 0"}],
-        "sim_time_s": 0.02,
-        "wall_time_s": 0.1,
-        "max_cell_excursion_m": 0.0,
-        "ticks": [0.0, 0.02],
-        "trajectory": {"x": [[0, 0, 0], [0, 0, 1]]},
-        "atoms": {"visible(x,R)": [False, None]},
-        "plan_step": [0, 0],
-    }
+    """The design example's fields only (no details), as JSON."""
+    return RunReport(
+        scene="s",
+        formula="G !visible(x,R)",
+        verdict="VIOLATED",
+        violation_tick=1,
+        collisions=[{"tick": 1, "robot": "x", "with": "obstacle 0"}],
+        sim_time_s=0.02,
+        wall_time_s=0.1,
+        max_cell_excursion_m=0.0,
+        ticks=[0.0, 0.02],
+        trajectory={"x": [[0, 0, 0], [0, 0, 1]]},
+        atoms={"visible(x,R)": [False, None]},
+        plan_step=[0, 0],
+    ).to_json()
 
 
 def test_check_report_accepts_the_design_example_and_finds_defects():
@@ -52,6 +54,12 @@ def test_check_report_accepts_the_design_example_and_finds_defects():
         mutate(rep)
         errs = check_report(rep)
         assert errs and any(e.startswith(field) for e in errs), (field, errs)
+
+
+def test_report_json_starts_with_the_fixed_fields():
+    doc = _minimal()
+    assert list(doc)[:2] == ["format", "scene"] and doc["format"] == FORMAT
+    assert list(doc)[-1] == "plan_step"  # no details: nothing after the fixed fields
 
 
 def test_dumps_report_round_trips():

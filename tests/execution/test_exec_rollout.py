@@ -12,8 +12,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from execution.faults import parse_push
 from execution.report import check_report
-from execution.rollout import parse_push, rollout
+from execution.rollout import rollout
 from execution.trajectory import excursion
 from planner.core.errors import InputError
 from planner.core.geometry import Box

@@ -40,9 +40,11 @@ class PIDController:
 
     def __init__(self, control_dt: float) -> None:
         self.dt = float(control_dt)
-        self.reset()
+        self.int_pos = np.zeros(3)  # position error integral
+        self.int_rot = np.zeros(3)  # attitude error integral
 
     def reset(self) -> None:
+        """Clear the integrators."""
         self.int_pos = np.zeros(3)
         self.int_rot = np.zeros(3)
 

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 from hypothesis import HealthCheck, settings
 
-REPO = Path(__file__).resolve().parent.parent
+from tests.paths import REPO, SCENES
 
 settings.register_profile(
     "default", derandomize=True, deadline=None, suppress_health_check=[HealthCheck.too_slow]
@@ -28,4 +28,5 @@ def repo() -> Path:
 
 @pytest.fixture(scope="session")
 def scenes_dir() -> Path:
-    return REPO / "scenes"
+    """The shipped scenes."""
+    return SCENES

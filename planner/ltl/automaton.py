@@ -86,7 +86,8 @@ class Automaton(Expressions):
         self._state_atoms: dict[State, tuple[int, ...]] = {}
         self._valid: dict[State, bool | None] = {}
         self._sat: dict[State, tuple[bool | None, list[dict[int, bool]]]] = {}
-        self._work = 0
+        self._work = 0  # units spent by the current search (checked against the budget)
+        self.work_done = 0  # units spent by every search so far: a machine-independent cost
 
     def _expand(self, node: Formula, node_id: dict[Formula, int], atom_id: dict) -> int:  # noqa: ANN001
         """One-step expansion of an NNF node (children already expanded)."""
@@ -291,6 +292,7 @@ class Automaton(Expressions):
         if state in self._sat:
             return self._sat[state]
         result = self._search(state)
+        self.work_done += self._work
         self._sat[state] = result
         return result
 

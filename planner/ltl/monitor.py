@@ -65,6 +65,8 @@ class Monitor:
             ``finish()`` also the last tick when the verdict was only decided then).
         presumably: value of the formula on the ticks so far (False before the first tick).
         ticks: number of observations read.
+        transitions: automaton steps computed, i.e. ticks whose (state, observation) was not
+            cached; with :attr:`work`, a machine-independent measure of the monitor's cost.
 
     >>> from planner.ltl.parser import parse
     >>> m = Monitor(parse("G !visible(x,R) & F visible(x,G)"))
@@ -88,6 +90,7 @@ class Monitor:
         self.decided_at: int | None = None
         self.presumably = False
         self.ticks = 0
+        self.transitions = 0  # automaton steps computed (observations not found in the cache)
 
     def copy(self) -> Monitor:
         """An independent monitor in the same position (shares the automaton and its caches,
@@ -102,6 +105,16 @@ class Monitor:
 
     def __deepcopy__(self, memo: dict) -> Monitor:
         return self.copy()
+
+    @property
+    def work(self) -> int:
+        """Work units (expression nodes visited) spent by satisfiability searches so far."""
+        return self._auto.work_done
+
+    @property
+    def states(self) -> int:
+        """Size of the automaton built so far (BDD nodes over the obligation markers)."""
+        return len(self._auto.bdd.nodes)
 
     @property
     def atom_keys(self) -> tuple[str, ...]:
@@ -138,6 +151,7 @@ class Monitor:
         key = (self._state, raw)
         hit = self._cache.get(key)
         if hit is None:
+            self.transitions += 1
             fin, nxt = self._auto.step(self._state, dict(zip(ids, map(_value, raw))))
             hit = (fin, nxt, self._decide(fin, nxt))
             if len(self._cache) >= self._cache_size:

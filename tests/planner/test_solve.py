@@ -2,24 +2,14 @@
 
 from __future__ import annotations
 
-import tomllib
-from functools import cache
-from pathlib import Path
-
 import pytest
 
 from planner.plan import PlanResult
 from planner.scene import load_scene
 from planner.solve import solve_scene
 from planner.validate import validate_plan
-
-GOLDEN = Path(__file__).resolve().parent.parent / "golden"
-ANSWERS = tomllib.loads((GOLDEN / "answers.toml").read_text())
-
-
-@cache
-def _solved(name: str, encoding: str) -> PlanResult:
-    return solve_scene(load_scene(GOLDEN / f"{name}.toml"), encoding=encoding, workers=1)
+from tests.paths import GOLDEN
+from tests.planner.golden import ANSWERS, NO_DEADLINE_S, solved
 
 
 def _cases(encoding: str):
@@ -41,7 +31,7 @@ def test_corpus_is_complete():
 
 def _check(name: str, encoding: str) -> PlanResult:
     ans = ANSWERS[name]
-    res = _solved(name, encoding)
+    res = solved(name, encoding)
     assert res.status == ans["status"], (name, encoding, res.reason)
     assert res.stats["encoding"] == encoding
     for key in (
@@ -75,14 +65,14 @@ def test_golden_linear(name):
 @pytest.mark.parametrize("name", list(_cases("paper")))
 def test_golden_paper_agrees_with_linear(name):
     paper = _check(name, "paper")
-    linear = _solved(name, "linear")
+    linear = solved(name, "linear")
     assert paper.status == linear.status
     if paper.found and linear.stats["refinements"] == paper.stats["refinements"] == 0:
         assert paper.horizon == linear.horizon  # same lattice: both shortest
 
 
 def test_refinement_rounds_lead_to_a_plan():
-    res = _solved("g13_peek_refine_2d", "linear")
+    res = solved("g13_peek_refine_2d", "linear")
     assert res.found and res.stats["rounds"] >= 3 and res.stats["refinements"] >= 2
     # the coarse lattice alone has no plan within the horizon: the rounds were needed
     assert res.stats["nodes_processed"] > res.stats["nodes_in_smt"]
@@ -97,7 +87,12 @@ def test_budget_exhausted_on_a_tiny_time_limit():
 
 def test_progress_lines_per_round():
     lines: list[str] = []
-    solve_scene(load_scene(GOLDEN / "g13_peek_refine_2d.toml"), workers=1, progress=lines.append)
+    solve_scene(
+        load_scene(GOLDEN / "g13_peek_refine_2d.toml"),
+        workers=1,
+        time_limit_s=NO_DEADLINE_S,
+        progress=lines.append,
+    )
     assert lines and all(
         ln.startswith("round ") and "cells" in ln and "labels" in ln and "status" in ln
         for ln in lines
@@ -106,7 +101,7 @@ def test_progress_lines_per_round():
 
 
 def test_plan_file_round_trip_and_waypoints():
-    res = _solved("g08_buddies_2d", "linear")
+    res = solved("g08_buddies_2d", "linear")
     doc = res.to_json()
     again = PlanResult.from_json(doc)
     assert again.to_json() == doc
@@ -117,7 +112,7 @@ def test_plan_file_round_trip_and_waypoints():
 
 def test_two_robots_move_one_at_a_time_safely():
     """G visible(x, y): whenever both robots move in one step, the mixed state is certified."""
-    res = _solved("g08_buddies_2d", "linear")
+    res = solved("g08_buddies_2d", "linear")
     doc = res.to_json()
     both = [
         k

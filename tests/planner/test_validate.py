@@ -4,31 +4,28 @@ from __future__ import annotations
 
 import copy
 import json
-from pathlib import Path
 
 import pytest
 
 from execution.cli import main
 from planner.core.geometry import Box
 from planner.scene import load_scene
-from planner.solve import solve_scene
 from planner.validate import validate_plan
+from tests.paths import GOLDEN
+from tests.planner.golden import solved
 
-GOLDEN = Path(__file__).resolve().parent.parent / "golden"
 HIDE = GOLDEN / "g01_hide_and_see_2d.toml"
 BUDDIES = GOLDEN / "g08_buddies_2d.toml"
 
 
 @pytest.fixture(scope="module")
 def hide():
-    scene = load_scene(HIDE)
-    return scene, solve_scene(scene, workers=1).to_json()
+    return load_scene(HIDE), solved(HIDE.stem).to_json()
 
 
 @pytest.fixture(scope="module")
 def buddies():
-    scene = load_scene(BUDDIES)
-    return scene, solve_scene(scene, workers=1).to_json()
+    return load_scene(BUDDIES), solved(BUDDIES.stem).to_json()
 
 
 def _box(b: Box) -> dict:

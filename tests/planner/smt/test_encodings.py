@@ -6,7 +6,10 @@ import dataclasses
 
 import numpy as np
 import pytest
-from smt_oracle import (
+
+from planner.ltl.ast import Always, And, Atom, Eventually, Next, Not, Or, Release, Until
+from planner.smt import solve
+from tests.planner.smt.oracle import (
     brute_shortest,
     executed_ok,
     flloat_holds,
@@ -16,9 +19,6 @@ from smt_oracle import (
     random_formula,
     true_lits,
 )
-
-from planner.ltl.ast import Always, And, Atom, Eventually, Next, Not, Or, Release, Until
-from planner.smt import solve
 
 ENCODINGS = ("linear", "paper")
 A, B = Atom("visible", "x", "A"), Atom("visible", "x", "B")

@@ -1,0 +1,1 @@
+"""PettingZoo / Gymnasium environments, physics and run-time monitoring."""

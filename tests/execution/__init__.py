@@ -1,0 +1,1 @@
+"""Trajectories, rollouts, reports, recordings and the command line."""

@@ -1,0 +1,1 @@
+"""Octree lattice and label store."""

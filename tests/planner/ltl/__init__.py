@@ -1,0 +1,1 @@
+"""LTLf parser, semantics, monitor and automaton."""

@@ -1,0 +1,1 @@
+"""Scene loading, validation and the scene generators."""

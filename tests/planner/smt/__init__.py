@@ -1,0 +1,1 @@
+"""SMT encodings against a brute-force oracle."""

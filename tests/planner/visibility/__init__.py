@@ -1,0 +1,1 @@
+"""Visibility labels: hand cases, soundness, the building blocks, the pool."""

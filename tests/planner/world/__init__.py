@@ -1,0 +1,1 @@
+"""World geometry and the solids it is built from."""

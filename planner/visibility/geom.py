@@ -15,7 +15,7 @@ import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
 from planner.core.geometry import Box
-from planner.world.segments import PAD_D
+from planner.world.segments import PAD_D, clip_interval
 
 # Absolute geometric margin in metres: far above float64 round-off for coordinates up to ~1e4 m,
 # far below any feature that matters.
@@ -128,21 +128,10 @@ def clip_params(p: np.ndarray, q: np.ndarray, planes: np.ndarray) -> tuple[np.nd
         t0, t1 of shape (..., s); the segment meets the polytope iff t0 <= t1.
     """
     n = planes[..., :3]
-    d = planes[..., 3]
-    num = d[..., None] - np.einsum("...kj,sj->...ks", n, p)
+    num = planes[..., 3][..., None] - np.einsum("...kj,sj->...ks", n, p)  # one BLAS-like pass
     den = np.einsum("...kj,sj->...ks", n, q - p)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        r = num / den
-    pos = den > 0
-    neg = den < 0
-    hi = np.where(pos, r, np.inf)
-    lo = np.where(neg, r, -np.inf)
-    # parallel to the plane and outside: empty
-    outside = (den == 0) & (num < 0)
-    t1 = np.minimum(hi.min(axis=-2), 1.0)
-    t0 = np.maximum(lo.max(axis=-2), 0.0)
-    t1 = np.where(outside.any(axis=-2), -np.inf, t1)
-    return t0, t1
+    hit, t0, t1 = clip_interval(num, den, axis=-2)
+    return t0, np.where(hit, t1, -np.inf)
 
 
 def segments_meet(p: np.ndarray, q: np.ndarray, planes: np.ndarray, *, shrink: float) -> np.ndarray:

@@ -144,11 +144,27 @@ def clip(
     normals = planes[..., :3]
     num = planes[..., 3] + offset - (normals @ p[..., :, None])[..., 0]
     den = (normals @ d[..., :, None])[..., 0]
+    return clip_interval(num, den)
+
+
+def clip_interval(
+    num: np.ndarray, den: np.ndarray, axis: int = -1
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The Cyrus-Beck step itself, for callers that lay out the plane products their own way.
+
+    Args:
+        num: ``d_plane - n·p`` per plane (>= 0: the start point satisfies the plane).
+        den: ``n·(q - p)`` per plane, same shape.
+        axis: the planes' axis (reduced).
+
+    Returns:
+        (hit, t0, t1) as for :func:`clip`.
+    """
     with np.errstate(divide="ignore", invalid="ignore"):
         t = num / den
-    enter = np.where(den < 0, t, -np.inf).max(axis=-1, initial=-np.inf)
-    leave = np.where(den > 0, t, np.inf).min(axis=-1, initial=np.inf)
-    parallel_ok = np.all((den != 0) | (num >= 0), axis=-1)  # parallel rows: p must satisfy them
+    enter = np.where(den < 0, t, -np.inf).max(axis=axis, initial=-np.inf)
+    leave = np.where(den > 0, t, np.inf).min(axis=axis, initial=np.inf)
+    parallel_ok = np.all((den != 0) | (num >= 0), axis=axis)  # parallel rows: p must satisfy
     t0 = np.maximum(enter, 0.0)
     t1 = np.minimum(leave, 1.0)
     return parallel_ok & (t0 <= t1), t0, t1

@@ -47,7 +47,8 @@ def summary(scene: Scene) -> list[str]:
     p = scene.planner
     lines += [
         f"formula: {scene.spec.formula}",
-        f"horizon: {scene.spec.horizon}",
+        f"horizon: {scene.spec.horizon if scene.spec.horizon else f'grows (at most {scene.spec.horizon_bound})'}"
+        + (" (fixed)" if p.fixed_horizon else ""),
         f"planner: method {p.method}, encoding {p.encoding}, base_depth {p.base_depth}, "
         f"max_depth {p.max_depth}, time_limit_s {_num(p.time_limit_s)}, workers {p.workers}",
     ]

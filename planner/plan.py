@@ -2,8 +2,10 @@
 
 A found plan of K steps (K <= the scene's horizon; the first plan found is a shortest one)
 has ``"horizon": K`` and K+1 entries in ``cells`` (entry 0 holds every robot's start cell).
-Plans that are not found carry the scene's horizon and empty ``cells``, ``waypoints`` and
-``certificate``.
+Plans that are not found carry the horizon bound tried and empty ``cells``, ``waypoints`` and
+``certificate``, plus ``"bounds": {"max_depth": D, "horizon": H}``: what an ``infeasible``
+verdict proves (no plan with cells of depth <= D and at most H steps; ``"horizon": null``
+means any number of steps), or how far a ``budget_exhausted`` search got.
 
 Waypoints (per robot, 2K+1 points, scene dimensions): index 2k is where the robot rests at
 plan step k (index 0 is its start; later the centre of its step-k cell, or the previous rest
@@ -60,6 +62,8 @@ class PlanResult:
         certificate: label entries the plan relies on (module docstring).
         stats: DESIGN.md stats (+ ``rounds``, ``labels``).
         reason: why no plan was found (not written to the file).
+        bounds: for plans not found, ``{"max_depth": D, "horizon": H or None}`` (module
+            docstring).
     """
 
     status: str
@@ -72,6 +76,7 @@ class PlanResult:
     certificate: tuple[Mapping[str, Any], ...] = ()
     stats: Mapping[str, Any] = field(default_factory=dict)
     reason: str = ""
+    bounds: Mapping[str, int | None] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if self.status not in PLAN_STATUSES:
@@ -97,6 +102,7 @@ class PlanResult:
             },
             "certificate": [dict(e) for e in self.certificate],
             "stats": dict(self.stats),
+            **({"bounds": dict(self.bounds)} if self.bounds and not self.found else {}),
         }
 
     @classmethod
@@ -157,6 +163,7 @@ class PlanResult:
             waypoints=waypoints,
             certificate=tuple(obj["certificate"]),
             stats=obj["stats"],
+            bounds=obj["bounds"] if isinstance(obj.get("bounds"), dict) else {},
         )
 
 

@@ -22,6 +22,7 @@ from planner.geometry import Box
 FORMAT_VERSION = 1
 METHODS = ("fast", "paper")
 ENCODINGS = ("linear", "paper")
+HORIZON_CAP = 128  # plan steps tried at most when the scene gives no spec.horizon
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -41,8 +42,19 @@ class Region:
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Spec:
+    """The requirement: a formula and, optionally, a bound on the plan's length.
+
+    ``horizon`` is the maximum number of plan steps (transitions), >= 1, or None: the planner
+    then grows the horizon as refinement needs, up to :data:`HORIZON_CAP` steps.
+    """
+
     formula: str  # as written in the file
-    horizon: int  # maximum number of plan steps (transitions), >= 1
+    horizon: int | None = None
+
+    @property
+    def horizon_bound(self) -> int:
+        """The most plan steps the planner tries (``horizon``, or ``HORIZON_CAP``)."""
+        return HORIZON_CAP if self.horizon is None else self.horizon
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -50,7 +62,8 @@ class PlannerOptions:
     method: str = "fast"  # "fast" | "paper"
     encoding: str = "linear"  # "linear" | "paper"
     max_depth: int = 7  # octree depth limit
-    base_depth: int = 3  # uniform depth of the initial lattice (<= max_depth)
+    base_depth: int = 0  # uniform depth of the initial lattice (<= max_depth); 0 = the root
+    fixed_horizon: bool = False  # plans of exactly spec.horizon steps (the paper's N)
     time_limit_s: float = 600.0
     workers: int = 0  # 0 = one per core
 

@@ -18,6 +18,7 @@ from planner.geometry import Box
 from planner.scene import (
     ENCODINGS,
     FORMAT_VERSION,
+    HORIZON_CAP,
     METHODS,
     BoxObstacle,
     HeightmapObstacle,
@@ -122,6 +123,11 @@ class Loader:
             raise self.err(f"must be {rng}, got {v}", where)
         return v
 
+    def boolean(self, v: Any, where: str) -> bool:
+        if not isinstance(v, bool):
+            raise self.err(f"must be true or false, got {_type_name(v)} {_fmt(v)}", where)
+        return v
+
     def number(self, v: Any, where: str, *, positive: bool = False, nonneg: bool = False) -> float:
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             raise self.err(f"must be a number, got {_type_name(v)} {_fmt(v)}", where)
@@ -198,12 +204,17 @@ class Loader:
         bounds = self.box(
             {"min": corners[0], "max": corners[1]}, "world.bounds", dims, keys=("[0]", "[1]")
         )
-        spec_t = self.table(data["spec"], "spec", required=("formula", "horizon"), optional=())
+        spec_t = self.table(data["spec"], "spec", required=("formula",), optional=("horizon",))
         formula = self.string(spec_t["formula"], "spec.formula")
         if not formula.strip():
             raise self.err("must not be empty", "spec.formula")
-        spec = Spec(formula=formula, horizon=self.integer(spec_t["horizon"], "spec.horizon", lo=1))
+        horizon = spec_t.get("horizon")
+        if horizon is not None:
+            horizon = self.integer(horizon, "spec.horizon", lo=1, hi=HORIZON_CAP)
+        spec = Spec(formula=formula, horizon=horizon)
         planner = self.planner(data.get("planner", {}))
+        if planner.fixed_horizon and horizon is None:
+            raise self.err("needs spec.horizon (the fixed plan length N)", "planner.fixed_horizon")
         robots = tuple(
             self.robot(t, f"robots[{i}]", bounds) for i, t in enumerate(self.tables(data, "robots"))
         )
@@ -243,7 +254,15 @@ class Loader:
         return scene
 
     def planner(self, v: Any) -> PlannerOptions:
-        fields = ("method", "encoding", "max_depth", "base_depth", "time_limit_s", "workers")
+        fields = (
+            "method",
+            "encoding",
+            "max_depth",
+            "base_depth",
+            "fixed_horizon",
+            "time_limit_s",
+            "workers",
+        )
         t = self.table(v, "planner", required=(), optional=fields)
         d = PlannerOptions()
         max_depth = self.integer(
@@ -261,6 +280,7 @@ class Loader:
             encoding=self.choice(t.get("encoding", d.encoding), "planner.encoding", ENCODINGS),
             max_depth=max_depth,
             base_depth=base_depth,
+            fixed_horizon=self.boolean(t.get("fixed_horizon", False), "planner.fixed_horizon"),
             time_limit_s=self.number(
                 t.get("time_limit_s", d.time_limit_s), "planner.time_limit_s", positive=True
             ),

@@ -163,7 +163,6 @@ def windfarm(
             "method": "fast",
             "encoding": "linear",
             "max_depth": depth + 2,
-            "base_depth": depth,
             "time_limit_s": 600,
             "workers": 0,
         },
@@ -241,7 +240,8 @@ def base_cells_reachable(world: Any, start: Any, radius: float, steps: int) -> d
     from planner.world import Occupancy
 
     scene = world.scene
-    n = 2**scene.planner.base_depth
+    # a uniform grid two levels above max_depth (8 m cells on the generated farms)
+    n = 2 ** max(scene.planner.base_depth, scene.planner.max_depth - 2)
     lo, size = scene.bounds.lo_arr, scene.bounds.size / n
 
     def box(c: tuple[int, ...]) -> Box:
@@ -290,7 +290,7 @@ def survey_witness(scene: Any, world: Any = None) -> dict[str, Any] | None:
     names = [r.name for r in scene.regions]
     options: list[list[tuple[int, frozenset[str], Any]]] = []
     for robot in scene.robots:
-        reach = base_cells_reachable(world, robot.start, robot.radius, scene.spec.horizon)
+        reach = base_cells_reachable(world, robot.start, robot.radius, scene.spec.horizon_bound)
         best: dict[frozenset[str], tuple[int, Any]] = {}
         for _c, (d, box) in sorted(reach.items(), key=lambda kv: kv[1][0]):
             seen = frozenset(n for n, r in zip(names, scene.regions) if world.hull_free(box, r.box))

@@ -1,44 +1,89 @@
-"""Abstraction refinement driven by planning (paper Fig. 1, Algorithm 3, §4.4-4.5).
+"""Abstraction refinement from the root (paper Fig. 1, Algorithm 3, §4.4-4.5).
 
-Each round: label the cells the robots can reach within the horizon against the formula's
-targets; solve pessimistically (undetermined labels satisfy no literal). Found: validate and
-return. The horizon starts at 1 and grows by one per round while no plan exists, so cells
-farther away are labelled only when shorter plans fail (the plan found is a shortest one on
-the lattice). At the scene's horizon, solve optimistically: undetermined values that refinement could still
-decide take either value, and cells that are not free but not blocked and not at max depth are
-passable. That problem is a relaxation of every refinement of the lattice (a refined plan maps
-to its parent cells: children of adjacent cells are adjacent or equal, a child's FULL/OCCLUDED
-label means the parent is the same or undetermined), so *no optimistic plan proves that no plan
-exists at any depth <= max_depth* within the horizon. An optimistic plan names the literals it
-assumed; their cells are refined (both cells of a robot-robot pair, and mixed cells on its path)
-or their missing robot-robot labels are computed, and the loop repeats. Every round refines or
-labels something, so the loop ends: ``found``, ``infeasible`` or ``budget_exhausted`` (time,
-or labels still UNKNOWN at max depth that a better test might decide).
+The lattice starts at ``[planner] base_depth`` (default 0: the root alone, the paper's
+"lattice maximum"); MIXED cells stay whole until a plan needs them. Each round:
+
+1. **Optimistic solve** over the leaves: every undetermined literal that refinement could still
+   make true is *open* (either value), cells that are mixed and above max depth are passable,
+   and robots may share a cell unless it is at max depth. The shortest such plan has K steps.
+   No optimistic plan of <= H steps (H = ``spec.horizon``, or ``HORIZON_CAP`` when the scene
+   gives none) proves ``infeasible``: no plan exists on any lattice whose cells have depth
+   <= max_depth, within H steps. When the literals that no reachable cell supports make the
+   formula false, that holds for any number of steps.
+2. **Pessimistic solve** on the same leaves with horizons K..K+slack: undetermined literals are
+   false, every cell free for the robot, robots never share a cell after step 0, the
+   one-robot-at-a-time rule holds. A plan found is a real plan; it is validated and returned.
+3. **Refinement** where the optimistic plan needs it: a label it assumed but that is missing
+   or only hull-tested is computed; other open literals split their cells; mixed cells on its
+   path and cells two robots share are split (Algorithm 3, line 1). Labels, adjacency and the
+   lattice carry over; FULL / OCCLUDED labels pass to children (Proposition 2).
+
+Why the optimistic problem relaxes every refinement. Take any plan of K <= H steps on a
+refinement (leaves of depth <= max_depth below the current ones) and map each robot's cell to
+the current leaf that contains it. The image is a plan of the optimistic problem:
+
+* *Start*: the refined start cell contains the start point; so does its ancestor leaf.
+* *Cells*: a refined cell free for robot r lies in a leaf that is free or mixed (not blocked);
+  a mixed leaf at max depth contains no smaller cell, so it never appears in the image.
+* *Mobility* (eq. 7): refined consecutive cells are equal or share a face of positive area;
+  their leaves are then equal (the robot waits) or share that face, so they are neighbours.
+* *Exclusivity*: two robots in distinct refined cells may have the same leaf, so sharing is
+  allowed except in leaves at max depth, which are their own only refinement.
+* *Literals* (eq. 8-9): a literal true on the refined plan is FULL / OCCLUDED / inside there.
+  If the leaf's value is decided, it is the same (Proposition 2: children inherit FULL and
+  OCCLUDED, containment is inherited by sub-boxes), so the literal is true on the image; if
+  undetermined, it is open (``planner.refine.abstraction``: a leaf at max depth is its own
+  refinement, so a literal undetermined there cannot be true on a refined plan, with one
+  exception kept open in the *relaxed* problem: UNKNOWN, which a better OCCLUDED test than
+  ours might decide). Literal variables are per state, so the image may set each one as the
+  refined plan has it.
+* *Between steps*: the split condition and the spec constraints are monotone in literal
+  truth over the same states, so they hold on the image with the refined plan's truths.
+* *Horizon*: the image has the same K steps (the paper's fixed-N reading: exactly N).
+
+So the optimistic shortest length K never decreases over rounds and bounds every plan from
+below. The loop ends: every round computes a label, splits a leaf or returns, and there are
+finitely many of each below max_depth; if an optimistic plan needed none of these it would
+itself be a pessimistic plan of K steps, which step 2 would have found.
 """
 
 from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Any
 
 from planner import smt
-from planner.geometry import Box
 from planner.lattice import LabelStore, Lattice
-from planner.lattice.store import DEFERRED
-from planner.ltl import Atom, Not, nnf, parse, to_text
-from planner.ltl.ast import atoms as formula_atoms
-from planner.plan import PlanResult, certificate_entry, make_waypoints
+from planner.ltl import Const, nnf, parse, to_text
+from planner.ltl.nnf import assume_false
+from planner.plan import PlanResult
+from planner.refine.abstraction import Abstraction, Work
+from planner.refine.certificate import found_result
 from planner.scene import Scene
-from planner.smt.problem import Problem, state_positions
-from planner.visibility import Label, Status
+from planner.smt.problem import Problem
 from planner.world import World
 
-EAGER_PAIRS = 256  # robot-robot pairs labelled up front when there are at most this many;
-# beyond, pairs are labelled lazily: those an optimistic plan relies on (3D pairs cost ~0.1 s)
-
-
+EAGER_PAIRS = 256  # robot-robot pairs labelled up front while an atom has at most this many
 LABEL_CHUNK = {"fast": 64, "paper": 8}  # labels computed between two time-limit checks
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Ingredients:
+    """Switches for the ablation of ``parkrangers bench`` (defaults: the fast pipeline).
+
+    Attributes:
+        hull_first: atoms that occur only positively get the hull test alone first, the full
+            label only when an optimistic plan relies on it (fast method only).
+        lazy_mixed: MIXED cells stay whole until a plan passes through one; False splits
+            them eagerly down to max_depth when the lattice is built.
+        slack: the pessimistic solve tries K..K+slack steps (K: the optimistic length).
+    """
+
+    hull_first: bool = True
+    lazy_mixed: bool = True
+    slack: int = 2
 
 
 class _OutOfTime(Exception):
@@ -51,172 +96,50 @@ class _Stats:
     planning_s: float = 0.0
     rounds: int = 0
     nodes_in_smt: int = 0
+    per_round: list[dict[str, Any]] = field(default_factory=list)
 
 
 class _Planner:
-    def __init__(
-        self,
-        scene: Scene,
-        method: str,
-        encoding: str,
-        workers: int,
-        time_limit_s: float,
-        progress: Callable[[str], None] | None,
-    ) -> None:
+    def __init__(self, scene: Scene, method: str, encoding: str, workers: int, **kw: Any) -> None:
         self.t0 = time.perf_counter()
-        self.scene = scene
-        self.method, self.encoding = method, encoding
-        self.deadline = self.t0 + time_limit_s
-        self.progress = progress or (lambda msg: None)
-        self.robots = tuple(r.name for r in scene.robots)
-        self.radius = {r.name: float(r.radius) for r in scene.robots}
-        self.start = {r.name: r.start for r in scene.robots}
-        self.regions = {g.name: g.box for g in scene.regions}
-        self.formula_text = scene.spec.formula
-        self.formula = nnf(parse(scene.spec.formula, file=scene.path, field="spec.formula"))
-        self.atoms = sorted(formula_atoms(self.formula), key=str)
-        self.horizon = scene.spec.horizon
-        self.h = 1  # current horizon: grown to the scene's before any refinement
-        self.min_h = 1  # shorter plans are known to fail on the current lattice
+        self.scene, self.method, self.encoding = scene, method, encoding
+        self.deadline = self.t0 + kw["time_limit_s"]
+        self.progress: Callable[[str], None] = kw["progress"] or (lambda msg: None)
+        ing: Ingredients = kw["ingredients"]
+        self.slack = ing.slack
+        self.fixed_n = scene.planner.fixed_horizon
+        self.H = scene.spec.horizon_bound
+        opts = scene.planner
+        base = min(opts.base_depth, opts.max_depth)
         ta = time.perf_counter()
         self.world = World(scene)
         self.lattice = Lattice(
             self.world,
-            radii=sorted(set(self.radius.values())),
-            base_depth=min(scene.planner.base_depth, scene.planner.max_depth),
-            max_depth=scene.planner.max_depth,
-            # MIXED cells stay whole until an optimistic plan passes through one (lazy, §4.4)
-            mixed_depth=min(scene.planner.base_depth, scene.planner.max_depth),
+            radii=sorted({float(r.radius) for r in scene.robots}),
+            base_depth=base,
+            max_depth=opts.max_depth,
+            mixed_depth=base if ing.lazy_mixed else opts.max_depth,
         )
         self.build_s = time.perf_counter() - ta
         self.store = LabelStore(self.lattice, method=method, workers=workers)
-        self.pairs: dict[Atom, set[tuple[int, int]]] = {
-            a: set() for a in self.atoms if self._is_pair(a)
-        }
-        # Atoms with only positive literals in the NNF need only "FULL or not" to plan
-        # pessimistically: their labels start as the hull test alone (LabelStore need="full")
-        # and are completed only when an optimistic plan relies on one.
-        # The paper-faithful method computes every label in full, as the paper does.
-        self.positive_only = _positive_only(self.formula) if method == "fast" else frozenset()
+        self.formula_text = to_text(parse(scene.spec.formula))
+        formula = nnf(parse(scene.spec.formula, file=scene.path, field="spec.formula"))
+        self.ab = Abstraction(
+            scene, self.lattice, self.store, formula, hull_first=ing.hull_first and method == "fast"
+        )
         self.stats = _Stats()
 
-    # -- atoms ----------------------------------------------------------------------------
-    def _is_pair(self, atom: Atom) -> bool:
-        return atom.pred == "visible" and atom.b in self.robots and atom.b != atom.a
+    # -- helpers --------------------------------------------------------------------------
+    def left(self) -> float:
+        return self.deadline - time.perf_counter()
 
-    def _target(self, atom: Atom, cells) -> Box | int:
-        if atom.b in self.regions:
-            return self.regions[atom.b]
-        return cells[atom.b] if atom.b != atom.a else cells[atom.a]
-
-    def value(self, atom: Atom, cells) -> bool | None:
-        c = cells[atom.a]
-        if atom.pred == "in":
-            box, region = self.lattice.box(c), self.regions[atom.b]
-            if region.contains_box(box):
-                return True
-            return False if not box.intersects(region) else None
-        label = self.store.get(c, self._target(atom, cells))
-        if label is None:
-            return None
-        return (
-            True
-            if label.status is Status.FULL
-            else False
-            if label.status is Status.OCCLUDED
-            else None
-        )
-
-    def fixed(self, relaxed: bool):
-        """Undetermined values refinement cannot change (optimistic problems)."""
-        maxd = self.lattice.max_depth
-
-        def fixed(atom: Atom, cells) -> bool:
-            ids = [cells[r] for r in ((atom.a, atom.b) if self._is_pair(atom) else (atom.a,))]
-            if any(self.lattice.depth(c) < maxd for c in ids):
-                return False
-            if atom.pred == "in":
-                return True
-            label = self.store.get(ids[0], self._target(atom, cells))
-            if label is None or label.proof == DEFERRED:
-                return False
-            return not (relaxed and label.status is Status.UNKNOWN)
-
-        return fixed
-
-    def pair_values(self, atom: Atom) -> dict[tuple[int, int], bool | None]:
-        out = {}
-        for c1, c2 in self.pairs[atom]:
-            if self.lattice.is_leaf(c1) and self.lattice.is_leaf(c2):
-                out[(c1, c2)] = self.value(atom, {atom.a: c1, atom.b: c2})
-        return out
-
-    # -- rounds ---------------------------------------------------------------------------
-    def problem(self, *, optimistic: bool, relaxed: bool = False) -> Problem | None:
-        lat, maxd = self.lattice, self.lattice.max_depth
-        leaves = lat.leaves()
-        cells, starts = {}, {}
-        for r in self.robots:
-            ok = [
-                c
-                for c in leaves
-                if lat.is_free(c, self.radius[r])
-                or (optimistic and lat.depth(c) < maxd and not lat.is_blocked(c))
-            ]
-            okset = set(ok)
-            st = tuple(c for c in lat.leaves_meeting(Box.point(self.start[r])) if c in okset)
-            if not st:
-                return None
-            cells[r], starts[r] = ok, st
-        allowed = {c for r in self.robots for c in cells[r]}
-        return Problem(
-            robots=self.robots,
-            horizon=self.h,
-            min_horizon=1 if optimistic else self.min_h,
-            formula=self.formula,
-            start=starts,
-            cells=cells,
-            neighbors=lambda c: [n for n in lat.neighbors(c) if n in allowed],
-            atom_value=self.value,
-            pair_values=self.pair_values,
-            fixed=self.fixed(relaxed) if optimistic else None,
-        )
-
-    def ensure_labels(self, problem: Problem) -> None:
-        from planner.smt.problem import reach_distances
-
-        reach = {r: reach_distances(problem, r) for r in self.robots}
-        free = {
-            r: [c for c in reach[r] if self.lattice.is_free(c, self.radius[r])] for r in self.robots
-        }
-        req: list[tuple[int, Box | int]] = []
-        req_full: list[tuple[int, Box | int]] = []
-        for atom in self.atoms:
-            if atom.pred != "visible":
-                continue
-            if self._is_pair(atom):
-                n = len(free[atom.a]) * len(free[atom.b])
-                if n <= EAGER_PAIRS:
-                    pairs = {(c1, c2) for c1 in free[atom.a] for c2 in free[atom.b]}
-                    self.pairs[atom] |= pairs
-                    req += [(c1, c2) for c1, c2 in pairs]
-            else:
-                target = self._target(atom, {atom.a: 0})
-                pairs = [(c, target if isinstance(target, Box) else c) for c in free[atom.a]]
-                (req_full if atom in self.positive_only else req).extend(pairs)
-        self.label(req_full, need="full")
-        self.label(req)
-
-    def label(self, req: list[tuple[int, Box | int]], *, need: str = "any") -> None:
+    def label(self, req: list, *, need: str = "any") -> None:
         """Compute labels in chunks, checking the time limit in between."""
         step = LABEL_CHUNK[self.method] * (16 if need == "full" else 1)
         for i in range(0, len(req), step):
             if self.left() <= 0:
                 raise _OutOfTime
             self.store.ensure(req[i : i + step], need=need)
-
-    def left(self) -> float:
-        return self.deadline - time.perf_counter()
 
     def smt(self, problem: Problem, optimistic: bool) -> smt.Outcome:
         t = time.perf_counter()
@@ -231,189 +154,127 @@ class _Planner:
             self.stats.nodes_in_smt = out.cells_in_smt
         return out
 
+    # -- the loop -------------------------------------------------------------------------
     def run(self) -> PlanResult:
         try:
             return self._run()
         except _OutOfTime:
-            return self.result("budget_exhausted", reason="time limit (labelling)")
+            return self.result("budget_exhausted", "time limit (labelling)")
 
     def _run(self) -> PlanResult:
+        ab, H = self.ab, self.H
+        h_lo = H if self.fixed_n else 1  # no plan is shorter (optimistic lower bound)
         while True:
             self.stats.rounds += 1
-            rnd = self.stats.rounds
+            before = (self.store.computed, self.store.inherited, self.lattice.leaf_count)
             if self.left() <= 0:
-                return self.result("budget_exhausted", reason="time limit")
-            pess = self.problem(optimistic=False)
-            opt = self.problem(optimistic=True)
+                return self.result("budget_exhausted", "time limit")
+            opt = ab.problem(horizon=H, min_horizon=h_lo, optimistic=True)
             if opt is None:
-                return self.result("infeasible", reason="a start cell is not free at max depth")
-            self.ensure_labels(opt)
-            if pess is not None:
-                out = self.smt(pess, False)
-                self._say(rnd, out.status)
-                if out.status == "found":
-                    return self.found(pess, out.steps)
-                if out.status == "unknown":
-                    return self.result("budget_exhausted", reason="time limit (SMT)")
-            if self.h < self.horizon:  # longer plans on this lattice before any refinement
-                self.h += 1
-                self.min_h = self.h
-                continue
-            self.min_h = 1
+                return self.result("infeasible", "a start cell is not free at max depth", None)
+            if assume_false(opt.formula, ab.impossible(opt)) == Const(False):
+                return self.result("infeasible", "no reachable cell can satisfy the formula", None)
             out = self.smt(opt, True)
-            self._say(rnd, f"optimistic {out.status}")
             if out.status == "unknown":
-                return self.result("budget_exhausted", reason="time limit (SMT)")
+                return self.result("budget_exhausted", "time limit (SMT)")
             if out.status == "infeasible":
-                relaxed = self.smt(self.problem(optimistic=True, relaxed=True), True)
-                if relaxed.status == "infeasible":
-                    return self.result("infeasible", reason="no plan at any depth <= max_depth")
-                return self.result(
-                    "budget_exhausted", reason="labels still UNKNOWN at max_depth block every plan"
-                )
-            if not self.refine(opt, out):
-                return self.result("budget_exhausted", reason="no refinement possible")
+                return self._no_optimistic_plan(h_lo)
+            K = len(out.steps) - 1
+            h_lo = K
+            hp = H if self.fixed_n else min(H, K + self.slack)
+            pess = ab.problem(horizon=hp, min_horizon=h_lo, optimistic=False)
+            if pess is not None:
+                full, anyl = ab.label_requests(pess, EAGER_PAIRS)
+                self.label(full, need="full")
+                self.label(anyl)
+                res = self.smt(pess, False)
+                self._log(before, K, hp, res.status)
+                if res.status == "found":
+                    return self.found(res.steps)
+                if res.status == "unknown":
+                    return self.result("budget_exhausted", "time limit (SMT)")
+            work = ab.work(out.used, out.steps)
+            if not work and self.store.computed + self.store.inherited == sum(before[:2]):
+                # nothing learned this round: cannot happen (solve.py docstring), never loop
+                return self.result("budget_exhausted", "no refinement possible")
+            self.apply(work)
 
-    def refine(self, problem: Problem, out: smt.Outcome) -> bool:
-        lat, maxd = self.lattice, self.lattice.max_depth
-        split: set[int] = set()
-        label: list[tuple[int, Box | int]] = []
-        complete: list[tuple[int, Box | int]] = []
-        for u in out.used:
-            cells = dict(u.cells)
-            if u.atom.pred == "visible" and not self._is_pair(u.atom):
-                c, target = cells[u.atom.a], self._target(u.atom, cells)
-                if self.store.is_deferred(c, target):
-                    complete.append((c, target))  # learn the real label before splitting
-                    continue
-            if self._is_pair(u.atom):
-                c1, c2 = cells[u.atom.a], cells[u.atom.b]
-                if (c1, c2) not in self.pairs[u.atom] or self.store.get(c1, c2) is None:
-                    self.pairs[u.atom].add((c1, c2))
-                    label.append((c1, c2))
-                    continue
-            split |= {c for c in cells.values() if lat.depth(c) < maxd}
-        for step in out.steps:
-            for r, c in step.items():
-                if not lat.is_free(c, self.radius[r]):
-                    split.add(c)
-        if label:  # lazy robot-robot labels: the whole candidate path at once
-            for atom in self.pairs:
-                for k in range(len(out.steps)):
-                    for j in range(len(self.robots)):
-                        if k + 1 == len(out.steps) and j:
-                            break
-                        pos = state_positions(out.steps, self.robots, (k, j))
-                        pr = (pos[atom.a], pos[atom.b])
-                        if (
-                            all(
-                                lat.is_free(c, self.radius[r]) for c, r in zip(pr, (atom.a, atom.b))
-                            )
-                            and pr not in self.pairs[atom]
-                        ):
-                            self.pairs[atom].add(pr)
-                            label.append(pr)
-            self.label(label)
-        if complete:
-            self.label(complete)
-            return True
-        for c in sorted(split):
-            if lat.is_leaf(c) and lat.depth(c) < maxd:
+    def _no_optimistic_plan(self, h_lo: int) -> PlanResult:
+        """Optimistic infeasible: infeasible, unless only UNKNOWN labels at max depth block."""
+        relaxed = self.ab.problem(horizon=self.H, min_horizon=h_lo, optimistic=True, relaxed=True)
+        if relaxed is not None and self.smt(relaxed, True).status == "infeasible":
+            return self.result("infeasible", "no plan at any depth <= max_depth", self.H)
+        return self.result(
+            "budget_exhausted", "labels still UNKNOWN at max_depth block every plan", self.H
+        )
+
+    def apply(self, work: Work) -> None:
+        self.label(work.label)
+        self.label(work.complete)
+        for c in sorted(work.split):
+            if self.lattice.is_leaf(c):
                 self.store.refine(c)
                 self.stats.refinements += 1
-        return bool(label or split)
 
-    def _say(self, rnd: int, status: str) -> None:
+    def _log(self, before: tuple[int, int, int], K: int, hp: int, status: str) -> None:
+        entry = {
+            "round": self.stats.rounds,
+            "leaves": before[2],
+            "optimistic_steps": K,
+            "pessimistic_horizon": hp,
+            "labels_computed": self.store.computed - before[0],
+            "labels_inherited": self.store.inherited - before[1],
+            "status": status,
+        }
+        self.stats.per_round.append(entry)
         self.progress(
-            f"round {rnd}: horizon {self.h}, cells {self.lattice.leaf_count}, "
-            f"labels {len(self.store)}, status {status}"
+            f"round {entry['round']}: cells {before[2]}, optimistic {K} steps, "
+            f"labels {len(self.store)} (+{entry['labels_computed']}), {status}"
         )
 
     # -- results --------------------------------------------------------------------------
-    def stats_dict(self) -> dict:
-        total = time.perf_counter() - self.t0
+    def stats_dict(self) -> dict[str, Any]:
+        st, rounds = self.store, max(self.stats.rounds, 1)
         return {
             "method": self.method,
             "encoding": self.encoding,
             "nodes_processed": self.lattice.nodes_processed,
             "nodes_in_smt": self.stats.nodes_in_smt,
             "refinements": self.stats.refinements,
-            "label_tests": self.store.label_tests,
-            "abstraction_s": round(self.build_s + self.store.label_time_s, 4),
+            "label_tests": st.label_tests,
+            "abstraction_s": round(self.build_s + st.label_time_s, 4),
             "planning_s": round(self.stats.planning_s, 4),
-            "total_s": round(total, 4),
+            "total_s": round(time.perf_counter() - self.t0, 4),
             "rounds": self.stats.rounds,
-            "labels": len(self.store),
+            "labels": len(st),
+            "labels_computed": st.computed,
+            "labels_inherited": st.inherited + st.carried,
+            "labels_computed_per_round": round(st.computed / rounds, 1),
         }
 
-    def result(self, status: str, *, reason: str = "") -> PlanResult:
+    def result(self, status: str, reason: str, horizon: int | None | str = "H") -> PlanResult:
+        h = self.H if horizon == "H" else horizon
+        bound = f"{h} steps" if h is not None else "any number of steps"
         return PlanResult(
             status=status,
             scene=self.scene.name,
-            formula=to_text(parse(self.formula_text)),
-            robots=self.robots,
-            horizon=self.horizon,
+            formula=self.formula_text,
+            robots=self.ab.robots,
+            horizon=self.H,
             stats=self.stats_dict(),
-            reason=reason,
+            reason=f"{reason}; bounds: max_depth {self.lattice.max_depth}, {bound}",
+            bounds={"max_depth": self.lattice.max_depth, "horizon": h},  # type: ignore[dict-item]
         )
 
-    def found(self, problem: Problem, steps: list[dict[str, int]]) -> PlanResult:
-        from planner.validate import validate_plan
-
-        lat = self.lattice
-        K = len(steps) - 1
-        cells = tuple({r: lat.box(step[r]) for r in self.robots} for step in steps)
-        waypoints = {
-            r: tuple(make_waypoints([c[r] for c in cells], self.start[r])) for r in self.robots
-        }
-        cert = []
-        states = [(k, 0) for k in range(K + 1)]
-        states += [(k, j) for k in range(K) for j in range(1, len(self.robots))]
-        for k, j in sorted(states):
-            pos = state_positions(steps, self.robots, (k, j))
-            for atom in self.atoms:
-                if atom.pred != "visible" or (j and not self._is_pair(atom)):
-                    continue
-                target = self._target(atom, pos)
-                if self._is_pair(atom):
-                    if (pos[atom.a], pos[atom.b]) not in self.pairs[atom]:
-                        continue
-                    if j and all(steps[k][r] == pos[r] for r in (atom.a, atom.b)):
-                        continue  # not a mixed state for this pair
-                    if j and all(steps[k + 1][r] == pos[r] for r in (atom.a, atom.b)):
-                        continue
-                lab: Label | None = self.store.get(pos[atom.a], target)
-                if lab is None or lab.status is Status.UNKNOWN:
-                    continue
-                tbox = target if isinstance(target, Box) else lat.box(target)
-                cert.append(
-                    certificate_entry(
-                        step=k,
-                        moved=j,
-                        robot=atom.a,
-                        cell=lat.box(pos[atom.a]),
-                        target=atom.b,
-                        target_box=tbox,
-                        label_json=lab.to_json(),
-                    )
-                )
-        plan = PlanResult(
-            status="found",
-            scene=self.scene.name,
-            formula=to_text(parse(self.formula_text)),
-            robots=self.robots,
-            horizon=K,
-            cells=cells,
-            waypoints=waypoints,
-            certificate=tuple(cert),
+    def found(self, steps: list[dict[str, int]]) -> PlanResult:
+        return found_result(
+            self.ab,
+            self.scene,
+            steps,
+            formula=self.formula_text,
             stats=self.stats_dict(),
+            world=self.world,
         )
-        reasons = validate_plan(self.scene, plan.to_json(), world=self.world)
-        if reasons:
-            raise AssertionError(
-                "planner produced a plan that fails validation: " + "; ".join(reasons)
-            )
-        return plan
 
 
 def solve_scene(
@@ -424,8 +285,9 @@ def solve_scene(
     workers: int | None = None,
     time_limit_s: float | None = None,
     progress: Callable[[str], None] | None = None,
+    ingredients: Ingredients | None = None,
 ) -> PlanResult:
-    """Plan for a scene: abstraction, SMT planning, refinement; the plan is validated.
+    """Plan for a scene: abstraction from the root, SMT planning, refinement; validated.
 
     Args:
         scene: the loaded scene.
@@ -434,10 +296,11 @@ def solve_scene(
         workers: labelling processes (0 = one per core; default: the scene's).
         time_limit_s: wall-clock budget (default: the scene's ``time_limit_s``).
         progress: called with one line per round (round, cells, labels, status).
+        ingredients: ablation switches (default: :class:`Ingredients`).
 
     Returns:
-        PlanResult with status ``found`` (validated by planner.validate), ``infeasible`` or
-        ``budget_exhausted``.
+        PlanResult with status ``found`` (validated by planner.validate), ``infeasible``
+        (``bounds`` says within which depth and horizon) or ``budget_exhausted``.
     """
     opts = scene.planner
     p = _Planner(
@@ -445,23 +308,11 @@ def solve_scene(
         method or opts.method,
         encoding or opts.encoding,
         opts.workers if workers is None else workers,
-        opts.time_limit_s if time_limit_s is None else time_limit_s,
-        progress,
+        time_limit_s=opts.time_limit_s if time_limit_s is None else time_limit_s,
+        progress=progress,
+        ingredients=ingredients or Ingredients(),
     )
     try:
         return p.run()
     finally:
         p.store.close()
-
-
-def _positive_only(formula) -> frozenset[Atom]:
-    """Atoms that occur in the NNF ``formula`` only as positive literals."""
-    negative: set[Atom] = set()
-    stack = [formula]
-    while stack:
-        node = stack.pop()
-        if isinstance(node, Not) and isinstance(node.arg, Atom):
-            negative.add(node.arg)
-            continue
-        stack.extend(node.children())
-    return frozenset(formula_atoms(formula) - negative)

@@ -74,8 +74,11 @@ class _Validator:
                 self.bad(f"formula: {plan.formula!r} is not the scene's formula")
         except InputError as exc:
             self.bad(f"formula: {exc.one_line()}")
-        if not 1 <= self.K <= scene.spec.horizon:
-            self.bad(f"horizon: {self.K} steps, the scene allows 1..{scene.spec.horizon}")
+        bound = scene.spec.horizon_bound
+        if scene.planner.fixed_horizon and bound != self.K:
+            self.bad(f"horizon: {self.K} steps, the scene fixes exactly {bound}")
+        elif not 1 <= self.K <= bound:
+            self.bad(f"horizon: {self.K} steps, the scene allows 1..{bound}")
         self.check_cells()
         if self.reasons:
             return

@@ -26,6 +26,8 @@ negative literal when it is false, and an atom that is neither satisfies neither
 
 from __future__ import annotations
 
+from collections.abc import Collection
+
 from planner.ltl.ast import (
     Always,
     And,
@@ -45,7 +47,7 @@ from planner.ltl.ast import (
     subformulas,
 )
 
-__all__ = ["NNF_TYPES", "is_nnf", "nnf"]
+__all__ = ["NNF_TYPES", "assume_false", "is_nnf", "nnf"]
 
 TRUE = Const(True)
 FALSE = Const(False)
@@ -171,3 +173,33 @@ def nnf(f: Formula) -> Formula:
             else:
                 raise TypeError(f"not a formula node: {node!r}")
     return pos[f]
+
+
+def assume_false(f: Formula, literals: Collection[tuple[Atom, bool]]) -> Formula:
+    """The NNF formula ``f`` with the given literals (atom, positive) replaced by false.
+
+    Exact on every trace where those literals never hold; simplified with the same rules as
+    :func:`nnf`, so a formula that no such trace satisfies often becomes ``false`` (not always:
+    the simplification is light).
+    """
+    gone = set(literals)
+    out: dict[Formula, Formula] = {}
+    for node in subformulas(f):
+        if isinstance(node, Atom):
+            out[node] = FALSE if (node, True) in gone else node
+        elif isinstance(node, Not):
+            if not isinstance(node.arg, Atom):
+                raise ValueError(f"formula is not in NNF: {node}")
+            out[node] = FALSE if (node.arg, False) in gone else node
+        elif isinstance(node, Const):
+            out[node] = node
+        elif isinstance(node, Next | WeakNext | Eventually | Always):
+            make = {Next: mk_next, WeakNext: mk_weak_next, Eventually: mk_eventually}
+            out[node] = make.get(type(node), mk_always)(out[node.arg])
+        else:
+            a, b = out[node.left], out[node.right]  # type: ignore[attr-defined]
+            make2 = {And: mk_and, Or: mk_or, Until: mk_until, Release: mk_release}
+            if type(node) not in make2:
+                raise ValueError(f"not an NNF node: {node!r}")
+            out[node] = make2[type(node)](a, b)
+    return out[f]

@@ -20,6 +20,7 @@ import time
 from collections import defaultdict
 
 import z3
+from z3 import z3core
 
 from planner.ltl.ast import (
     Always,
@@ -68,9 +69,9 @@ class _Values:
             self.single[key] = self.p.atom_value(atom, {atom.a: c})
         return self.single[key]
 
-    def is_open(self, atom: Atom, cells: dict[str, int]) -> bool:
-        """Undetermined and still decidable (optimistic only)."""
-        return self.optimistic and (self.p.fixed is None or not self.p.fixed(atom, cells))
+    def is_open(self, atom: Atom, positive: bool, cells: dict[str, int]) -> bool:
+        """An undetermined literal refinement may still make true (optimistic only)."""
+        return self.optimistic and self.p.is_open(atom, positive, cells)
 
     def pair_map(self, atom: Atom) -> dict[tuple[int, int], Value]:
         if atom not in self.pairs:
@@ -101,7 +102,22 @@ class LinearEncoder:
         ]
         self.forcing = problem.safe_between_steps and self.n > 1
         self._nbrs: dict[int, list[int]] = {}
+        self._neg: dict[int, z3.BoolRef] = {}
         self.built = -1
+
+    # -- clauses --------------------------------------------------------------------------
+    def neg(self, x: z3.BoolRef) -> z3.BoolRef:
+        """``Not(x)`` for a variable, built once."""
+        key = x.get_id()
+        if key not in self._neg:
+            self._neg[key] = z3.Not(x)
+        return self._neg[key]
+
+    def clause(self, *lits: z3.BoolRef) -> None:
+        """Assert ``Or(*lits)`` through the C API (the Python wrapper costs ~15x more)."""
+        ctx = self.solver.ctx.ref()
+        arr = (z3core.Ast * len(lits))(*[x.as_ast() for x in lits])
+        z3core.Z3_solver_assert(ctx, self.solver.solver, z3core.Z3_mk_or(ctx, len(lits), arr))
 
     # -- variables ------------------------------------------------------------------------
     def nbrs(self, c: int) -> list[int]:
@@ -153,10 +169,10 @@ class LinearEncoder:
                         for j in [c, *self.nbrs(c)]
                         if (r, k - 1, j) in self.at
                     ]
-                    s.add(z3.Or(z3.Not(self.at[(r, k, c)]), *prev))
+                    self.clause(self.neg(self.at[(r, k, c)]), *prev)
                 for c in self.layer[(r, k - 1)]:
                     nxt = [self.at[(r, k, j)] for j in [c, *self.nbrs(c)] if (r, k, j) in self.at]
-                    s.add(z3.Or(z3.Not(self.at[(r, k - 1, c)]), *nxt))
+                    self.clause(self.neg(self.at[(r, k - 1, c)]), *nxt)
         if k > 0 and self.p.exclusive and self.n > 1:
             self._exclusive(k)
         for L in self.lits:
@@ -170,13 +186,13 @@ class LinearEncoder:
 
     def _exclusive(self, k: int) -> None:
         """No shared cell at step k, nor between robot i at k and a later robot at k-1."""
-        s, robots = self.solver, self.p.robots
+        robots = self.p.robots
         for i, a in enumerate(robots):
             for b in robots[i + 1 :]:
-                for c in self.layer[(a, k)]:
+                for c in filter(self.p.keeps_apart, self.layer[(a, k)]):
                     for kb in (k, k - 1):
                         if (b, kb, c) in self.at:
-                            s.add(z3.Or(z3.Not(self.at[(a, k, c)]), z3.Not(self.at[(b, kb, c)])))
+                            self.clause(self.neg(self.at[(a, k, c)]), self.neg(self.at[(b, kb, c)]))
 
     def _new_at(self, r: str, k: int, c: int) -> z3.BoolRef:
         v = z3.Bool(f"at:{r}@{k}={c}")
@@ -208,7 +224,6 @@ class LinearEncoder:
 
     def _define_literal(self, L: Literal, state: State) -> None:
         """Constraints tying a literal's variable to the positions (eq. 8 / 9)."""
-        s = self.solver
         atom, positive = L
         k, j = state
         v = self.lit_var(L, state)
@@ -225,10 +240,10 @@ class LinearEncoder:
                 if literal_truth(val, positive):
                     support.append(x)
                     if forcing:
-                        s.add(z3.Or(z3.Not(x), v))
-                elif val is None and self.vals.is_open(atom, {a: c}):
+                        self.clause(self.neg(x), v)
+                elif val is None and self.vals.is_open(atom, positive, {a: c}):
                     support.append(x)
-            s.add(z3.Or(z3.Not(v), *support))
+            self.clause(self.neg(v), *support)
         else:
             a, b = rs
             ka, kb = step_of[a], step_of[b]
@@ -242,38 +257,37 @@ class LinearEncoder:
                 if literal_truth(val, positive):
                     good[c1].append(c2)
                     if forcing:
-                        s.add(z3.Or(z3.Not(xa), z3.Not(xb), v))
+                        self.clause(self.neg(xa), self.neg(xb), v)
                 elif self.optimistic and not (
-                    val is None and self.vals.is_open(atom, {a: c1, b: c2})
+                    val is None and self.vals.is_open(atom, positive, {a: c1, b: c2})
                 ):
-                    s.add(z3.Or(z3.Not(v), z3.Not(xa), z3.Not(xb)))
+                    self.clause(self.neg(v), self.neg(xa), self.neg(xb))
             if not self.optimistic:
                 for c1 in sorted(A):
                     xa = self.at[(a, ka, c1)]
-                    s.add(z3.Or(z3.Not(v), z3.Not(xa), *[self.at[(b, kb, c2)] for c2 in good[c1]]))
+                    self.clause(self.neg(v), self.neg(xa), *[self.at[(b, kb, c2)] for c2 in good[c1]])
         if self.optimistic and (atom, not positive) in self.lits:
-            s.add(z3.Or(z3.Not(v), z3.Not(self.lit_var((atom, not positive), state))))
+            self.clause(self.neg(v), self.neg(self.lit_var((atom, not positive), state)))
 
     def _dominance(self, k: int) -> None:
         """Split condition for transition k -> k+1 (planner.smt.problem docstring)."""
-        s = self.solver
         split = [z3.Bool(f"split:{k}>={j}") for j in range(1, self.n)]
         for j in range(1, self.n - 1):
-            s.add(z3.Or(z3.Not(split[j]), split[j - 1]))  # p >= j+1 implies p >= j
+            self.clause(self.neg(split[j]), split[j - 1])  # p >= j+1 implies p >= j
         for j in range(1, self.n):
             a = split[j - 1]
             for L in self.lits:
                 src = state_source(self.p, L[0], j)
                 now, nxt = self.lit_var(L, (k, 0)), self.lit_var(L, (k + 1, 0))
                 if src == 0:
-                    s.add(z3.Or(a, z3.Not(nxt), now))
+                    self.clause(a, self.neg(nxt), now)
                 elif src == 1:
-                    s.add(z3.Or(z3.Not(a), z3.Not(now), nxt))
+                    self.clause(self.neg(a), self.neg(now), nxt)
                 else:
                     self._define_literal(L, (k, j))
                     m = self.lit_var(L, (k, j))
-                    s.add(z3.Or(z3.Not(a), z3.Not(now), m))
-                    s.add(z3.Or(a, z3.Not(nxt), m))
+                    self.clause(self.neg(a), self.neg(now), m)
+                    self.clause(a, self.neg(nxt), m)
 
     # -- solving --------------------------------------------------------------------------
     def solve(self, *, time_limit_s: float = 600.0) -> Outcome:

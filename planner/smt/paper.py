@@ -90,8 +90,15 @@ class PaperEncoder:
             self._visibility(atom, state, self.vis[key])
         return self.vis[key]
 
-    def _open(self, atom: Atom, cells: dict[str, int]) -> bool:
-        return self.optimistic and (self.p.fixed is None or not self.p.fixed(atom, cells))
+    def _open(self, atom: Atom, positive: bool, cells: dict[str, int]) -> bool:
+        return self.optimistic and self.p.is_open(atom, positive, cells)
+
+    def _undetermined(self, v: z3.ExprRef, atom: Atom, cells: dict[str, int]) -> z3.BoolRef:
+        """An undetermined value: UNDET, or FULL / OCC where that literal is open."""
+        options = [v == self.UNDET]
+        options += [v == self.FULL] if self._open(atom, True, cells) else []
+        options += [v == self.OCC] if self._open(atom, False, cells) else []
+        return z3.Or(*options)
 
     def _visibility(self, atom: Atom, state: State, v: z3.ExprRef) -> None:
         """Eq. 8 (one robot) / eq. 9 (two robots) for one atom in one state."""
@@ -103,9 +110,11 @@ class PaperEncoder:
             (a,) = rs
             for c in self.allowed[a]:
                 val = self.p.atom_value(atom, {a: c})
-                if val is None and self._open(atom, {a: c}):
+                here = self.is_at(a, step_of[a], c)
+                if val is None and self.optimistic:
+                    s.add(z3.Implies(here, self._undetermined(v, atom, {a: c})))
                     continue
-                s.add(z3.Implies(self.is_at(a, step_of[a], c), v == self.status_of(val)))
+                s.add(z3.Implies(here, v == self.status_of(val)))
             return
         a, b = rs
         ka, kb = step_of[a], step_of[b]
@@ -115,7 +124,8 @@ class PaperEncoder:
             if c1 not in self.consts[a] or c2 not in self.consts[b]:
                 continue
             both = z3.And(self.is_at(a, ka, c1), self.is_at(b, kb, c2))
-            if val is None and self._open(atom, {a: c1, b: c2}):
+            if val is None and self.optimistic:
+                s.add(z3.Implies(both, self._undetermined(v, atom, {a: c1, b: c2})))
                 continue
             s.add(z3.Implies(both, v == self.status_of(val)))
             if val is not None:
@@ -186,7 +196,7 @@ class PaperEncoder:
         if p.exclusive and self.n > 1:
             for i, a in enumerate(p.robots):
                 for b in p.robots[i + 1 :]:
-                    for c in set(self.consts[a]) & set(self.consts[b]):
+                    for c in filter(p.keeps_apart, set(self.consts[a]) & set(self.consts[b])):
                         for k in range(1, K + 1):
                             s.add(z3.Not(z3.And(self.is_at(a, k, c), self.is_at(b, k, c))))
                             s.add(z3.Not(z3.And(self.is_at(a, k, c), self.is_at(b, k - 1, c))))

@@ -65,13 +65,18 @@ class Problem:
             ``{(cell_a, cell_b): value}``. Pairs not listed are undetermined (not labelled yet),
             which keeps robot-robot labelling lazy. Without it, atom_value is asked for every
             co-reachable pair.
-        fixed: optional, for optimistic solving: True when an undetermined value can never be
-            decided by refinement (both literals then stay false, as pessimistically).
+        fixed: optional, for optimistic solving: ``fixed(atom, positive, cells)`` is True when
+            the literal (``positive``: the atom, else its negation) is undetermined in these
+            cells and no refinement can make it true (it then stays false, as pessimistically).
+            Without it every undetermined literal is open.
         safe_between_steps: require the one-robot-at-a-time condition (module docstring).
         min_horizon: the shortest plan length to try (shorter ones are known to fail).
         exclusive: robots never share a cell, at steps >= 1 and in intermediate states (a robot
             moved earlier in a step never enters a cell a later robot has not left yet). Robots
             may share their start cell.
+        exclusive_cells: optional restriction of ``exclusive`` to the cells it returns True
+            for. Optimistic problems pass "cells at max depth": two robots in different children
+            of a coarser cell share that cell, so only unsplittable cells keep the rule.
     """
 
     robots: tuple[str, ...]
@@ -82,9 +87,10 @@ class Problem:
     neighbors: Callable[[int], Iterable[int]]
     atom_value: Callable[[Atom, Mapping[str, int]], Value]
     pair_values: Callable[[Atom], Mapping[tuple[int, int], Value]] | None = None
-    fixed: Callable[[Atom, Mapping[str, int]], bool] | None = None
+    fixed: Callable[[Atom, bool, Mapping[str, int]], bool] | None = None
     safe_between_steps: bool = True
     exclusive: bool = True
+    exclusive_cells: Callable[[int], bool] | None = None
     min_horizon: int = 1
 
     def __post_init__(self) -> None:
@@ -101,6 +107,14 @@ class Problem:
     def starts(self, robot: str) -> tuple[int, ...]:
         s = self.start[robot]
         return (s,) if isinstance(s, int) else tuple(s)
+
+    def is_open(self, atom: Atom, positive: bool, cells: Mapping[str, int]) -> bool:
+        """Whether an undetermined literal may be assumed true (optimistic solving)."""
+        return self.fixed is None or not self.fixed(atom, positive, cells)
+
+    def keeps_apart(self, cell: int) -> bool:
+        """Whether two robots must not share ``cell`` (when ``exclusive``)."""
+        return self.exclusive and (self.exclusive_cells is None or self.exclusive_cells(cell))
 
     def atom_robots(self, atom: Atom) -> tuple[str, ...]:
         """Robots an atom depends on: (a,) or (a, b) for robot-robot visibility."""
@@ -309,14 +323,21 @@ def literal_truth(value: Value, positive: bool) -> bool:
     return value is True if positive else value is False
 
 
-def exclusive_ok(robots: Sequence[str], steps: Sequence[Mapping[str, int]]) -> bool:
-    """No two robots in one cell at steps >= 1 or in an intermediate state."""
+def exclusive_ok(
+    robots: Sequence[str],
+    steps: Sequence[Mapping[str, int]],
+    apart: Callable[[int], bool] = lambda cell: True,
+) -> bool:
+    """No two robots in one ``apart`` cell at steps >= 1 or in an intermediate state."""
     for k in range(len(steps)):
-        if k and len({steps[k][r] for r in robots}) < len(robots):
-            return False
+        if k:
+            cells = [steps[k][r] for r in robots]
+            if any(apart(c) and cells.count(c) > 1 for c in set(cells)):
+                return False
         if k + 1 < len(steps):
             for i, a in enumerate(robots):
-                if any(steps[k + 1][a] == steps[k][b] for b in robots[i + 1 :]):
+                c = steps[k + 1][a]
+                if apart(c) and any(c == steps[k][b] for b in robots[i + 1 :]):
                     return False
     return True
 
@@ -326,7 +347,7 @@ def check_plan(
 ) -> bool:
     """Formula, (if required) safe transitions and exclusive cells on a decoded plan."""
     n = len(steps)
-    if problem.exclusive and not exclusive_ok(problem.robots, steps):
+    if problem.exclusive and not exclusive_ok(problem.robots, steps, problem.keeps_apart):
         return False
     if not holds(problem.formula, n, lambda a, pos, i: val((a, pos), (i, 0))):
         return False

@@ -300,7 +300,7 @@ def test_fixed_undetermined_values_stay_false_optimistically(enc):
         values=values,
         formula=Until(Not(A), A),
         horizon=4,
-        fixed=lambda a, pos: pos["x"] == 1,
+        fixed=lambda a, positive, pos: pos["x"] == 1,
     )
     assert solve(p, encoding=enc, optimistic=True).status == "infeasible"
 

@@ -172,6 +172,7 @@ class _Planner:
             opt = ab.problem(horizon=H, min_horizon=h_lo, optimistic=True)
             if opt is None:
                 return self.result("infeasible", "a start cell is not free at max depth", None)
+            self.ensure_labels(H if self.fixed_n else min(H, h_lo + self.slack), h_lo)
             if assume_false(opt.formula, ab.impossible(opt)) == Const(False):
                 return self.result("infeasible", "no reachable cell can satisfy the formula", None)
             out = self.smt(opt, True)
@@ -182,11 +183,8 @@ class _Planner:
             K = len(out.steps) - 1
             h_lo = K
             hp = H if self.fixed_n else min(H, K + self.slack)
-            pess = ab.problem(horizon=hp, min_horizon=h_lo, optimistic=False)
+            pess = self.ensure_labels(hp, h_lo)
             if pess is not None:
-                full, anyl = ab.label_requests(pess, EAGER_PAIRS)
-                self.label(full, need="full")
-                self.label(anyl)
                 res = self.smt(pess, False)
                 self._log(before, K, hp, res.status)
                 if res.status == "found":
@@ -198,6 +196,15 @@ class _Planner:
                 # nothing learned this round: cannot happen (solve.py docstring), never loop
                 return self.result("budget_exhausted", "no refinement possible")
             self.apply(work)
+
+    def ensure_labels(self, horizon: int, shortest: int) -> Problem | None:
+        """Label what the pessimistic problem of ``shortest..horizon`` steps reads; return it."""
+        pess = self.ab.problem(horizon=horizon, min_horizon=shortest, optimistic=False)
+        if pess is not None:
+            full, anyl = self.ab.label_requests(pess, EAGER_PAIRS)
+            self.label(full, need="full")
+            self.label(anyl)
+        return pess
 
     def _no_optimistic_plan(self, h_lo: int) -> PlanResult:
         """Optimistic infeasible: infeasible, unless only UNKNOWN labels at max depth block."""

@@ -263,9 +263,9 @@ class Abstraction:
                     out.label.append((c, target))
                     continue
                 elif self.store.is_deferred(c, target):
-                    out.complete.append((c, target))  # OCCLUDED would pass to the children
                     if lat.depth(c) >= maxd:
-                        continue
+                        continue  # not FULL at max depth: final, nothing to learn
+                    out.complete.append((c, target))  # OCCLUDED would pass to the children
             out.split |= {c for c in cells.values() if lat.depth(c) < maxd}
         if out.label and self.pairs:
             out.label += self._path_pairs(steps)  # lazy robot-robot labels: the whole path

@@ -78,11 +78,15 @@ class Ingredients:
             label only when an optimistic plan relies on it (fast method only).
         lazy_mixed: MIXED cells stay whole until a plan passes through one; False splits
             them eagerly down to max_depth when the lattice is built.
+        fewest_open: each optimistic plan assumes as few undetermined one-robot literals as
+            a shortest plan can (``linear`` encoding), so refinement goes where a plan is
+            closest to real; False takes the solver's first plan.
         slack: the pessimistic solve tries K..K+slack steps (K: the optimistic length).
     """
 
     hull_first: bool = True
     lazy_mixed: bool = True
+    fewest_open: bool = True
     slack: int = 2
 
 
@@ -106,7 +110,7 @@ class _Planner:
         self.deadline = self.t0 + kw["time_limit_s"]
         self.progress: Callable[[str], None] = kw["progress"] or (lambda msg: None)
         ing: Ingredients = kw["ingredients"]
-        self.slack = ing.slack
+        self.slack, self.fewest_open = ing.slack, ing.fewest_open
         self.fixed_n = scene.planner.fixed_horizon
         self.H = scene.spec.horizon_bound
         opts = scene.planner
@@ -148,6 +152,7 @@ class _Planner:
             encoding=self.encoding,
             optimistic=optimistic,
             time_limit_s=max(self.left(), 0.001),
+            fewest_open=self.fewest_open,
         )
         self.stats.planning_s += time.perf_counter() - t
         if not optimistic:

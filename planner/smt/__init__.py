@@ -21,6 +21,7 @@ def solve(
     encoding: str = "linear",
     optimistic: bool = False,
     time_limit_s: float = 600.0,
+    fewest_open: bool = False,
 ) -> Outcome:
     """Find a shortest plan of 1..problem.horizon steps.
 
@@ -30,11 +31,16 @@ def solve(
         optimistic: undetermined atom values may take either value (a relaxation of every
             refinement of the cells); the outcome lists which of them the plan used.
         time_limit_s: wall-clock budget; on expiry the status is ``unknown``.
+        fewest_open: optimistic ``linear`` solves return, among the shortest plans, one
+            with the fewest one-robot literals assumed (the refinement then goes where a
+            plan is closest to real); ignored by the ``paper`` encoding.
     """
     if encoding == "linear":
         from planner.smt.linear import solve_linear
 
-        return solve_linear(problem, optimistic=optimistic, time_limit_s=time_limit_s)
+        return solve_linear(
+            problem, optimistic=optimistic, time_limit_s=time_limit_s, fewest_open=fewest_open
+        )
     if encoding == "paper":
         from planner.smt.paper import solve_paper
 

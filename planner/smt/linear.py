@@ -53,6 +53,9 @@ from planner.smt.problem import (
 )
 
 
+FEWEST_OPEN_TRY_S = 0.1  # cap of one bound check in the fewest-assumptions search
+
+
 class _Values:
     """Atom values per cell / cell pair, cached, with the optimistic 'open' test."""
 
@@ -82,9 +85,12 @@ class _Values:
 class LinearEncoder:
     """Incremental encoder; ``solve`` tries horizons 1..H."""
 
-    def __init__(self, problem: Problem, *, optimistic: bool = False) -> None:
+    def __init__(
+        self, problem: Problem, *, optimistic: bool = False, fewest_open: bool = False
+    ) -> None:
         self.p = problem
         self.optimistic = optimistic
+        self.fewest_open = fewest_open
         self.n = len(problem.robots)
         self.dist = {r: reach_distances(problem, r) for r in problem.robots}
         self.vals = _Values(problem, optimistic, self.dist)
@@ -103,6 +109,8 @@ class LinearEncoder:
         self.forcing = problem.safe_between_steps and self.n > 1
         self._nbrs: dict[int, list[int]] = {}
         self._neg: dict[int, z3.BoolRef] = {}
+        self.open_uses: list[z3.BoolRef] = []  # one-robot literals that hold by assumption
+        self._bounds: dict[tuple[int, int], z3.BoolRef] = {}
         self.built = -1
 
     # -- clauses --------------------------------------------------------------------------
@@ -233,7 +241,7 @@ class LinearEncoder:
         if len(rs) == 1:
             (a,) = rs
             ka = step_of[a]
-            support = []
+            support, open_at = [], []
             for c in self.layer[(a, ka)]:
                 val = self.vals.value(atom, c)
                 x = self.at[(a, ka, c)]
@@ -242,7 +250,12 @@ class LinearEncoder:
                     if forcing:
                         self.clause(self.neg(x), v)
                 elif val is None and self.vals.is_open(atom, positive, {a: c}):
-                    support.append(x)
+                    open_at.append(x)
+            if open_at:  # "v holds by an assumption": counted by the fewest-assumptions search
+                o = z3.Bool(f"open:{v}")
+                self.open_uses.append(o)
+                self.clause(self.neg(o), *open_at)
+                support.append(o)
             self.clause(self.neg(v), *support)
         else:
             a, b = rs
@@ -307,10 +320,54 @@ class LinearEncoder:
             assume = [self.end_var(K), *[z3.Not(self.end_var(j)) for j in range(K)]]
             res = self.solver.check(*assume)
             if res == z3.sat:
+                if self.optimistic and self.fewest_open:
+                    self._fewest_open(assume, t0 + time_limit_s)
                 return self._decode(K, t0)
             if res == z3.unknown:
                 return self._outcome("unknown", K, t0)
         return self._outcome("infeasible", self.p.horizon, t0)
+
+    def _fewest_open(self, assume: list, deadline: float) -> None:
+        """Leave the solver's model on a plan with the fewest one-robot assumptions.
+
+        Binary search on ``AtMost(open uses, m)`` at the same horizon, each bound behind an
+        assumption literal; the last satisfiable check leaves its model. A heuristic only:
+        the plan found is still an optimistic plan, whichever it is.
+        """
+        s = self.solver
+        best = self._open_count(s.model())
+        lo, improved, current = 0, False, True  # current: the solver holds best's model
+        while lo < best:
+            left = deadline - time.perf_counter()
+            if left <= 0:
+                break
+            m = (lo + best) // 2
+            # bounds near the optimum are pigeonhole-hard to refute: each try is capped, and
+            # a try that runs out counts as "no better plan"
+            s.set("timeout", max(1, int(min(left, FEWEST_OPEN_TRY_S) * 1000)))
+            res = s.check(*assume, self._atmost(m))
+            current = res == z3.sat
+            if current:
+                best, improved = self._open_count(s.model()), True
+            else:
+                lo = m + 1
+        if current:
+            return
+        s.set("timeout", max(1, int(max(deadline - time.perf_counter(), 0.001) * 1000)))
+        if not improved or s.check(*assume, self._atmost(best)) != z3.sat:
+            s.check(*assume)  # back to a model of the plain problem
+
+    def _atmost(self, m: int) -> z3.BoolRef:
+        """An assumption literal that bounds the open uses by ``m``."""
+        key = (len(self.open_uses), m)
+        if key not in self._bounds:
+            guard = z3.Bool(f"atmost:{key}")
+            self.solver.add(z3.Implies(guard, z3.AtMost(*self.open_uses, m)))
+            self._bounds[key] = guard
+        return self._bounds[key]
+
+    def _open_count(self, model) -> int:
+        return sum(z3.is_true(model.eval(o, model_completion=True)) for o in self.open_uses)
 
     def _outcome(self, status: str, K: int, t0: float, **kw) -> Outcome:
         cells = {c for (_, _, c) in self.at}
@@ -373,6 +430,12 @@ def _is_neg_lit(g: Formula) -> bool:
 
 
 def solve_linear(
-    problem: Problem, *, optimistic: bool = False, time_limit_s: float = 600.0
+    problem: Problem,
+    *,
+    optimistic: bool = False,
+    time_limit_s: float = 600.0,
+    fewest_open: bool = False,
 ) -> Outcome:
-    return LinearEncoder(problem, optimistic=optimistic).solve(time_limit_s=time_limit_s)
+    """Shortest plan of ``problem`` (see :class:`LinearEncoder`)."""
+    enc = LinearEncoder(problem, optimistic=optimistic, fewest_open=fewest_open)
+    return enc.solve(time_limit_s=time_limit_s)

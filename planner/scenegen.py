@@ -63,7 +63,7 @@ def windfarm(
     jitter: float = 5.0,
     relief: float = 5.0,
     start_altitude: float = 52.0,
-    horizon: int = 10,
+    horizon: int | None = None,
 ) -> dict[str, Any]:
     """A wind farm scene document: turbines on rolling hills, two survey regions per turbine.
 
@@ -86,7 +86,7 @@ def windfarm(
         height: world height (default: the side, a cube).
         start_altitude: drones' start z, m (above the blade tips, below the views that see
             everything).
-        horizon: plan steps.
+        horizon: plan steps (None: no ``spec.horizon``, the planner grows it).
 
     Returns:
         The scene document (version 1), ready for :func:`to_toml` or
@@ -158,7 +158,10 @@ def windfarm(
         "description": f"{len(drones)} drones survey {n_turbines} wind turbines on rolling hills: "
         "at one step every region around every turbine must be fully seen by some drone",
         "world": {"dimensions": 3, "bounds": [[0, 0, 0], [side, side, height]]},
-        "spec": {"formula": "F (" + " & ".join(terms) + ")", "horizon": horizon},
+        "spec": {
+            "formula": "F (" + " & ".join(terms) + ")",
+            **({"horizon": horizon} if horizon is not None else {}),
+        },
         "planner": {
             "method": "fast",
             "encoding": "linear",

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from execution.cli import main
-from planner.scene import load_scene
+from planner.scene import HORIZON_CAP, load_scene
 
 REPO = Path(__file__).resolve().parents[2]
 BAD = REPO / "tests" / "data" / "bad_scenes"
@@ -34,7 +34,7 @@ CORPUS = [
     ("duplicate_name.toml", ': regions[1].name: duplicate name "x"'),
     ("bad_robot_name.toml", ": robots[0].name: must match"),
     ("bad_scene_name.toml", ": name: must match [a-z0-9-]+"),
-    ("horizon_zero.toml", ": spec.horizon: must be >= 1, got 0"),
+    ("horizon_zero.toml", ": spec.horizon: must be from 1 to 128, got 0"),
     ("horizon_float.toml", ": spec.horizon: must be an integer"),
     ("bad_method.toml", ': planner.method: must be one of fast, paper, got "exact"'),
     ("base_depth_gt_max.toml", ": planner.base_depth: must not exceed max_depth 4, got 5"),
@@ -142,7 +142,8 @@ def test_validate_summarises_every_good_scene(capsys, path: Path) -> None:
     assert info["robots"] == str(len(scene.robots))
     assert info["regions"] == str(len(scene.regions))
     assert info["formula"] == scene.spec.formula
-    assert info["horizon"] == str(scene.spec.horizon)
+    h = scene.spec.horizon
+    assert info["horizon"] == (str(h) if h else f"grows (at most {HORIZON_CAP})")
     assert info["obstacles"].startswith(str(len(scene.obstacles)))
     for kind, n in scene.obstacle_counts().items():
         assert f"{kind} {n}" in info["obstacles"]

@@ -18,17 +18,28 @@ The lattice starts at ``[planner] base_depth`` (default 0: the root alone, the p
    path and cells two robots share are split (Algorithm 3, line 1). Labels, adjacency and the
    lattice carry over; FULL / OCCLUDED labels pass to children (Proposition 2).
 
-Why the optimistic problem relaxes every refinement. Take any plan of K <= H steps on a
-refinement (leaves of depth <= max_depth below the current ones) and map each robot's cell to
-the current leaf that contains it. The image is a plan of the optimistic problem:
+Cells. The problems' cells are the current leaves *and* every split cell that is free for
+the robot: a plan through a coarse free cell is a plan on a coarser lattice, and splitting the
+cell for a label must not lose it (coarse cells make plans shorter in steps). Two cells are
+neighbours when their interiors are disjoint and they share a face of positive area; robots are
+kept out of overlapping cells (a split cell and the cells inside it).
 
-* *Start*: the refined start cell contains the start point; so does its ancestor leaf.
+Why the optimistic problem relaxes every lattice. Take any plan of K <= H steps on any lattice
+of the octree with cells of depth <= max_depth (all robots on the same lattice) and map each
+cell to itself when it is one of the problem's cells, else to the current leaf that contains it
+(it lies inside one: it is not split here). The image is a plan of the optimistic problem:
+
+* *Start*: the image contains the cell, which contains the start point.
 * *Cells*: a refined cell free for robot r lies in a leaf that is free or mixed (not blocked);
   a mixed leaf at max depth contains no smaller cell, so it never appears in the image.
-* *Mobility* (eq. 7): refined consecutive cells are equal or share a face of positive area;
-  their leaves are then equal (the robot waits) or share that face, so they are neighbours.
-* *Exclusivity*: two robots in distinct refined cells may have the same leaf, so sharing is
-  allowed except in leaves at max depth, which are their own only refinement.
+* *Mobility* (eq. 7): consecutive cells are equal or share a face of positive area; their
+  images are then equal (the robot waits) or contain that face with disjoint interiors (an
+  image contains its cell and images of disjoint cells never nest), so they are neighbours.
+* *Exclusivity*: cells of one lattice never nest, so images never overlap without being
+  equal; two robots in distinct cells inside one leaf share its image, so sharing is allowed
+  except in leaves at max depth and split cells, which are only ever images of themselves.
+* *Split cells*: a literal undetermined on a split cell is final for it (it is the image of
+  itself only), except UNKNOWN in the relaxed problem; mixed split cells are never images.
 * *Literals* (eq. 8-9): a literal true on the refined plan is FULL / OCCLUDED / inside there.
   If the leaf's value is decided, it is the same (Proposition 2: children inherit FULL and
   OCCLUDED, containment is inherited by sub-boxes), so the literal is true on the image; if

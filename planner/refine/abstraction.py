@@ -119,11 +119,10 @@ class Abstraction:
 
     def fixed(self, relaxed: bool) -> Callable[[Atom, bool, Mapping[str, int]], bool]:
         """Undetermined literals no refinement can make true (module docstring)."""
-        lat = self.lattice
 
         def fixed(atom: Atom, positive: bool, cells: Mapping[str, int]) -> bool:
             ids = [cells[r] for r in ((atom.a, atom.b) if self.is_pair(atom) else (atom.a,))]
-            if any(lat.depth(c) < lat.max_depth for c in ids):
+            if any(self.splittable(c) for c in ids):
                 return False
             if atom.pred == "in":
                 return True
@@ -137,13 +136,39 @@ class Abstraction:
         return fixed
 
     def pair_values(self, atom: Atom) -> dict[tuple[int, int], bool | None]:
-        """Values of a robot-robot atom on its labelled leaf pairs (others: undetermined)."""
-        lat = self.lattice
+        """Values of a robot-robot atom on its labelled cell pairs (others: undetermined)."""
         return {
-            (c1, c2): self.value(atom, {atom.a: c1, atom.b: c2})
-            for c1, c2 in self.pairs[atom]
-            if lat.is_leaf(c1) and lat.is_leaf(c2)
+            (c1, c2): self.value(atom, {atom.a: c1, atom.b: c2}) for c1, c2 in self.pairs[atom]
         }
+
+    def splittable(self, cell: int) -> bool:
+        """A leaf above max depth: its values may still change under refinement."""
+        return self.lattice.is_leaf(cell) and self.lattice.depth(cell) < self.lattice.max_depth
+
+    # -- the cell graph -------------------------------------------------------------------
+    def _graph(self, inner: set[int]) -> tuple[dict[int, set[int]], dict[int, set[int]]]:
+        """Extra adjacency and the overlaps of split cells kept as whole cells (``inner``)."""
+        lat = self.lattice
+        extra: dict[int, set[int]] = {c: set() for c in inner}
+        over: dict[int, set[int]] = {c: set() for c in inner}
+        for p in inner:
+            cand: set[int] = set()
+            for leaf in lat.leaves_under(p):
+                over[p].add(leaf)
+                over.setdefault(leaf, set()).add(p)
+                for n in lat.neighbors(leaf):
+                    if not lat.is_ancestor(p, n):
+                        cand.add(n)
+                        cand.update(a for a in lat.ancestors(n) if a in inner)
+            for q in inner:
+                if q != p and lat.is_ancestor(p, q):
+                    over[p].add(q)
+                    over[q].add(p)
+            for m in cand:
+                if not (lat.is_ancestor(m, p) or lat.is_ancestor(p, m)) and _touch(lat, p, m):
+                    extra[p].add(m)
+                    extra.setdefault(m, set()).add(p)
+        return extra, over
 
     # -- problems -------------------------------------------------------------------------
     def problem(
@@ -152,6 +177,14 @@ class Abstraction:
         """The round's pessimistic or optimistic problem; None if a start has no cell."""
         lat = self.lattice
         leaves = lat.leaves()
+        # split cells that are free stay cells too: a plan through a coarse free cell is a
+        # plan on a coarser lattice, which refinement must not lose (solve.py docstring)
+        inner = {
+            c
+            for c in range(lat.cell_count)
+            if not lat.is_leaf(c) and any(lat.is_free(c, r) for r in self.radius.values())
+        }
+        extra, over = self._graph(inner)
         cells, starts = {}, {}
         for r in self.robots:
             ok = [
@@ -160,13 +193,21 @@ class Abstraction:
                 if lat.is_free(c, self.radius[r])
                 or (optimistic and lat.depth(c) < lat.max_depth and not lat.is_blocked(c))
             ]
-            okset = set(ok)
-            st = tuple(c for c in lat.leaves_meeting(Box.point(self.start[r])) if c in okset)
+            ok += sorted(c for c in inner if lat.is_free(c, self.radius[r]))
+            point = Box.point(self.start[r])
+            st = tuple(c for c in ok if lat.box(c).intersects(point))
             if not st:
                 return None
             cells[r], starts[r] = ok, st
         allowed = {c for r in self.robots for c in cells[r]}
-        maxd = lat.max_depth
+
+        def neighbors(c: int) -> list[int]:
+            base = lat.neighbors(c) if lat.is_leaf(c) else frozenset()
+            return sorted(n for n in base | extra.get(c, set()) if n in allowed)
+
+        def overlaps(c: int) -> list[int]:
+            return sorted(n for n in over.get(c, ()) if n in allowed)
+
         return Problem(
             robots=self.robots,
             horizon=horizon,
@@ -174,13 +215,14 @@ class Abstraction:
             formula=self.formula,
             start=starts,
             cells=cells,
-            neighbors=lambda c: [n for n in lat.neighbors(c) if n in allowed],
+            neighbors=neighbors,
+            overlaps=overlaps if inner else None,
             atom_value=self.value,
             pair_values=self.pair_values,
             fixed=self.fixed(relaxed) if optimistic else None,
             # two robots in different children of a cell share it: only cells that cannot be
             # split keep robots apart in a relaxation (planner.refine.rounds docstring)
-            exclusive_cells=(lambda c: lat.depth(c) >= maxd) if optimistic else None,
+            exclusive_cells=(lambda c: not self.splittable(c)) if optimistic else None,
         )
 
     def impossible(self, problem: Problem) -> set[tuple[Atom, bool]]:
@@ -263,7 +305,7 @@ class Abstraction:
                     out.label.append((c, target))
                     continue
                 elif self.store.is_deferred(c, target):
-                    if lat.depth(c) >= maxd:
+                    if not self.splittable(c):
                         continue  # not FULL at max depth: final, nothing to learn
                     out.complete.append((c, target))  # OCCLUDED would pass to the children
             out.split |= {c for c in cells.values() if lat.depth(c) < maxd}
@@ -298,6 +340,19 @@ class Abstraction:
                     known.add(pr)
                     out.append(pr)
         return out
+
+
+def _touch(lat: Lattice, a: int, b: int) -> bool:
+    """Cells with disjoint interiors that share a face of positive (d-1)-area."""
+    alo, ahi = lat.grid_box(a)
+    blo, bhi = lat.grid_box(b)
+    touching = 0
+    for i in range(len(alo)):
+        if ahi[i] == blo[i] or bhi[i] == alo[i]:
+            touching += 1
+        elif min(ahi[i], bhi[i]) <= max(alo[i], blo[i]):
+            return False
+    return touching == 1
 
 
 def _closure(problem: Problem, robot: str) -> set[int]:

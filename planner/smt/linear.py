@@ -52,7 +52,6 @@ from planner.smt.problem import (
     state_source,
 )
 
-
 FEWEST_OPEN_TRY_S = 0.1  # cap of one bound check in the fewest-assumptions search
 
 
@@ -197,10 +196,13 @@ class LinearEncoder:
         robots = self.p.robots
         for i, a in enumerate(robots):
             for b in robots[i + 1 :]:
-                for c in filter(self.p.keeps_apart, self.layer[(a, k)]):
-                    for kb in (k, k - 1):
-                        if (b, kb, c) in self.at:
-                            self.clause(self.neg(self.at[(a, k, c)]), self.neg(self.at[(b, kb, c)]))
+                for c in self.layer[(a, k)]:
+                    for d in self.p.clashes(c):
+                        for kb in (k, k - 1):
+                            if (b, kb, d) in self.at:
+                                self.clause(
+                                    self.neg(self.at[(a, k, c)]), self.neg(self.at[(b, kb, d)])
+                                )
 
     def _new_at(self, r: str, k: int, c: int) -> z3.BoolRef:
         v = z3.Bool(f"at:{r}@{k}={c}")

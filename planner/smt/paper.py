@@ -196,10 +196,11 @@ class PaperEncoder:
         if p.exclusive and self.n > 1:
             for i, a in enumerate(p.robots):
                 for b in p.robots[i + 1 :]:
-                    for c in filter(p.keeps_apart, set(self.consts[a]) & set(self.consts[b])):
-                        for k in range(1, K + 1):
-                            s.add(z3.Not(z3.And(self.is_at(a, k, c), self.is_at(b, k, c))))
-                            s.add(z3.Not(z3.And(self.is_at(a, k, c), self.is_at(b, k - 1, c))))
+                    for c in self.consts[a]:
+                        for d in (d for d in p.clashes(c) if d in self.consts[b]):
+                            for k in range(1, K + 1):
+                                s.add(z3.Not(z3.And(self.is_at(a, k, c), self.is_at(b, k, d))))
+                                s.add(z3.Not(z3.And(self.is_at(a, k, c), self.is_at(b, k - 1, d))))
         s.add(self.expand(p.formula, 0))
 
     def _dominance(self, k: int) -> None:

@@ -77,6 +77,9 @@ class Problem:
         exclusive_cells: optional restriction of ``exclusive`` to the cells it returns True
             for. Optimistic problems pass "cells at max depth": two robots in different children
             of a coarser cell share that cell, so only unsplittable cells keep the rule.
+        overlaps: optional, for cells that may contain one another (octree nodes of several
+            depths): the other cells whose interior meets a cell's. With ``exclusive``, two
+            robots are never in overlapping cells either.
     """
 
     robots: tuple[str, ...]
@@ -91,6 +94,7 @@ class Problem:
     safe_between_steps: bool = True
     exclusive: bool = True
     exclusive_cells: Callable[[int], bool] | None = None
+    overlaps: Callable[[int], Iterable[int]] | None = None
     min_horizon: int = 1
 
     def __post_init__(self) -> None:
@@ -115,6 +119,13 @@ class Problem:
     def keeps_apart(self, cell: int) -> bool:
         """Whether two robots must not share ``cell`` (when ``exclusive``)."""
         return self.exclusive and (self.exclusive_cells is None or self.exclusive_cells(cell))
+
+    def clashes(self, cell: int) -> list[int]:
+        """Cells no other robot may occupy while one is in ``cell`` (when ``exclusive``)."""
+        if not self.exclusive:
+            return []
+        out = [cell] if self.keeps_apart(cell) else []
+        return out + (list(self.overlaps(cell)) if self.overlaps is not None else [])
 
     def atom_robots(self, atom: Atom) -> tuple[str, ...]:
         """Robots an atom depends on: (a,) or (a, b) for robot-robot visibility."""
@@ -326,18 +337,17 @@ def literal_truth(value: Value, positive: bool) -> bool:
 def exclusive_ok(
     robots: Sequence[str],
     steps: Sequence[Mapping[str, int]],
-    apart: Callable[[int], bool] = lambda cell: True,
+    clashes: Callable[[int], Iterable[int]] = lambda cell: (cell,),
 ) -> bool:
-    """No two robots in one ``apart`` cell at steps >= 1 or in an intermediate state."""
+    """No two robots in clashing cells at steps >= 1 or in an intermediate state."""
     for k in range(len(steps)):
-        if k:
-            cells = [steps[k][r] for r in robots]
-            if any(apart(c) and cells.count(c) > 1 for c in set(cells)):
+        for i, a in enumerate(robots):
+            bad = set(clashes(steps[k][a]))
+            if k and any(steps[k][b] in bad for b in robots[i + 1 :]):
                 return False
-        if k + 1 < len(steps):
-            for i, a in enumerate(robots):
-                c = steps[k + 1][a]
-                if apart(c) and any(c == steps[k][b] for b in robots[i + 1 :]):
+            if k + 1 < len(steps):
+                moved = set(clashes(steps[k + 1][a]))
+                if any(steps[k][b] in moved for b in robots[i + 1 :]):
                     return False
     return True
 
@@ -347,7 +357,7 @@ def check_plan(
 ) -> bool:
     """Formula, (if required) safe transitions and exclusive cells on a decoded plan."""
     n = len(steps)
-    if problem.exclusive and not exclusive_ok(problem.robots, steps, problem.keeps_apart):
+    if problem.exclusive and not exclusive_ok(problem.robots, steps, problem.clashes):
         return False
     if not holds(problem.formula, n, lambda a, pos, i: val((a, pos), (i, 0))):
         return False

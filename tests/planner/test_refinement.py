@@ -1,0 +1,108 @@
+"""Refinement from the root: the same verdict from every starting depth, sound bounds.
+
+The multi-robot corpus (``tests/golden/m*.toml``, no ``base_depth``, no ``spec.horizon``) is
+planned from every base depth 0..max_depth; each found plan passes the independent validator
+and every infeasible verdict names its bounds. The known answers are in answers.toml.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from planner.scene import load_scene
+from planner.solve import Ingredients, solve_scene
+from planner.validate import validate_plan
+
+GOLDEN = Path(__file__).resolve().parent.parent / "golden"
+ANSWERS = tomllib.loads((GOLDEN / "answers.toml").read_text())
+CORPUS = sorted(p.stem for p in GOLDEN.glob("m*.toml"))
+# the sealed shell refines every cell to max depth from any coarser start (~70 rounds): its
+# coarsest and finest starts bound the rest
+DEPTHS = {"m06_sealed_3d": (0, 3)}
+
+
+def _cases():
+    for name in CORPUS:
+        scene = load_scene(GOLDEN / f"{name}.toml")
+        for d in DEPTHS.get(name, range(scene.planner.max_depth + 1)):
+            yield pytest.param(name, d, id=f"{name}-base{d}")
+
+
+def _at_depth(name: str, depth: int):
+    scene = load_scene(GOLDEN / f"{name}.toml")
+    return scene, dataclasses.replace(
+        scene, planner=dataclasses.replace(scene.planner, base_depth=depth)
+    )
+
+
+def test_corpus_covers_teams_dimensions_and_both_verdicts():
+    scenes = [load_scene(GOLDEN / f"{n}.toml") for n in CORPUS]
+    assert {s.dimensions for s in scenes} == {2, 3}
+    assert {len(s.robots) for s in scenes} >= {2, 3, 4}
+    assert {ANSWERS[n]["status"] for n in CORPUS} == {"found", "infeasible"}
+    for s in scenes:  # from the root by default, horizon grown by the planner
+        assert s.planner.base_depth == 0 and s.spec.horizon is None
+
+
+@pytest.mark.parametrize(("name", "depth"), list(_cases()))
+def test_same_verdict_from_every_base_depth(name: str, depth: int):
+    _, scene = _at_depth(name, depth)
+    res = solve_scene(scene, workers=1)
+    assert res.status == ANSWERS[name]["status"], (name, depth, res.reason)
+    if res.found:
+        assert validate_plan(scene, res.to_json()) == []
+    else:
+        doc = res.to_json()
+        assert doc["bounds"]["max_depth"] == scene.planner.max_depth
+        assert "max_depth" in res.reason
+
+
+def test_meeting_needs_shared_coarse_cells():
+    """Two robots in one coarse cell: the optimistic problem must allow it, or the root says
+    'infeasible' (the defect this corpus was built for)."""
+    _, scene = _at_depth("m01_meet_2d", 0)
+    res = solve_scene(scene, workers=1)
+    assert res.found and res.stats["refinements"] > 0
+
+
+def test_fixed_horizon_bound_is_named_and_respected():
+    scene, _ = _at_depth("m01_meet_2d", 4)
+    # at 1 m cells the robots need 16 steps; but coarse free cells stay usable (3 steps)
+    short = dataclasses.replace(scene, spec=dataclasses.replace(scene.spec, horizon=2))
+    res = solve_scene(short, workers=1)
+    assert res.status == "infeasible"
+    assert res.to_json()["bounds"] == {"max_depth": 4, "horizon": 2}
+    assert "2 steps" in res.reason
+    ok = dataclasses.replace(scene, spec=dataclasses.replace(scene.spec, horizon=3))
+    assert solve_scene(ok, workers=1).horizon == 3
+
+
+def test_paper_fixed_n_reading_gives_plans_of_exactly_n_steps():
+    scene, _ = _at_depth("m05_four_meet_2d", 0)
+    fixed = dataclasses.replace(
+        scene,
+        spec=dataclasses.replace(scene.spec, horizon=5),
+        planner=dataclasses.replace(scene.planner, fixed_horizon=True),
+    )
+    res = solve_scene(fixed, workers=1)
+    assert res.found and res.horizon == 5
+    assert validate_plan(fixed, res.to_json()) == []
+
+
+def test_sealed_room_is_infeasible_for_any_horizon_from_the_root():
+    scene, _ = _at_depth("m07_sealed_room_2d", 0)
+    res = solve_scene(scene, workers=1)
+    assert res.status == "infeasible"
+    assert res.to_json()["bounds"] == {"max_depth": 4, "horizon": None}
+    assert "any number of steps" in res.reason
+
+
+@pytest.mark.parametrize("flag", ["hull_first", "lazy_mixed", "fewest_open"])
+def test_ablation_switches_keep_the_verdict(flag: str):
+    scene, _ = _at_depth("m04_hide_from_robot_2d", 0)
+    res = solve_scene(scene, workers=1, ingredients=Ingredients(**{flag: False}))
+    assert res.found and validate_plan(scene, res.to_json()) == []

@@ -57,7 +57,7 @@ def field_of(doc: dict, **kw) -> str:
 def test_every_shipped_scene_loads(path: Path) -> None:
     scene = load_scene(path)
     assert scene.path == str(path)
-    assert scene.robots and scene.spec.horizon >= 1
+    assert scene.robots and scene.spec.horizon_bound >= 1
     for r in scene.robots:
         assert len(r.start) == scene.dimensions and scene.bounds.contains_point(r.start)
     for g in scene.regions:
@@ -89,7 +89,7 @@ def test_defaults_and_planner_options() -> None:
     s = scene_from_dict(d)
     assert s.robots[0].radius == 0.0 and s.regions == () and s.obstacles == ()
     assert s.planner == PlannerOptions(
-        method="paper", encoding="paper", max_depth=2, base_depth=2, time_limit_s=1.5, workers=3
+        method="paper", encoding="paper", max_depth=2, base_depth=0, time_limit_s=1.5, workers=3
     )
 
 
@@ -128,7 +128,7 @@ def test_defaults_and_planner_options() -> None:
         (lambda d: d["world"].update(bounds=[[0, 0, 0], [16, 16, 8], [1, 1, 1]]), "world.bounds"),
         (lambda d: d["world"].update(extra=1), "world.extra"),
         (lambda d: d["spec"].update(formula="   "), "spec.formula"),
-        (lambda d: d["spec"].pop("horizon"), "spec.horizon"),
+        (lambda d: d["spec"].update(horizon=129), "spec.horizon"),
     ],
 )
 def test_strict_validation_names_the_field(mutate, field: str) -> None:

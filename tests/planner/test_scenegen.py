@@ -121,7 +121,8 @@ def test_scaled_farms_are_valid_scenes(turbines: int, drones: int) -> None:
     assert len(scene.robots) == drones and len(scene.regions) == 2 * turbines
     side = scene.bounds.hi[0]
     assert scene.bounds.size.tolist() == [side, side, side]
-    assert side / 2**scene.planner.base_depth == 8.0  # base cells are 8 m cubes at any scale
+    assert scene.planner.base_depth == 0  # planning starts from the root
+    assert side / 2 ** (scene.planner.max_depth - 2) == 8.0  # 2 m cells at max depth
     f = scene.spec.formula
     assert f.startswith("F (") and f.count("visible(") == drones * 2 * turbines
 
@@ -151,12 +152,12 @@ def test_industrial_survey_has_a_witness_checked_by_lp() -> None:
     scene = load_scene(REPO / "scenes" / "industrial_survey.toml")
     world = World(scene)
     witness = survey_witness(scene, world)
-    assert witness is not None and witness["steps"] <= scene.spec.horizon
+    assert witness is not None and witness["steps"] <= scene.spec.horizon_bound
     seen = set()
     for robot in scene.robots:
         entry = witness["cells"][robot.name]
         cell = Box.of(entry["cell"]["min"], entry["cell"]["max"])
-        reach = base_cells_reachable(world, robot.start, robot.radius, scene.spec.horizon)
+        reach = base_cells_reachable(world, robot.start, robot.radius, scene.spec.horizon_bound)
         assert any(b == cell and d == entry["steps"] for d, b in reach.values())
         for name in entry["sees"]:
             assert full_by_lp(world, cell, scene.region(name).box), (robot.name, name)
@@ -173,7 +174,7 @@ def test_wildlife_count_has_a_hidden_route_to_a_view_of_g() -> None:
     world = World(scene)
     robot = scene.robot("x")
     R, G = scene.region("R").box, scene.region("G").box
-    reach = base_cells_reachable(world, robot.start, robot.radius, scene.spec.horizon)
+    reach = base_cells_reachable(world, robot.start, robot.radius, scene.spec.horizon_bound)
     hidden = {c for c, (_, box) in reach.items() if occluded_by_one_piece(world, box, R)}
     first = min(reach, key=lambda c: reach[c][0])
     assert first in hidden  # step 0 is hidden too
@@ -194,7 +195,7 @@ def test_wildlife_count_has_a_hidden_route_to_a_view_of_g() -> None:
     path = [goal]
     while prev[path[-1]] is not None:
         path.append(prev[path[-1]])
-    assert 2 <= len(path) - 1 <= scene.spec.horizon
+    assert 2 <= len(path) - 1 <= scene.spec.horizon_bound
     # the shortcut is not free: G is not visible from the start, and flying north at the
     # start altitude meets a cell R sees through the saddle (a verified free segment)
     assert not world.hull_free(Box.point(robot.start), G)

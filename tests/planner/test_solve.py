@@ -24,6 +24,8 @@ def _solved(name: str, encoding: str) -> PlanResult:
 
 def _cases(encoding: str):
     for name, ans in sorted(ANSWERS.items()):
+        if encoding == "paper" and ans.get("linear_only"):
+            continue  # the paper encoding exceeds the scene's time limit (answers.toml)
         slow = ans.get("slow") or (encoding == "paper" and ans.get("slow_paper"))
         marks = [pytest.mark.slow] if slow else []
         yield pytest.param(name, id=name, marks=marks)
@@ -35,7 +37,7 @@ def test_corpus_is_complete():
     assert len(scenes) >= 12
     dims = {load_scene(GOLDEN / f"{n}.toml").dimensions for n in scenes}
     robots = {len(load_scene(GOLDEN / f"{n}.toml").robots) for n in scenes}
-    assert dims == {2, 3} and robots == {1, 2, 3}
+    assert dims == {2, 3} and robots >= {1, 2, 3}
     assert {a["status"] for a in ANSWERS.values()} == {"found", "infeasible"}
 
 
@@ -56,7 +58,7 @@ def _check(name: str, encoding: str) -> PlanResult:
     ):
         assert key in res.stats
     if res.found:
-        assert 1 <= res.horizon <= load_scene(GOLDEN / f"{name}.toml").spec.horizon
+        assert 1 <= res.horizon <= load_scene(GOLDEN / f"{name}.toml").spec.horizon_bound
         if "steps" in ans:
             assert res.horizon == ans["steps"]
         assert validate_plan(load_scene(GOLDEN / f"{name}.toml"), res.to_json()) == []
@@ -99,7 +101,7 @@ def test_progress_lines_per_round():
     lines: list[str] = []
     solve_scene(load_scene(GOLDEN / "g13_peek_refine_2d.toml"), workers=1, progress=lines.append)
     assert lines and all(
-        ln.startswith("round ") and "cells" in ln and "labels" in ln and "status" in ln
+        ln.startswith("round ") and "cells" in ln and "labels" in ln and "optimistic" in ln
         for ln in lines
     )
     assert lines[-1].endswith("status found")

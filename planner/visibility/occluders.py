@@ -25,7 +25,6 @@ from scipy import ndimage
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from planner.geometry import ConvexPiece
 from planner.visibility.geom import (
     EPS,
     box_planes,
@@ -37,6 +36,7 @@ from planner.visibility.geom import (
     tris_maybe_meet_box,
     tris_maybe_meet_hull,
 )
+from planner.visibility.mesh_pieces import convex_components
 
 PAD = 1e300
 MAX_SPLIT_SAMPLES = 256  # samples and candidate occluders scored when choosing a split
@@ -117,55 +117,6 @@ class Context:
         self.verts = verts
         bl = world.scene.bounds.lifted()
         self.scale = float(np.max(np.abs(np.concatenate([bl.lo_arr, bl.hi_arr]))) + 1.0)
-
-
-def convex_components(sol) -> list[ConvexPiece]:
-    """Exact convex pieces of a mesh solid: each closed, outward, convex component.
-
-    A closed outward-oriented component whose vertices all lie on the inner side of every face
-    plane bounds exactly the intersection of those halfspaces (its convex hull).
-    """
-    faces = np.asarray(sol.faces, dtype=np.int64)
-    verts = np.asarray(sol.vertices, dtype=np.float64)
-    if len(faces) == 0:
-        return []
-    e = np.sort(np.stack([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]], axis=1), axis=2)
-    uniq, inv = np.unique(e.reshape(-1, 2), axis=0, return_inverse=True)
-    nf = len(faces)
-    g = coo_matrix(
-        (np.ones(3 * nf), (np.repeat(np.arange(nf), 3), nf + inv.ravel())),
-        shape=(nf + len(uniq), nf + len(uniq)),
-    )
-    _, comp = connected_components(g, directed=False)
-    out = []
-    for c in np.unique(comp[:nf]):
-        f = faces[comp[:nf] == c]
-        ids = np.unique(f)
-        # closed: every edge used by exactly two faces of the component
-        ce = np.sort(np.stack([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]], axis=1), axis=2).reshape(
-            -1, 2
-        )
-        _, cnt = np.unique(ce, axis=0, return_counts=True)
-        if np.any(cnt != 2):
-            continue
-        a, b, cc = verts[f[:, 0]], verts[f[:, 1]], verts[f[:, 2]]
-        n = np.cross(b - a, cc - a)
-        nn = np.linalg.norm(n, axis=1)
-        if np.any(nn <= 1e-12):
-            continue
-        n /= nn[:, None]
-        d = np.einsum("ij,ij->i", n, a)
-        v = verts[ids]
-        scale = 1e-9 * (1.0 + np.abs(v).max())
-        if np.any(v @ n.T - d > scale):
-            continue
-        # outward: the centroid is strictly inside every face plane
-        if np.any(v.mean(axis=0) @ n.T - d >= -scale):
-            continue
-        planes = np.c_[n, d]
-        planes = planes[np.unique(np.round(planes, 9), axis=0, return_index=True)[1]]
-        out.append(ConvexPiece(vertices=v, planes=planes, solid=sol.index))
-    return out
 
 
 # ---------------------------------------------------------------- convex occluder

@@ -16,6 +16,7 @@ import weakref
 from collections.abc import Sequence
 
 from planner.geometry import Box
+from planner.visibility import recheck, witness
 from planner.visibility.labels import Label, Status
 from planner.visibility.occluders import Context
 
@@ -74,17 +75,13 @@ def label_pair(
 def verify_label(world, a: Box, b: Box, label: Label) -> bool:
     """Independent re-check of a label (used by ``planner.validate``).
 
-    FULL by ``hull_free`` (or a fresh fast FULL, for FULL by split); PARTIAL by re-verifying both witnesses (endpoints inside a and b,
-    ``verify_free`` / ``verify_blocked``); OCCLUDED by a fresh proof (fast method, then the
-    paper method); UNKNOWN is True only if it claims nothing.
+    FULL and OCCLUDED by fresh proofs that share no assumption with the provers
+    (:mod:`planner.visibility.recheck`: raw triangles, exact primitive pieces and each obstacle's
+    membership predicate only); PARTIAL by re-verifying both witnesses (endpoints inside a and
+    b, ``verify_free`` / ``verify_blocked``); UNKNOWN is True only if it claims nothing.
     """
-    from planner.visibility import witness
-
     if label.status is Status.FULL:
-        if world.hull_free(a, b):
-            return True
-        # a FULL by split: the sub-pairs' hulls cover conv(a ∪ b); re-derive it
-        return label_pair(world, a, b, method="fast", budget=256).status is Status.FULL
+        return recheck.full_again(world, a, b)
     if label.status is Status.PARTIAL:
         f, g = label.free_segment, label.blocked_segment
         if f is None or g is None:
@@ -93,9 +90,7 @@ def verify_label(world, a: Box, b: Box, label: Label) -> bool:
             world, a, b, *f, tol=1e-7
         ) and witness.verify_blocked_segment(world, a, b, *g, tol=1e-7)
     if label.status is Status.OCCLUDED:
-        if label_pair(world, a, b, method="fast", budget=256).status is Status.OCCLUDED:
-            return True
-        return label_pair(world, a, b, method="paper").status is Status.OCCLUDED
+        return recheck.occluded_again(world, a, b)
     return label.free_segment is None and label.blocked_segment is None
 
 

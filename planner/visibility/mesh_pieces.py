@@ -66,7 +66,7 @@ def closed_chain(faces: np.ndarray) -> bool:
     return fwd.shape == back.shape and np.array_equal(fwd, back) and np.array_equal(nf, nb)
 
 
-def _face_planes(verts: np.ndarray, f: np.ndarray, area_tol: float) -> np.ndarray | None:
+def face_planes(verts: np.ndarray, f: np.ndarray, area_tol: float) -> np.ndarray | None:
     """(m, 4) unit face planes (outward by the winding), or None if a face is degenerate."""
     a, b, c = verts[f[:, 0]], verts[f[:, 1]], verts[f[:, 2]]
     n = np.cross(b - a, c - a)
@@ -138,7 +138,7 @@ class _Mesh:
         for k, idx in enumerate(self.parts):
             f = faces[idx]
             self.closed[k] = closed_chain(f)
-            pl = _face_planes(verts, f, 1e-12) if self.closed[k] else None
+            pl = face_planes(verts, f, 1e-12) if self.closed[k] else None
             self.planes.append(pl)
             if pl is None:
                 continue

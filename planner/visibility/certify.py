@@ -1,0 +1,155 @@
+"""Solidity certificates from the raw triangles, for the independent re-proofs of ``check``.
+
+"K lies in obstacle S" is certified without trusting any convex decomposition: K (convex,
+closed) meets no triangle of S, and one point of K is in S by S's own membership predicate
+(the one ``World.contains`` uses: the planes of a box or turbine part, the terrain height, the
+mesh winding number). Proof: S's boundary lies in the union of S's triangles (the outer faces
+of boxes and turbine parts, the terrain's top, skirts and bottom, the mesh itself), so K, being
+connected and disjoint from them, lies wholly inside S or wholly outside it.
+
+The triangle tests are separating-axis tests that answer "disjoint" only with a gap above
+round-off (``planner.visibility.geom``), so every certificate is conservative.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from planner.segments import PlaneSet, points_in_cells, winding_numbers
+from planner.visibility.geom import (
+    EPS,
+    box_planes,
+    corners3,
+    tris_maybe_meet_box,
+    tris_maybe_meet_hull,
+)
+from planner.visibility.mesh_pieces import face_planes, shells
+from planner.world import MESH_INSIDE
+
+ROUND = 1e-12  # relative round-off slack of a plane-side test
+
+
+class Solids:
+    """Per-world raw geometry: every solid's triangles with bounds, the exact pieces of the
+    primitive obstacles (their definition: ``World.segment_blocked`` clips against them), and
+    candidate convex blockers from the mesh shells (to be certified before use)."""
+
+    def __init__(self, world) -> None:
+        self.world = world
+        self.heightfields = list(world.heightfields)
+        self._hf = {hf.solid: hf for hf in self.heightfields}
+        verts = np.asarray(world.vertices, dtype=np.float64).reshape(-1, 3)
+        faces = np.asarray(world.faces, dtype=np.int64).reshape(-1, 3)
+        self.tris = verts[faces]
+        self.lo = self.tris.min(axis=1) if len(faces) else np.zeros((0, 3))
+        self.hi = self.tris.max(axis=1) if len(faces) else np.zeros((0, 3))
+        self.face_solid = np.asarray(world.face_solid, dtype=np.int64)
+        self.solid_lo = np.array([s.lo for s in world.solids]).reshape(-1, 3)
+        self.solid_hi = np.array([s.hi for s in world.solids]).reshape(-1, 3)
+        self.exact = PlaneSet.of_pieces(list(world.pieces))
+        self.shells = [sh for s in world.solids if not s.exact_pieces for sh in _shells(s)]
+        self._certified: dict[int, bool] = {}
+        self._pieces: dict[int, np.ndarray] = {}
+
+    # -- membership and isolation ---------------------------------------------------------
+    def member(self, i: int, pts: np.ndarray) -> np.ndarray:
+        """(n,) bool: the points lie in solid i, by the predicate ``World.contains`` uses."""
+        s = self.world.solids[i]
+        pts = np.asarray(pts, dtype=np.float64).reshape(-1, 3)
+        if i in self._hf:
+            return self._hf[i].contains(pts)
+        if s.exact_pieces:
+            if i not in self._pieces:
+                self._pieces[i] = PlaneSet.of_pieces(list(s.pieces)).planes
+            return points_in_cells(pts, self._pieces[i]).any(axis=1)
+        return np.abs(winding_numbers(pts, s.vertices, s.faces)) > MESH_INSIDE
+
+    def faces_near(self, i: int | None, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        """Indices of the triangles (of solid i, or of every solid) whose bounds meet [lo, hi]."""
+        m = np.all((self.lo <= hi) & (self.hi >= lo), axis=1)
+        if i is not None:
+            m &= self.face_solid == i
+        return np.flatnonzero(m)
+
+    def solids_at(self, p: np.ndarray) -> list[int]:
+        """Solids whose point p lies in: the candidates for a certificate through p."""
+        near = np.flatnonzero(np.all((self.solid_lo <= p) & (self.solid_hi >= p), axis=1))
+        return [int(i) for i in near if self.member(int(i), p)[0]]
+
+    def box_in_solid(self, lo: np.ndarray, hi: np.ndarray) -> bool:
+        """The closed box [lo, hi] lies in one obstacle: inside one exact piece, or meeting none
+        of the triangles of a solid that holds its centre."""
+        ex = self.exact
+        if len(ex):
+            idx = np.flatnonzero(np.all((ex.lo <= lo) & (ex.hi >= hi), axis=1))
+            if len(idx) and points_in_cells(corners3(lo, hi), ex.planes[idx]).all(axis=0).any():
+                return True
+        for i in self.solids_at((lo + hi) / 2.0):
+            f = self.faces_near(i, lo, hi)
+            if not tris_maybe_meet_box(self.tris[f], lo, hi).any():
+                return True
+        return False
+
+    def flat_in_solid(self, pts: np.ndarray, planes: np.ndarray, dirs: np.ndarray) -> bool:
+        """conv(pts) (a polygon or any convex point set; ``planes`` are halfspaces containing
+        it, ``dirs`` include its edge directions) lies in one obstacle: meets no triangle of a
+        solid that holds its centroid."""
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
+        gap = ROUND * (1.0 + float(np.abs(pts).max()))
+        for i in self.solids_at(pts.mean(axis=0)):
+            f = self.faces_near(i, lo, hi)
+            if not tris_maybe_meet_hull(self.tris[f], planes, pts, dirs, gap=gap).any():
+                return True
+        return False
+
+    def polytope_in_solid(self, planes: np.ndarray, lo, hi, c: np.ndarray) -> bool:
+        """The polytope ``planes`` (bounded by [lo, hi], c strictly inside it) lies in one
+        obstacle: some facet plane has all three vertices of every triangle of a solid holding c
+        strictly beyond it."""
+        if np.any(c @ planes[:, :3].T - planes[:, 3] >= 0):
+            return False
+        slack = ROUND * (1.0 + float(np.abs(planes[:, 3]).max()))
+        for i in self.solids_at(c):
+            t = self.tris[self.faces_near(i, lo, hi)]
+            s = np.einsum("nvj,kj->nkv", t, planes[:, :3]) - planes[None, :, 3, None]
+            if np.all(np.any(np.all(s > slack, axis=2), axis=1)):
+                return True
+        return False
+
+    def column_in_solid(self, planes: np.ndarray) -> bool:
+        """A terrain column (box planes from ``occluders.terrain_columns``) eroded by EPS lies in
+        one obstacle."""
+        lo = -planes[:3, 3] + EPS  # rows -x, -y, -z, +x, +y, +z (geom.box_planes)
+        hi = planes[3:, 3] - EPS
+        return bool(np.all(lo <= hi)) and self.box_in_solid(lo, hi)
+
+    def shell_in_solid(self, k: int) -> bool:
+        """Mesh shell candidate k (eroded by EPS) lies in its obstacle (cached)."""
+        if k not in self._certified:
+            planes, lo, hi, c = self.shells[k]
+            pl = planes.copy()
+            pl[:, 3] -= EPS
+            self._certified[k] = self.polytope_in_solid(pl, lo, hi, c)
+        return self._certified[k]
+
+
+def _shells(s) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
+    """Convex candidates of a mesh solid: per shell whose vertices lie inside all of its face
+    planes, those planes plus its bounding box (so the candidate is bounded), its bounds and
+    its vertex centroid. Orientation and closure are not assumed: certification decides."""
+    verts = np.asarray(s.vertices, dtype=np.float64)
+    faces = np.asarray(s.faces, dtype=np.int64)
+    tol = 1e-9 * (1.0 + float(np.abs(verts).max(initial=0.0)))
+    out = []
+    for idx in shells(faces):
+        f = faces[idx]
+        pl = face_planes(verts, f, 1e-12)
+        if pl is None:
+            continue
+        v = verts[np.unique(f)]
+        if np.any(v @ pl[:, :3].T - pl[:, 3] > tol):
+            continue
+        lo, hi = v.min(axis=0), v.max(axis=0)
+        pl = np.concatenate([pl, box_planes(lo, hi)])
+        out.append((pl, lo, hi, v.mean(axis=0)))
+    return out

@@ -84,6 +84,9 @@ class Solids:
             idx = np.flatnonzero(np.all((ex.lo <= lo) & (ex.hi >= hi), axis=1))
             if len(idx) and points_in_cells(corners3(lo, hi), ex.planes[idx]).all(axis=0).any():
                 return True
+        for hf in self.heightfields:
+            if _under_surface(hf, lo, hi):
+                return True
         for i in self.solids_at((lo + hi) / 2.0):
             f = self.faces_near(i, lo, hi)
             if not tris_maybe_meet_box(self.tris[f], lo, hi).any():
@@ -153,3 +156,17 @@ def _shells(s) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
         pl = np.concatenate([pl, box_planes(lo, hi)])
         out.append((pl, lo, hi, v.mean(axis=0)))
     return out
+
+
+def _under_surface(hf, lo: np.ndarray, hi: np.ndarray) -> bool:
+    """The box lies in the terrain solid by its definition (zbot <= z <= surface height over the
+    closed footprint): over each grid square the surface is a convex combination of the
+    square's vertex heights, so it is at least their minimum."""
+    fp = hf.footprint
+    if np.any(lo[:2] < fp.lo_arr) or np.any(hi[:2] > fp.hi_arr) or lo[2] < hf.zbot:
+        return False
+    sl = hf.cells_overlapping(lo, hi)
+    if sl is None:
+        return False
+    rows, cols = sl
+    return bool(hi[2] <= hf.heights[rows.start : rows.stop + 1, cols.start : cols.stop + 1].min())

@@ -39,7 +39,8 @@ from planner.visibility.occluders import terrain_columns
 
 FULL_LEAVES = 64
 OCCLUDED_LEAVES = 256
-SECTIONS = 12  # cross-section planes tried per sub-pair and axis
+SECTIONS = 6  # axis-plane sections tried per sub-pair and axis
+DEEP_SAMPLES = 32  # points of the central segment probed for the deepest obstacle point
 
 _SOLIDS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
@@ -182,24 +183,57 @@ def _blocker(data: Solids, sh: _Pair) -> bool:
 
 
 def _cross_section(data: Solids, sh: _Pair) -> bool:
+    """Some plane strictly between A and B cuts the shaft in a section X that lies in an
+    obstacle: first the plane through the deepest obstacle point of the central segment,
+    normal to it (it converges under subdivision wherever that segment crosses a solid's
+    interior), then axis planes between the near triangles' vertices."""
     ca = corners3(sh.alo - EPS, sh.ahi + EPS)
     cb = corners3(sh.blo - EPS, sh.bhi + EPS)
     p, q = np.repeat(ca, 8, axis=0), np.tile(cb, (8, 1))
+    for n, c in _planes(data, sh):
+        sa, sb = ca @ n, cb @ n
+        if not (sa.max() < c - EPS and sb.min() > c + EPS):
+            continue
+        t = (c - p @ n) / ((q - p) @ n)
+        x = p + t[:, None] * (q - p)
+        hull_pts, planes, dirs = _section(x, n, c)
+        if data.flat_in_solid(hull_pts, planes, dirs):
+            return True
+    return False
+
+
+def _planes(data: Solids, sh: _Pair):
+    """Candidate (unit normal n, offset c) planes, oriented so that A lies below (n·x < c)."""
+    ma, mb = (sh.alo + sh.ahi) / 2.0, (sh.blo + sh.bhi) / 2.0
+    axis = mb - ma
+    length = float(np.linalg.norm(axis))
+    if length > 0:
+        ts = (np.arange(DEEP_SAMPLES) + 0.5) / DEEP_SAMPLES
+        inside = data.world.contains(ma + ts[:, None] * axis)
+        best = _longest_run(inside)
+        if best is not None:
+            n = axis / length
+            yield n, float(n @ (ma + ts[best] * axis))
+    f = data.faces_near(None, sh.lo, sh.hi)
     gap_lo = np.minimum(sh.ahi, sh.bhi) + 2 * EPS
     gap_hi = np.maximum(sh.alo, sh.blo) - 2 * EPS
-    order = np.argsort(-(gap_hi - gap_lo))
-    f = data.faces_near(None, sh.lo, sh.hi)
-    for k in order:
+    for k in np.argsort(-(gap_hi - gap_lo)):
         if gap_hi[k] <= gap_lo[k]:
             break
+        sign = 1.0 if sh.ahi[k] < sh.blo[k] else -1.0
         for c in _positions(data.tris[f][..., k].ravel(), gap_lo[k], gap_hi[k]):
-            t = (c - p[:, k]) / (q[:, k] - p[:, k])
-            x = p + t[:, None] * (q - p)
-            x[:, k] = c
-            planes, dirs = _section_planes(x, k, c)
-            if data.flat_in_solid(x, planes, dirs):
-                return True
-    return False
+            yield sign * np.eye(3)[k], sign * c
+
+
+def _longest_run(inside: np.ndarray) -> int | None:
+    """Index of the middle of the longest run of True values, or None."""
+    if not inside.any():
+        return None
+    padded = np.r_[False, inside, False].astype(np.int8)
+    starts = np.flatnonzero(np.diff(padded) == 1)
+    ends = np.flatnonzero(np.diff(padded) == -1)
+    j = int(np.argmax(ends - starts))
+    return int((starts[j] + ends[j] - 1) // 2)
 
 
 def _positions(coords: np.ndarray, lo: float, hi: float) -> np.ndarray:
@@ -210,24 +244,24 @@ def _positions(coords: np.ndarray, lo: float, hi: float) -> np.ndarray:
     return mids[np.argsort(-(v[1:] - v[:-1]), kind="stable")][:SECTIONS]
 
 
-def _section_planes(x: np.ndarray, k: int, c: float) -> tuple[np.ndarray, np.ndarray]:
-    """Halfspaces containing the flat section conv(x) in the plane x_k = c (the plane from both
-    sides, and its in-plane edges), and directions including its edges."""
-    e = np.eye(3)[k]
-    planes = [np.r_[e, c], np.r_[-e, -c]]
-    dirs = [np.eye(3)]
-    other = [i for i in range(3) if i != k]
-    normals = np.concatenate([np.eye(3)[other], -np.eye(3)[other]])  # the section's box
+def _section(x: np.ndarray, n: np.ndarray, c: float):
+    """The certified section: conv(x) thickened by round-off along n (it contains the exact
+    section), as (points, halfspaces containing it, directions including its edges)."""
+    pad = 1e-9 * (1.0 + abs(c) + float(np.abs(x).max()))
+    pts = np.concatenate([x + pad * n, x - pad * n])
+    u = np.cross(n, np.eye(3)[int(np.argmin(np.abs(n)))])
+    u /= np.linalg.norm(u)
+    v = np.cross(n, u)
+    normals = [n[None], -n[None], u[None], -u[None], v[None], -v[None]]
+    dirs = [np.eye(3), n[None], u[None], v[None]]
     try:
-        h = ConvexHull(x[:, other], qhull_options="QJ")
-        n = np.zeros((len(h.equations), 3))
-        n[:, other] = h.equations[:, :2]
-        normals = np.concatenate([normals, n])
+        h = ConvexHull(np.c_[x @ u, x @ v], qhull_options="QJ")
+        normals.append(h.equations[:, :1] * u + h.equations[:, 1:2] * v)
         ring = x[h.vertices]
         dirs.append(np.roll(ring, -1, axis=0) - ring)
     except QhullError:  # a flat or point pair: its box in the plane bounds it
         pass
-    return np.concatenate([np.array(planes), _supporting(normals, x)]), np.concatenate(dirs)
+    return pts, _supporting(np.concatenate(normals), pts), np.concatenate(dirs)
 
 
 def _supporting(normals: np.ndarray, pts: np.ndarray) -> np.ndarray:

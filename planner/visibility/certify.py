@@ -23,7 +23,7 @@ from planner.visibility.geom import (
     tris_maybe_meet_box,
     tris_maybe_meet_hull,
 )
-from planner.visibility.mesh_pieces import face_planes, shells
+from planner.visibility.mesh_pieces import WINDING_SLACK, closed_chain, face_planes, shells
 from planner.world import MESH_INSIDE
 
 ROUND = 1e-12  # relative round-off slack of a plane-side test
@@ -47,7 +47,13 @@ class Solids:
         self.solid_lo = np.array([s.lo for s in world.solids]).reshape(-1, 3)
         self.solid_hi = np.array([s.hi for s in world.solids]).reshape(-1, 3)
         self.exact = PlaneSet.of_pieces(list(world.pieces))
-        self.shells = [sh for s in world.solids if not s.exact_pieces for sh in _shells(s)]
+        first = {int(i): int(np.argmax(self.face_solid == i)) for i in np.unique(self.face_solid)}
+        self.shells = [  # (planes, lo, hi, centroid, world face indices)
+            (*sh[:4], sh[4] + first[s.index])
+            for s in world.solids
+            if not s.exact_pieces and len(s.faces)
+            for sh in _shells(s)
+        ]
         self._certified: dict[int, bool] = {}
         self._pieces: dict[int, np.ndarray] = {}
 
@@ -129,14 +135,41 @@ class Solids:
     def shell_in_solid(self, k: int) -> bool:
         """Mesh shell candidate k (eroded by EPS) lies in its obstacle (cached)."""
         if k not in self._certified:
-            planes, lo, hi, c = self.shells[k]
+            planes, lo, hi, c, _ = self.shells[k]
             pl = planes.copy()
             pl[:, 3] -= EPS
             self._certified[k] = self.polytope_in_solid(pl, lo, hi, c)
         return self._certified[k]
 
 
-def _shells(s) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
+    def crossed(self, k: int, boxes) -> bool:
+        """Shell k (a closed chain of triangles) separates its polytope (eroded by EPS) from
+        one of the boxes (lo, hi): both lie off the shell's triangles with different winding
+        numbers w.r.t. the shell (constant on each, as each is connected), so every path from
+        the box into the polytope crosses the shell's triangles."""
+        planes, lo, hi, c, f = self.shells[k]
+        if not closed_chain(self.world.faces[f]):
+            return False
+        pl = planes.copy()
+        pl[:, 3] -= EPS
+        t = self.tris[f]
+        s = np.einsum("nvj,kj->nkv", t, pl[:, :3]) - pl[None, :, 3, None]
+        slack = ROUND * (1.0 + float(np.abs(pl[:, 3]).max()))
+        if np.any(c @ pl[:, :3].T - pl[:, 3] >= 0) or not np.all(
+            np.any(np.all(s > slack, axis=2), axis=1)
+        ):
+            return False
+        verts, faces = self.world.vertices, self.world.faces[f]
+        w = winding_numbers(np.array([c] + [(a + b) / 2.0 for a, b in boxes]), verts, faces)
+        if np.any(np.abs(w - np.round(w)) > WINDING_SLACK):
+            return False
+        for (blo, bhi), wb in zip(boxes, np.round(w[1:])):
+            if wb != np.round(w[0]) and not tris_maybe_meet_box(t, blo, bhi).any():
+                return True
+        return False
+
+
+def _shells(s) -> list[tuple]:
     """Convex candidates of a mesh solid: per shell whose vertices lie inside all of its face
     planes, those planes plus its bounding box (so the candidate is bounded), its bounds and
     its vertex centroid. Orientation and closure are not assumed: certification decides."""
@@ -154,7 +187,7 @@ def _shells(s) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
             continue
         lo, hi = v.min(axis=0), v.max(axis=0)
         pl = np.concatenate([pl, box_planes(lo, hi)])
-        out.append((pl, lo, hi, v.mean(axis=0)))
+        out.append((pl, lo, hi, v.mean(axis=0), idx))
     return out
 
 

@@ -3,7 +3,9 @@
 1. FULL iff ``World.hull_free`` (conv(A ∪ B) grown by δ misses every obstacle, containment too).
 2. OCCLUDED ("inside") if A or B lies inside obstacles: every segment starts in a closed solid.
 3. Witness search (corner pairs, 1024 random pairs, batched cast).
-4. Without a verified free segment: single convex occluder, heightfield curtain, parity shield;
+4. Without a verified free segment: single convex occluder, shell crossing (a closed convex
+   mesh shell whose polytope every segment meets, with A or B outside it), heightfield curtain,
+   parity shield;
    without a proof, 3072 more random pairs. A verified free and a verified blocked segment give
    PARTIAL ("witness").
 5. Still undecided and budget left: split the larger box (where sampled free and blocked rays
@@ -20,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from planner.geometry import Box, lift_points
-from planner.visibility import occluders, witness
+from planner.visibility import mesh_pieces, occluders, witness
 from planner.visibility.geom import lift_box, pair_seed
 from planner.visibility.labels import Label, Segment, Status
 
@@ -47,6 +49,10 @@ def occlusion_proof(
     tests = t
     if ok:
         return "convex-occluder", tests
+    ok, t = mesh_pieces.shell_crossing(ctx, sh)
+    tests += t
+    if ok:
+        return "shell-crossing", tests
     ok, t = occluders.curtain(ctx, sh)
     tests += t
     if ok:

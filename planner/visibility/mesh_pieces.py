@@ -22,6 +22,14 @@ polytope P (the intersection of its face halfspaces) provably lies in the solid.
 
 The piece returned is P' (planes pulled in by mu; mu = 0 unless a triangle of R touches P within
 the round-off tolerance). Its ``vertices`` are C's vertices: their hull contains P'.
+
+Shell crossing (:func:`shell_crossing`), a proof that needs no solid at all: for a closed,
+positive, convex shell C, if every segment A→B meets P shrunk by EPS (the 64 corner segments
+do) and all of A (or all of B) lies outside the box of C's vertices, then every segment meets
+C's triangles: w_C >= 1 at the point m where it meets int(P) (step 2), w_C = 0 at its endpoint
+outside conv(C), and w_C is locally constant off C, so the part between them crosses C. This
+keeps proofs through hollow shells (walls of a room seen from outside) without treating them
+as solid.
 """
 
 from __future__ import annotations
@@ -32,6 +40,7 @@ from scipy.sparse.csgraph import connected_components
 
 from planner.geometry import ConvexPiece
 from planner.segments import winding_numbers
+from planner.visibility.geom import EPS, segments_meet
 
 WINDING_SLACK = 0.25  # a computed winding number this close to an integer is that integer
 
@@ -114,6 +123,36 @@ def convex_components(sol) -> list[ConvexPiece]:
         if piece is not None:
             out.append(piece)
     return out
+
+
+def surface_shells(sol) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """The closed, positive, convex shells of a mesh solid as (face planes, lo, hi): their
+    polytopes and vertex bounds, for :func:`shell_crossing`."""
+    faces = np.asarray(sol.faces, dtype=np.int64)
+    if len(faces) == 0:
+        return []
+    m = _Mesh(np.asarray(sol.vertices, dtype=np.float64), faces)
+    out = []
+    for k in np.flatnonzero(m.convex):
+        v = m.verts[np.unique(faces[m.parts[k]])]
+        out.append((m.planes[k], v.min(axis=0), v.max(axis=0)))
+    return out
+
+
+def shell_crossing(ctx, sh) -> tuple[bool, int]:
+    """Shell-crossing proof (module docstring) over ``ctx.shells`` (padded planes ``planes``,
+    bounds ``lo``, ``hi``) for the shaft ``sh``. Returns (proved, shells tested)."""
+    planes, lo, hi = ctx.shells
+    if len(planes) == 0:
+        return False, 0
+    near = np.all((lo <= sh.hi) & (hi >= sh.lo), axis=1)
+    outside_a = np.any((sh.ahi < lo - EPS) | (sh.alo > hi + EPS), axis=1)
+    outside_b = np.any((sh.bhi < lo - EPS) | (sh.blo > hi + EPS), axis=1)
+    cand = np.flatnonzero(near & (outside_a | outside_b))
+    if len(cand) == 0:
+        return False, 0
+    hit = segments_meet(sh.p, sh.q, planes[cand], shrink=EPS).all(axis=-1)
+    return bool(hit.any()), len(cand)
 
 
 class _Mesh:

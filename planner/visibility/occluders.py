@@ -36,7 +36,7 @@ from planner.visibility.geom import (
     tris_maybe_meet_box,
     tris_maybe_meet_hull,
 )
-from planner.visibility.mesh_pieces import convex_components
+from planner.visibility.mesh_pieces import convex_components, surface_shells
 
 PAD = 1e300
 MAX_SPLIT_SAMPLES = 256  # samples and candidate occluders scored when choosing a split
@@ -97,6 +97,12 @@ class Context:
         self.piece_planes = _pad([np.asarray(p.planes, dtype=np.float64) for p in pieces])
         self.piece_lo = np.array([p.vertices.min(0) for p in pieces]).reshape(-1, 3)
         self.piece_hi = np.array([p.vertices.max(0) for p in pieces]).reshape(-1, 3)
+        surf = [s for sol in world.solids if not sol.exact_pieces for s in surface_shells(sol)]
+        self.shells = (  # closed positive convex mesh shells, for the shell-crossing proof
+            _pad([s[0] for s in surf]),
+            np.array([s[1] for s in surf]).reshape(-1, 3),
+            np.array([s[2] for s in surf]).reshape(-1, 3),
+        )
         hfs = getattr(world, "heightfields", None)
         if hfs is None:
             from planner.shapes import build_heightfields

@@ -17,7 +17,8 @@ midpoint subdivision (sub-pairs cover every segment), one of:
 - inside: the sub-box A' or B' lies in an obstacle (certified);
 - blocker: a convex set K meets all 64 corner segments (then every segment, Cohen-Or et al.),
   with K an exact piece of a primitive obstacle, or a mesh-shell polytope or terrain column
-  certified to lie in an obstacle;
+  certified to lie in an obstacle; or K a mesh-shell polytope that the shell's triangles
+  separate from A or from B (``Solids.crossed``: different winding numbers);
 - cross-section: a plane x_k = c strictly between A' and B' whose section X of the shaft (grown
   by EPS) is certified to lie in an obstacle: every segment crosses the plane inside X.
 
@@ -38,7 +39,7 @@ from planner.visibility.geom import EPS, corners3, lift_box, segments_meet, tris
 from planner.visibility.occluders import terrain_columns
 
 FULL_LEAVES = 64
-OCCLUDED_LEAVES = 256
+OCCLUDED_LEAVES = 1024
 SECTIONS = 6  # axis-plane sections tried per sub-pair and axis
 DEEP_SAMPLES = 32  # points of the central segment probed for the deepest obstacle point
 
@@ -167,11 +168,13 @@ def _blocker(data: Solids, sh: _Pair) -> bool:
         near = np.flatnonzero(np.all((ex.lo <= sh.hi) & (ex.hi >= sh.lo), axis=1))
         if _blocks(ex.planes[near], sh).any():
             return True
-    for k, (planes, lo, hi, _) in enumerate(data.shells):
+    for k, (planes, lo, hi, _, _) in enumerate(data.shells):
         if np.all((lo <= sh.hi) & (hi >= sh.lo)):
             pl = planes.copy()
             pl[:, 3] -= EPS  # the certified set
-            if _blocks(pl[None], sh)[0] and data.shell_in_solid(k):
+            if _blocks(pl[None], sh)[0] and (
+                data.shell_in_solid(k) or data.crossed(k, [(sh.alo, sh.ahi), (sh.blo, sh.bhi)])
+            ):
                 return True
     cols = terrain_columns(data, sh)
     for pl in cols:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from vis_worlds import B, box_mesh, icosphere_mesh, l_prism_mesh, world
+from vis_worlds import B, box_mesh, icosphere_mesh, l_prism_mesh, shells_mesh, world
 
 from planner.visibility import Status, label_pair, verify_label
 from planner.visibility.witness import verify_blocked_segment, verify_free_segment
@@ -54,6 +54,24 @@ def random_world(kind: str, rng: np.random.Generator):
                 obs.append(box_mesh(c - half, c + half))
         lo = rng.uniform([0, 0, 0], [34, 34, 6])
         obs.append(B(lo, lo + rng.uniform([0.2, 1, 2], [4, 6, 10])))
+    elif kind == "shells":  # a room (cavity, blocks inside) and a mesh of nested shells
+        lo = rng.uniform([1, 1, 0], [8, 8, 1])
+        hi = lo + rng.uniform([22, 22, 13], [30, 30, 18])
+        wall = rng.uniform(0.5, 2.5)
+        parts = [(lo, hi), (lo + wall, hi - wall, "in")]
+        for _ in range(rng.integers(0, 3)):  # blocks: shells nested in the cavity, or boxes
+            c = rng.uniform(lo + wall + 3, hi - wall - 3)
+            half = rng.uniform([0.5, 0.5, 1], [3, 3, 5])
+            blo, bhi = np.maximum(c - half, lo + wall), np.minimum(c + half, hi - wall)
+            if rng.random() < 0.5:
+                parts.append((blo, bhi))
+            else:
+                obs.append(B(blo, bhi))
+        obs.append(shells_mesh(*parts))
+        c = rng.uniform([4, 4, 4], [36, 36, 16])
+        size = rng.uniform(2, 6)
+        obs.append(shells_mesh((c - size, c + size), (c - size / 2, c + size / 2, "in"),
+                               (c - size / 4, c + size / 4), (c + 2 * size, c + 3 * size)))  # fmt: skip
     elif kind == "2d":
         for _ in range(rng.integers(2, 7)):
             lo = rng.uniform([0, 0], [36, 36])
@@ -69,9 +87,19 @@ def random_box(rng: np.random.Generator, dims: int):
     return B(lo, lo + size)
 
 
-def random_pair(w, rng: np.random.Generator):
-    """Half uniform boxes, half small boxes on opposite sides of an obstacle (occlusion-rich)."""
+def random_pair(w, rng: np.random.Generator, kind: str = ""):
+    """Half uniform boxes, half small boxes on opposite sides of an obstacle (occlusion-rich);
+    in shell worlds also pairs inside a mesh's bounds (in and around its cavities)."""
     d = w.dimensions
+    if kind == "shells" and rng.random() < 0.4:
+        s = w.solids[-2 if rng.random() < 0.7 else -1]
+        lo, hi = s.lo + 0.1 * (s.hi - s.lo), s.hi - 0.1 * (s.hi - s.lo)
+        out = []
+        for _ in range(2):
+            size = rng.uniform(0.2, 3, 3)
+            c = rng.uniform(lo, hi)
+            out.append(B(c - size / 2, c + size / 2))
+        return out[0], out[1]
     if rng.random() < 0.5 or not w.solids:
         return random_box(rng, d), random_box(rng, d)
     s = w.solids[int(rng.integers(len(w.solids)))]
@@ -124,18 +152,18 @@ def violations(w, a, b, lab, rng) -> list[str]:
     return out
 
 
-KINDS = ["boxes", "walls", "terrain", "meshes", "2d"]
+KINDS = ["boxes", "walls", "terrain", "meshes", "2d", "shells"]
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("kind", KINDS)
 def test_fast_method_is_sound(kind):
-    rng = np.random.default_rng(["boxes", "walls", "terrain", "meshes", "2d"].index(kind) + 11)
+    rng = np.random.default_rng(KINDS.index(kind) + 11)
     bad, counts = [], {s: 0 for s in Status}
     for _ in range(10):  # worlds
         w = random_world(kind, rng)
         for _ in range(52):  # pairs per world
-            a, b = random_pair(w, rng)
+            a, b = random_pair(w, rng, kind)
             lab = label_pair(w, a, b, seed=int(rng.integers(1 << 30)))
             counts[lab.status] += 1
             bad += [f"{kind} {a} {b}: {v}" for v in violations(w, a, b, lab, rng)]
@@ -154,7 +182,7 @@ def test_paper_method_is_sound_and_agrees(kind):
     for _ in range(4):
         w = random_world(kind, rng)
         for _ in range(25 if kind != "terrain" else 10):
-            a, b = random_pair(w, rng)
+            a, b = random_pair(w, rng, kind)
             lab = label_pair(w, a, b, method="paper", budget=16)
             counts[lab.status] += 1
             bad += [f"{kind} {a} {b}: {v}" for v in violations(w, a, b, lab, rng)]

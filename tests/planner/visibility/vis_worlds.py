@@ -85,3 +85,40 @@ def l_prism_mesh(origin, size: float, height: float, *, angle: float = 0.0):
     c, sn = np.cos(angle), np.sin(angle)
     rot = np.array([[c, -sn, 0], [sn, c, 0], [0, 0, 1]])
     return ("mesh", m.vertices @ rot.T + np.asarray(origin, float), m.faces)
+
+
+def shells_mesh(*parts):
+    """One mesh obstacle made of several shells: each part is (lo, hi) for an outward box, or
+    (lo, hi, "in") for an inward one (a cavity)."""
+    import trimesh
+
+    ms = []
+    for part in parts:
+        lo, hi = np.asarray(part[0], float), np.asarray(part[1], float)
+        m = trimesh.creation.box(extents=hi - lo)
+        m.apply_translation((lo + hi) / 2)
+        if len(part) > 2 and part[2] == "in":
+            m.invert()
+        ms.append(m)
+    m = trimesh.util.concatenate(ms)
+    return ("mesh", m.vertices, m.faces)
+
+
+def room_mesh(lo, hi, wall: float):
+    """A hollow closed box (an outward outer box, an inward inner box ``wall`` m inside)."""
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    return shells_mesh((lo, hi), (lo + wall, hi - wall, "in"))
+
+
+def legacy_convex_components(sol):
+    """The flawed rule this repository once had: every closed, outward, convex shell of a mesh
+    is a piece, whatever the other shells are (a cavity inside it is ignored)."""
+    from planner.geometry import ConvexPiece
+    from planner.visibility.mesh_pieces import _Mesh
+
+    m = _Mesh(np.asarray(sol.vertices, float), np.asarray(sol.faces, np.int64))
+    out = []
+    for k in np.flatnonzero(m.convex):
+        v = m.verts[np.unique(m.faces[m.parts[k]])]
+        out.append(ConvexPiece(vertices=v, planes=m.planes[k], solid=sol.index))
+    return out

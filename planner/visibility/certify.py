@@ -141,7 +141,6 @@ class Solids:
             self._certified[k] = self.polytope_in_solid(pl, lo, hi, c)
         return self._certified[k]
 
-
     def crossed(self, k: int, boxes) -> bool:
         """Shell k (a closed chain of triangles) separates its polytope (eroded by EPS) from
         one of the boxes (lo, hi): both lie off the shell's triangles with different winding

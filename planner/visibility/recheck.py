@@ -87,9 +87,10 @@ def _halves(a: Box, b: Box) -> list[tuple[Box, Box]] | None:
     return [(left, b), (right, b)] if split_a else [(a, left), (a, right)]
 
 
-def _subdivide(a: Box, b: Box, leaf, budget: int) -> bool:
+def _subdivide(a: Box, b: Box, leaf, budget: int, refuted=None) -> bool:
     """True if ``leaf`` holds for every sub-pair of a midpoint subdivision of (a, b) within
-    ``budget`` leaf evaluations."""
+    ``budget`` leaf evaluations; False at once when ``refuted`` holds for a sub-pair whose leaf
+    failed (a proof that the claim is false)."""
     stack = [(a, b)]
     spent = 0
     while stack:
@@ -99,6 +100,8 @@ def _subdivide(a: Box, b: Box, leaf, budget: int) -> bool:
             return False
         if leaf(pa, pb):
             continue
+        if refuted is not None and refuted(pa, pb):
+            return False
         kids = _halves(pa, pb)
         if kids is None:
             return False
@@ -132,7 +135,10 @@ def full_again(world, a: Box, b: Box, *, budget: int = FULL_LEAVES) -> bool:
         planes, dirs = _hull(pts)
         return not tris_maybe_meet_hull(data.tris[f], planes, pts, dirs).any()
 
-    if not _subdivide(a, b, free, budget):
+    def blocked_centre(pa: Box, pb: Box) -> bool:  # a blocked segment: not FULL
+        return bool(world.segment_blocked(pa.center, pb.center))
+
+    if not _subdivide(a, b, free, budget, blocked_centre):
         return False
     return not world.contains(world.hull_points(a, b)[:1])[0]
 
@@ -152,7 +158,10 @@ def occluded_again(world, a: Box, b: Box, *, budget: int = OCCLUDED_LEAVES) -> b
         sh = _Pair(alo, ahi, blo, bhi)
         return _blocker(data, sh) or _cross_section(data, sh)
 
-    return _subdivide(a, b, leaf, budget)
+    def free_centre(pa: Box, pb: Box) -> bool:  # a verified free segment: not OCCLUDED
+        return bool(world.verify_free(pa.center, pb.center))
+
+    return _subdivide(a, b, leaf, budget, free_centre)
 
 
 def _blocks(planes: np.ndarray, sh: _Pair) -> np.ndarray:

@@ -11,15 +11,15 @@ from vis_worlds import B, legacy_convex_components, room_mesh, shells_mesh, worl
 from planner.visibility import Status, context, label_pair, occluders, verify_label
 from planner.visibility.mesh_pieces import closed_chain, convex_components
 
-O, I = (0, 0, 0), (10, 10, 10)  # an outer box and a cavity 2 m inside it
-CI = (2, 2, 2), (8, 8, 8)
+LO, HI = (0, 0, 0), (10, 10, 10)  # an outer box
+CI = (2, 2, 2), (8, 8, 8)  # and a cavity 2 m inside it
 CONFIGS = {
     # name: (shells, bounds (lo, hi) of the shells kept as pieces)
-    "one box": ([(O, I)], [(O, I)]),
-    "two disjoint boxes": ([(O, I), ((20, 0, 0), (24, 4, 4))], [(O, I), ((20, 0, 0), (24, 4, 4))]),
-    "hollow room": ([(O, I), (*CI, "in")], []),
-    "box nested in a box": ([(O, I), CI], [(O, I), CI]),
-    "block in a room's cavity": ([(O, I), (*CI, "in"), ((4, 4, 4), (6, 6, 6))], [((4, 4, 4), (6, 6, 6))]),
+    "one box": ([(LO, HI)], [(LO, HI)]),
+    "two disjoint boxes": ([(LO, HI), ((20, 0, 0), (24, 4, 4))], [(LO, HI), ((20, 0, 0), (24, 4, 4))]),
+    "hollow room": ([(LO, HI), (*CI, "in")], []),
+    "box nested in a box": ([(LO, HI), CI], [(LO, HI), CI]),
+    "block in a room's cavity": ([(LO, HI), (*CI, "in"), ((4, 4, 4), (6, 6, 6))], [((4, 4, 4), (6, 6, 6))]),
     # an inward box around an outward one, no outer shell: the inner box has w = 0 (free)
     "box in an inverted box": ([((0, 0, 0), (10, 10, 10), "in"), ((4, 4, 4), (6, 6, 6)),
                                 ((20, 0, 0), (40, 20, 20))], [((20, 0, 0), (40, 20, 20))]),
@@ -27,9 +27,9 @@ CONFIGS = {
                           [((0, 0, 0), (2, 2, 2)), ((1, 1, 1), (3, 3, 3))]),
     "touching boxes": ([((0, 0, 0), (1, 1, 1)), ((1, 0.2, 0.2), (2, 0.8, 0.8))],
                        [((0, 0, 0), (1, 1, 1)), ((1, 0.2, 0.2), (2, 0.8, 0.8))]),
-    "room with a box against its outer wall": ([(O, I), (*CI, "in"), ((10, 2, 2), (12, 4, 4))],
+    "room with a box against its outer wall": ([(LO, HI), (*CI, "in"), ((10, 2, 2), (12, 4, 4))],
                                                 [((10, 2, 2), (12, 4, 4))]),
-    "block touching the cavity walls": ([(O, I), (*CI, "in"), ((2, 2, 2.5), (3, 3, 3))],
+    "block touching the cavity walls": ([(LO, HI), (*CI, "in"), ((2, 2, 2.5), (3, 3, 3))],
                                         [((2, 2, 2.5), (3, 3, 3))]),
 }  # fmt: skip
 
@@ -92,7 +92,7 @@ def test_pieces_lie_in_the_solid_on_random_shell_meshes():
 
 
 def test_a_non_closed_mesh_gives_no_pieces():
-    _, v, f = shells_mesh((O, I))
+    _, v, f = shells_mesh((LO, HI))
     assert closed_chain(f) and not closed_chain(f[1:])
     w = world([("mesh", v, f)])
     solid = w.solids[0]

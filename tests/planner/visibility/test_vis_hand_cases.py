@@ -5,12 +5,16 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from vis_worlds import B, icosphere_mesh, l_prism_mesh, world
+from vis_worlds import B, icosphere_mesh, l_prism_mesh, room_mesh, shells_mesh, world
 
 from planner.visibility import Status, label_pair, verify_label
 
 A = B([2, 10, 2], [6, 14, 6])
 Z = B([34, 10, 2], [38, 14, 6])
+
+
+ROOM = ([10, 5, 0], [30, 35, 16])  # a hollow mesh: walls 2 m, cavity [12, 28] x [7, 33] x [2, 14]
+IN_ROOM_A, IN_ROOM_B = B([13, 17, 4], [16, 23, 10]), B([24, 17, 4], [27, 23, 10])
 
 
 def ridge_world():
@@ -87,6 +91,35 @@ CASES = {
         ridge_world,
         B([2, 10, 2], [6, 14, 5]),
         B([10, 10, 0], [14, 14, 0.5]),
+        Status.OCCLUDED,
+    ),
+    # the cavity of a room is free: a partition x in [19, 21], y <= 19 leaves y > 19 open
+    "room: past a partition": (
+        lambda: world([room_mesh(*ROOM, 2.0), B([19, 7, 2], [21, 19, 14])]),
+        IN_ROOM_A,
+        IN_ROOM_B,
+        Status.PARTIAL,
+    ),
+    # a shell nested in the cavity (x in [18, 22], wall to wall) is solid: it hides B from A
+    "room: block in the cavity": (
+        lambda: world(
+            [shells_mesh((*ROOM,), ([12, 7, 2], [28, 33, 14], "in"), ([18, 7, 2], [22, 33, 14]))]
+        ),
+        IN_ROOM_A,
+        IN_ROOM_B,
+        Status.OCCLUDED,
+    ),
+    # from the cavity out through the walls, and past the whole room from outside
+    "room: out through the wall": (
+        lambda: world([room_mesh(*ROOM, 2.0)]),
+        IN_ROOM_A,
+        B([34, 17, 4], [38, 23, 10]),
+        Status.OCCLUDED,
+    ),
+    "room: seen from outside": (
+        lambda: world([room_mesh(*ROOM, 2.0)]),
+        B([2, 17, 4], [6, 23, 10]),
+        B([34, 17, 4], [38, 23, 10]),
         Status.OCCLUDED,
     ),
     "2D wall": (

@@ -28,7 +28,6 @@ Nothing is sampled; a budget bounds the work and an exhausted budget answers Fal
 from __future__ import annotations
 
 import weakref
-from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
@@ -54,24 +53,17 @@ def solids(world) -> Solids:
     return s
 
 
-@dataclass(slots=True)
 class _Pair:
-    """Two 3D boxes and their 64 corner segments (``occluders.Shaft`` without the hull)."""
+    """Two 3D boxes, their bounds and their 64 corner segments: ``occluders.Shaft`` without
+    the hull (whose facets are not needed here and degenerate for tiny sub-boxes)."""
 
-    alo: np.ndarray
-    ahi: np.ndarray
-    blo: np.ndarray
-    bhi: np.ndarray
-    p: np.ndarray = field(init=False)
-    q: np.ndarray = field(init=False)
-    lo: np.ndarray = field(init=False)
-    hi: np.ndarray = field(init=False)
+    __slots__ = ("alo", "ahi", "blo", "bhi", "p", "q", "lo", "hi")
 
-    def __post_init__(self) -> None:
-        self.p = np.repeat(corners3(self.alo, self.ahi), 8, axis=0)
-        self.q = np.tile(corners3(self.blo, self.bhi), (8, 1))
-        self.lo = np.minimum(self.alo, self.blo)
-        self.hi = np.maximum(self.ahi, self.bhi)
+    def __init__(self, alo: np.ndarray, ahi: np.ndarray, blo: np.ndarray, bhi: np.ndarray):
+        self.alo, self.ahi, self.blo, self.bhi = alo, ahi, blo, bhi
+        self.p = np.repeat(corners3(alo, ahi), 8, axis=0)
+        self.q = np.tile(corners3(blo, bhi), (8, 1))
+        self.lo, self.hi = np.minimum(alo, blo), np.maximum(ahi, bhi)
 
 
 def _halves(a: Box, b: Box) -> list[tuple[Box, Box]] | None:

@@ -1,7 +1,8 @@
 """Independent plan validation: re-check a plan file against the scene alone.
 
-Uses a fresh World and fresh label proofs (``planner.visibility.verify_label``), never the
-lattice, the label cache or the SMT encoder. Checks: the file's fields; robots, scene and
+Uses a fresh World and fresh label proofs (``planner.visibility.verify_label``: FULL and
+OCCLUDED re-proved from the raw triangles by ``planner.visibility.recheck``, sharing no
+assumption with the provers), never the lattice, the label cache or the SMT encoder. Checks: the file's fields; robots, scene and
 formula match the scene; every cell inside the bounds and free for the robot's radius; the
 start inside the step-0 cell; consecutive cells equal or face-adjacent; the 2K+1 waypoints
 (planner.plan docstring) inside their cells; every certificate label re-verified and attached

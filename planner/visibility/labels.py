@@ -39,8 +39,8 @@ class Label:
 
     Attributes:
         status: the three-valued-plus-unknown status.
-        proof: the test that decided it: ``hull``, ``inside``, ``convex-occluder``, ``curtain``,
-            ``parity``, ``split``, ``witness``, ``bsp-graph``, ``lp``, ``nlp``, ``inherited``,
+        proof: the test that decided it: ``hull``, ``inside``, ``convex-occluder``,
+            ``shell-crossing``, ``curtain``, ``parity``, ``split``, ``witness``, ``bsp-graph``, ``lp``, ``nlp``, ``inherited``,
             ``none`` (UNKNOWN) ...
         free_segment: for PARTIAL, a verified free segment (a point of A, a point of B) in scene
             dimensions; otherwise None.

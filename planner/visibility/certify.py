@@ -23,7 +23,14 @@ from planner.visibility.geom import (
     tris_maybe_meet_box,
     tris_maybe_meet_hull,
 )
-from planner.visibility.mesh_pieces import WINDING_SLACK, closed_chain, face_planes, shells
+from planner.visibility.mesh_pieces import (
+    MAX_PAIRS,
+    WINDING_SLACK,
+    closed_chain,
+    face_planes,
+    inside_planes,
+    shells,
+)
 from planner.world import MESH_INSIDE
 
 ROUND = 1e-12  # relative round-off slack of a plane-side test
@@ -111,19 +118,40 @@ class Solids:
                 return True
         return False
 
-    def polytope_in_solid(self, planes: np.ndarray, lo, hi, c: np.ndarray) -> bool:
+    def polytope_in_solid(
+        self, planes: np.ndarray, lo, hi, c: np.ndarray, own: np.ndarray | None = None
+    ) -> bool:
         """The polytope ``planes`` (bounded by [lo, hi], c strictly inside it) lies in one
         obstacle: some facet plane has all three vertices of every triangle of a solid holding c
-        strictly beyond it."""
+        strictly beyond it (for the triangles ``own[j]``, plane j is tried)."""
         if np.any(c @ planes[:, :3].T - planes[:, 3] >= 0):
             return False
-        slack = ROUND * (1.0 + float(np.abs(planes[:, 3]).max()))
         for i in self.solids_at(c):
-            t = self.tris[self.faces_near(i, lo, hi)]
-            s = np.einsum("nvj,kj->nkv", t, planes[:, :3]) - planes[None, :, 3, None]
-            if np.all(np.any(np.all(s > slack, axis=2), axis=1)):
+            f = self.faces_near(i, lo, hi)
+            rest = f if own is None else np.setdiff1d(f, own)
+            if (own is None or self._beyond_own(planes, own)) and self._beyond(planes, rest):
                 return True
         return False
+
+    def _beyond(self, planes: np.ndarray, f: np.ndarray) -> bool:
+        """Every triangle f has some plane with its three vertices strictly beyond it."""
+        if len(f) * len(planes) > MAX_PAIRS:
+            return False
+        slack = ROUND * (1.0 + float(np.abs(planes[:, 3]).max()))
+        step = max(1, 1_000_000 // max(len(planes), 1))
+        for k in range(0, len(f), step):
+            t = self.tris[f[k : k + step]]
+            s = np.einsum("nvj,kj->nkv", t, planes[:, :3]) - planes[None, :, 3, None]
+            if not np.all(np.any(np.all(s > slack, axis=2), axis=1)):
+                return False
+        return True
+
+    def _beyond_own(self, planes: np.ndarray, own: np.ndarray) -> bool:
+        """Triangle own[j] has its three vertices strictly beyond plane j."""
+        slack = ROUND * (1.0 + float(np.abs(planes[:, 3]).max()))
+        pl = planes[: len(own)]
+        s = np.einsum("nvj,nj->nv", self.tris[own], pl[:, :3]) - pl[:, 3, None]
+        return bool(np.all(s > slack))
 
     def column_in_solid(self, planes: np.ndarray) -> bool:
         """A terrain column (box planes from ``occluders.terrain_columns``) eroded by EPS lies in
@@ -135,10 +163,10 @@ class Solids:
     def shell_in_solid(self, k: int) -> bool:
         """Mesh shell candidate k (eroded by EPS) lies in its obstacle (cached)."""
         if k not in self._certified:
-            planes, lo, hi, c, _ = self.shells[k]
+            planes, lo, hi, c, f = self.shells[k]
             pl = planes.copy()
             pl[:, 3] -= EPS
-            self._certified[k] = self.polytope_in_solid(pl, lo, hi, c)
+            self._certified[k] = self.polytope_in_solid(pl, lo, hi, c, own=f)
         return self._certified[k]
 
     def crossed(self, k: int, boxes) -> bool:
@@ -151,13 +179,9 @@ class Solids:
             return False
         pl = planes.copy()
         pl[:, 3] -= EPS
-        t = self.tris[f]
-        s = np.einsum("nvj,kj->nkv", t, pl[:, :3]) - pl[None, :, 3, None]
-        slack = ROUND * (1.0 + float(np.abs(pl[:, 3]).max()))
-        if np.any(c @ pl[:, :3].T - pl[:, 3] >= 0) or not np.all(
-            np.any(np.all(s > slack, axis=2), axis=1)
-        ):
+        if np.any(c @ pl[:, :3].T - pl[:, 3] >= 0) or not self._beyond_own(pl, f):
             return False
+        t = self.tris[f]
         verts, faces = self.world.vertices, self.world.faces[f]
         w = winding_numbers(np.array([c] + [(a + b) / 2.0 for a, b in boxes]), verts, faces)
         if np.any(np.abs(w - np.round(w)) > WINDING_SLACK):
@@ -170,8 +194,9 @@ class Solids:
 
 def _shells(s) -> list[tuple]:
     """Convex candidates of a mesh solid: per shell whose vertices lie inside all of its face
-    planes, those planes plus its bounding box (so the candidate is bounded), its bounds and
-    its vertex centroid. Orientation and closure are not assumed: certification decides."""
+    planes, those planes (plane j from face j) plus its bounding box (so the candidate is
+    bounded), its bounds, its vertex centroid and its faces (world indices, added by the
+    caller). Orientation and closure are not assumed: certification decides."""
     verts = np.asarray(s.vertices, dtype=np.float64)
     faces = np.asarray(s.faces, dtype=np.int64)
     tol = 1e-9 * (1.0 + float(np.abs(verts).max(initial=0.0)))
@@ -182,7 +207,7 @@ def _shells(s) -> list[tuple]:
         if pl is None:
             continue
         v = verts[np.unique(f)]
-        if np.any(v @ pl[:, :3].T - pl[:, 3] > tol):
+        if not inside_planes(v, pl, tol):
             continue
         lo, hi = v.min(axis=0), v.max(axis=0)
         pl = np.concatenate([pl, box_planes(lo, hi)])

@@ -43,6 +43,7 @@ from planner.segments import winding_numbers
 from planner.visibility.geom import EPS, segments_meet
 
 WINDING_SLACK = 0.25  # a computed winding number this close to an integer is that integer
+MAX_PAIRS = 50_000_000  # point-plane pairs one convexity or separation test may evaluate
 
 
 def shells(faces: np.ndarray) -> list[np.ndarray]:
@@ -86,6 +87,19 @@ def face_planes(verts: np.ndarray, f: np.ndarray, area_tol: float) -> np.ndarray
     return np.c_[n, np.einsum("ij,ij->i", n, a)]
 
 
+def inside_planes(pts: np.ndarray, planes: np.ndarray, tol: float) -> bool:
+    """Every point satisfies every plane within ``tol`` (in chunks, stopping at the first
+    failure); False, conservatively, when there are more than ``MAX_PAIRS`` pairs."""
+    if len(pts) * len(planes) > MAX_PAIRS:
+        return False
+    step = max(1, 1_000_000 // max(len(pts), 1))
+    for k in range(0, len(planes), step):
+        pl = planes[k : k + step]
+        if np.any(pts @ pl[:, :3].T - pl[:, 3] > tol):
+            return False
+    return True
+
+
 def _shrink_needed(
     tris: np.ndarray, planes: np.ndarray, verts: np.ndarray, tol: float
 ) -> float | None:
@@ -95,6 +109,8 @@ def _shrink_needed(
     some triangle needs more than ``tol`` (it may enter P)."""
     if len(tris) == 0:
         return 0.0
+    if len(tris) * (len(planes) + len(verts)) > MAX_PAIRS:
+        return None
     s = np.einsum("nvj,kj->nkv", tris, planes[:, :3]) - planes[None, :, 3, None]
     need = np.maximum(-s.min(axis=2), 0.0).min(axis=1)  # (n,) best face plane
     n = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
@@ -183,9 +199,7 @@ class _Mesh:
                 continue
             v = verts[np.unique(f)]
             self.positive[k] = bool(np.all(v.mean(axis=0) @ pl[:, :3].T - pl[:, 3] < -2 * self.tol))
-            self.convex[k] = self.positive[k] and bool(
-                np.all(v @ pl[:, :3].T - pl[:, 3] <= self.tol)
-            )
+            self.convex[k] = self.positive[k] and inside_planes(v, pl, self.tol)
 
     def piece(self, k: int, index: int) -> ConvexPiece | None:
         """Shell k as a piece if it passes the rule: every other shell either provably misses

@@ -147,7 +147,7 @@ def violations(w, a, b, lab, rng) -> list[str]:
             out.append("PARTIAL witness does not verify")
         if w.segment_blocked(*lab.free_segment) or not w.segment_blocked(*lab.blocked_segment):
             out.append("PARTIAL witness contradicts segment_blocked")
-    if not verify_label(w, a, b, lab) and lab.status is not Status.OCCLUDED:
+    if not verify_label(w, a, b, lab):  # check must re-prove every label the provers give
         out.append(f"verify_label rejects {lab}")
     return out
 

@@ -106,13 +106,15 @@ class Solids:
                 return True
         return False
 
-    def flat_in_solid(self, pts: np.ndarray, planes: np.ndarray, dirs: np.ndarray) -> bool:
+    def flat_in_solid(
+        self, pts: np.ndarray, planes: np.ndarray, dirs: np.ndarray, held: list[int]
+    ) -> bool:
         """conv(pts) (a polygon or any convex point set; ``planes`` are halfspaces containing
         it, ``dirs`` include its edge directions) lies in one obstacle: meets no triangle of a
-        solid that holds its centroid."""
+        solid that holds one of its points (``held``: ``solids_at`` of that point)."""
         lo, hi = pts.min(axis=0), pts.max(axis=0)
         gap = ROUND * (1.0 + float(np.abs(pts).max()))
-        for i in self.solids_at(pts.mean(axis=0)):
+        for i in held:
             f = self.faces_near(i, lo, hi)
             if not tris_maybe_meet_hull(self.tris[f], planes, pts, dirs, gap=gap).any():
                 return True

@@ -40,7 +40,6 @@ from planner.visibility.occluders import terrain_columns
 FULL_LEAVES = 64
 OCCLUDED_LEAVES = 1024
 SECTIONS = 6  # axis-plane sections tried per sub-pair and axis
-DEEP_SAMPLES = 32  # points of the central segment probed for the deepest obstacle point
 
 _SOLIDS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
@@ -200,24 +199,29 @@ def _cross_section(data: Solids, sh: _Pair) -> bool:
             continue
         t = (c - p @ n) / ((q - p) @ n)
         x = p + t[:, None] * (q - p)
+        held = data.solids_at(x.mean(axis=0))
+        if not held:
+            continue  # the section's centroid is in no obstacle
         hull_pts, planes, dirs = _section(x, n, c)
-        if data.flat_in_solid(hull_pts, planes, dirs):
+        if data.flat_in_solid(hull_pts, planes, dirs, held):
             return True
     return False
 
 
 def _planes(data: Solids, sh: _Pair):
-    """Candidate (unit normal n, offset c) planes, oriented so that A lies below (n·x < c)."""
+    """Candidate (unit normal n, offset c) planes, oriented so that A lies below (n·x < c):
+    through the middle of the longest run of the central segment inside an obstacle, normal to
+    the segment and along the mean of the run's entry and exit faces (a wall's mid-plane when
+    they are parallel); then axis planes between the near triangles' vertices."""
     ma, mb = (sh.alo + sh.ahi) / 2.0, (sh.blo + sh.bhi) / 2.0
     axis = mb - ma
     length = float(np.linalg.norm(axis))
     if length > 0:
-        ts = (np.arange(DEEP_SAMPLES) + 0.5) / DEEP_SAMPLES
-        inside = data.world.contains(ma + ts[:, None] * axis)
-        best = _longest_run(inside)
-        if best is not None:
-            n = axis / length
-            yield n, float(n @ (ma + ts[best] * axis))
+        u = axis / length
+        for n, x0 in _deep_points(data, ma, mb):
+            yield u, float(u @ x0)
+            if n is not None:
+                yield n, float(n @ x0)
     f = data.faces_near(None, sh.lo, sh.hi)
     gap_lo = np.minimum(sh.ahi, sh.bhi) + 2 * EPS
     gap_hi = np.maximum(sh.alo, sh.blo) - 2 * EPS
@@ -229,15 +233,46 @@ def _planes(data: Solids, sh: _Pair):
             yield sign * np.eye(3)[k], sign * c
 
 
-def _longest_run(inside: np.ndarray) -> int | None:
-    """Index of the middle of the longest run of True values, or None."""
+def _deep_points(data: Solids, p: np.ndarray, q: np.ndarray):
+    """(n or None, x0): the middle x0 of the longest interval of p→q between consecutive
+    triangle crossings that lies in an obstacle, with the mean unit normal n of the two faces
+    bounding it (oriented along q - p). Only chooses planes: nothing here is a proof."""
+    d = q - p
+    f = data.faces_near(None, np.minimum(p, q), np.maximum(p, q))
+    t, normals = _crossings(data.tris[f], p, d)
+    ends = np.r_[0.0, t, 1.0]
+    mids = (ends[:-1] + ends[1:]) / 2.0
+    inside = data.world.contains(p + mids[:, None] * d)
     if not inside.any():
-        return None
-    padded = np.r_[False, inside, False].astype(np.int8)
-    starts = np.flatnonzero(np.diff(padded) == 1)
-    ends = np.flatnonzero(np.diff(padded) == -1)
-    j = int(np.argmax(ends - starts))
-    return int((starts[j] + ends[j] - 1) // 2)
+        return
+    j = int(np.argmax(np.where(inside, ends[1:] - ends[:-1], -1.0)))
+    n = None
+    if 0 < j < len(t):
+        m = normals[j - 1] + normals[j]
+        if np.linalg.norm(m) > 1e-9:
+            n = m / np.linalg.norm(m)
+    yield n, p + mids[j] * d
+
+
+def _crossings(tris: np.ndarray, p: np.ndarray, d: np.ndarray):
+    """Sorted parameters t in (0, 1) where p + t d crosses the triangles, and the unit normals
+    of the crossed triangles oriented along d (Moller-Trumbore; approximate)."""
+    e1, e2 = tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]
+    h = np.cross(d, e2)
+    det = np.einsum("ij,ij->i", e1, h)
+    ok = np.abs(det) > 1e-12 * (1.0 + np.abs(det).max(initial=0.0))
+    det = np.where(ok, det, 1.0)
+    s = p - tris[:, 0]
+    u = np.einsum("ij,ij->i", s, h) / det
+    qv = np.cross(s, e1)
+    v = (qv @ d) / det
+    t = np.einsum("ij,ij->i", e2, qv) / det
+    hit = ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 0) & (t < 1)
+    n = np.cross(e1[hit], e2[hit])
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    n *= np.sign(n @ d)[:, None]
+    order = np.argsort(t[hit])
+    return t[hit][order], n[order]
 
 
 def _positions(coords: np.ndarray, lo: float, hi: float) -> np.ndarray:

@@ -19,8 +19,10 @@ midpoint subdivision (sub-pairs cover every segment), one of:
   with K an exact piece of a primitive obstacle, or a mesh-shell polytope or terrain column
   certified to lie in an obstacle; or K a mesh-shell polytope that the shell's triangles
   separate from A or from B (``Solids.crossed``: different winding numbers);
-- cross-section: a plane x_k = c strictly between A' and B' whose section X of the shaft (grown
-  by EPS) is certified to lie in an obstacle: every segment crosses the plane inside X.
+- cross-section: a plane strictly between A' and B' whose section X of the shaft (grown by EPS)
+  is certified to lie in an obstacle: every segment crosses the plane inside X. Planes tried:
+  through the middle of the longest obstacle run of the central segment, normal to it and
+  along the mean normal of the run's entry and exit faces; then axis planes.
 
 Nothing is sampled; a budget bounds the work and an exhausted budget answers False.
 """

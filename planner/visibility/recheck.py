@@ -24,7 +24,8 @@ midpoint subdivision (sub-pairs cover every segment), one of:
   through the middle of the longest obstacle run of the central segment, normal to it and
   along the mean normal of the run's entry and exit faces; then axis planes.
 
-Nothing is sampled; a budget bounds the work and an exhausted budget answers False.
+Nothing sampled is taken as a proof (the central segment's crossings only choose planes); a
+budget bounds the work and an exhausted budget answers False.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """Run report (``parkrangers-run/1``) helpers: plan comparison, blame, schema check, summary.
 
-The fields fixed by DESIGN.md ("Run report") come first; this module adds:
+The fixed fields of the run report (``parkrangers-run/1``) come first; this module adds:
 
 * ``plan_steps`` / ``steps_reached`` / ``stop_reason`` (``completed``, ``violation``,
   ``collision``, ``timeout``) / ``presumably`` (the LTLf value had the run ended there);

@@ -1,4 +1,4 @@
-"""Plan results and the plan file (``"format": "parkrangers-plan/1"``, DESIGN.md).
+"""Plan results and the plan file (``"format": "parkrangers-plan/1"``).
 
 A found plan of K steps (K <= the scene's horizon; the first plan found is a shortest one)
 has ``"horizon": K`` and K+1 entries in ``cells`` (entry 0 holds every robot's start cell).
@@ -60,7 +60,7 @@ class PlanResult:
         cells: K+1 entries, robot -> cell box (empty unless found).
         waypoints: robot -> 2K+1 points (module docstring).
         certificate: label entries the plan relies on (module docstring).
-        stats: DESIGN.md stats (+ ``rounds``, ``labels``).
+        stats: the plan-file stats (nodes, refinements, label tests, times; + ``rounds``, ``labels``).
         reason: why no plan was found (not written to the file).
         bounds: for plans not found, ``{"max_depth": D, "horizon": H or None}`` (module
             docstring).

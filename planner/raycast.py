@@ -1,6 +1,6 @@
 """Batched float32 segment casting with embree (embreex 4.4): a fast guess, never a proof.
 
-Pitfalls handled here (``NOTES.md``): ``run(..., query="OCCLUDED")`` returns 0 (the geometry id)
+Pitfalls handled here (measured): ``run(..., query="OCCLUDED")`` returns 0 (the geometry id)
 on a hit and -1 on a miss; a ray is the segment ``o + t d, t in [0, dists]`` only when
 ``dists`` is passed; grazing rays may read either way in float32.
 """

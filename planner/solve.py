@@ -62,7 +62,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 from planner import smt
@@ -111,16 +111,25 @@ class _Stats:
     planning_s: float = 0.0
     rounds: int = 0
     nodes_in_smt: int = 0
-    per_round: list[dict[str, Any]] = field(default_factory=list)
 
 
 class _Planner:
-    def __init__(self, scene: Scene, method: str, encoding: str, workers: int, **kw: Any) -> None:
+    def __init__(
+        self,
+        scene: Scene,
+        method: str,
+        encoding: str,
+        *,
+        workers: int,
+        time_limit_s: float,
+        progress: Callable[[str], None] | None,
+        ingredients: Ingredients,
+    ) -> None:
         self.t0 = time.perf_counter()
         self.scene, self.method, self.encoding = scene, method, encoding
-        self.deadline = self.t0 + kw["time_limit_s"]
-        self.progress: Callable[[str], None] = kw["progress"] or (lambda msg: None)
-        ing: Ingredients = kw["ingredients"]
+        self.deadline = self.t0 + time_limit_s
+        self.progress: Callable[[str], None] = progress or (lambda msg: None)
+        ing = ingredients
         self.slack, self.fewest_open = ing.slack, ing.fewest_open
         self.fixed_n = scene.planner.fixed_horizon
         self.H = scene.spec.horizon_bound
@@ -182,15 +191,20 @@ class _Planner:
         h_lo = H if self.fixed_n else 1  # no plan is shorter (optimistic lower bound)
         while True:
             self.stats.rounds += 1
-            before = (self.store.computed, self.store.inherited, self.lattice.leaf_count)
+            before = (self.learned(), self.store.computed, self.lattice.leaf_count)
             if self.left() <= 0:
                 return self.result("budget_exhausted", "time limit")
             opt = ab.problem(horizon=H, min_horizon=h_lo, optimistic=True)
             if opt is None:
-                return self.result("infeasible", "a start cell is not free at max depth", None)
-            self.ensure_labels(H if self.fixed_n else min(H, h_lo + self.slack), h_lo)
+                return self.result(
+                    "infeasible", "a start cell is not free at max depth", any_horizon=True
+                )
+            first = (H if self.fixed_n else min(H, h_lo + self.slack), h_lo)
+            pess = self.ensure_labels(*first)
             if assume_false(opt.formula, ab.impossible(opt)) == Const(False):
-                return self.result("infeasible", "no reachable cell can satisfy the formula", None)
+                return self.result(
+                    "infeasible", "no reachable cell can satisfy the formula", any_horizon=True
+                )
             out = self.smt(opt, True)
             if out.status == "unknown":
                 return self.result("budget_exhausted", "time limit (SMT)")
@@ -199,19 +213,24 @@ class _Planner:
             K = len(out.steps) - 1
             h_lo = K
             hp = H if self.fixed_n else min(H, K + self.slack)
-            pess = self.ensure_labels(hp, h_lo)
+            if (hp, h_lo) != first:  # the optimistic plan is longer than the last one
+                pess = self.ensure_labels(hp, h_lo)
             if pess is not None:
                 res = self.smt(pess, False)
-                self._log(before, K, hp, res.status)
+                self._log(before, K, res.status)
                 if res.status == "found":
                     return self.found(res.steps)
                 if res.status == "unknown":
                     return self.result("budget_exhausted", "time limit (SMT)")
             work = ab.work(out.used, out.steps)
-            if not work and self.store.computed + self.store.inherited == sum(before[:2]):
+            if not work and self.learned() == before[0]:
                 # nothing learned this round: cannot happen (solve.py docstring), never loop
                 return self.result("budget_exhausted", "no refinement possible")
             self.apply(work)
+
+    def learned(self) -> int:
+        """Labels computed or inherited so far (the loop's progress besides splits)."""
+        return self.store.computed + self.store.inherited
 
     def ensure_labels(self, horizon: int, shortest: int) -> Problem | None:
         """Label what the pessimistic problem of ``shortest..horizon`` steps reads; return it."""
@@ -226,10 +245,8 @@ class _Planner:
         """Optimistic infeasible: infeasible, unless only UNKNOWN labels at max depth block."""
         relaxed = self.ab.problem(horizon=self.H, min_horizon=h_lo, optimistic=True, relaxed=True)
         if relaxed is not None and self.smt(relaxed, True).status == "infeasible":
-            return self.result("infeasible", "no plan at any depth <= max_depth", self.H)
-        return self.result(
-            "budget_exhausted", "labels still UNKNOWN at max_depth block every plan", self.H
-        )
+            return self.result("infeasible", "no plan at any depth <= max_depth")
+        return self.result("budget_exhausted", "labels still UNKNOWN at max_depth block every plan")
 
     def apply(self, work: Work) -> None:
         self.label(work.label)
@@ -239,20 +256,11 @@ class _Planner:
                 self.store.refine(c)
                 self.stats.refinements += 1
 
-    def _log(self, before: tuple[int, int, int], K: int, hp: int, status: str) -> None:
-        entry = {
-            "round": self.stats.rounds,
-            "leaves": before[2],
-            "optimistic_steps": K,
-            "pessimistic_horizon": hp,
-            "labels_computed": self.store.computed - before[0],
-            "labels_inherited": self.store.inherited - before[1],
-            "status": status,
-        }
-        self.stats.per_round.append(entry)
+    def _log(self, before: tuple[int, int, int], K: int, status: str) -> None:
+        """One progress line per round: cells at its start, new labels computed in it."""
         self.progress(
-            f"round {entry['round']}: cells {before[2]}, optimistic {K} steps, "
-            f"labels {len(self.store)} (+{entry['labels_computed']}), {status}"
+            f"round {self.stats.rounds}: cells {before[2]}, optimistic {K} steps, "
+            f"labels {len(self.store)} (+{self.store.computed - before[1]}), {status}"
         )
 
     # -- results --------------------------------------------------------------------------
@@ -275,8 +283,10 @@ class _Planner:
             "labels_computed_per_round": round(st.computed / rounds, 1),
         }
 
-    def result(self, status: str, reason: str, horizon: int | None | str = "H") -> PlanResult:
-        h = self.H if horizon == "H" else horizon
+    def result(self, status: str, reason: str, *, any_horizon: bool = False) -> PlanResult:
+        """A result without a plan; ``bounds`` say what it covers (``any_horizon``: proved
+        for plans of any length, else for at most H steps)."""
+        h = None if any_horizon else self.H
         bound = f"{h} steps" if h is not None else "any number of steps"
         return PlanResult(
             status=status,
@@ -330,7 +340,7 @@ def solve_scene(
         scene,
         method or opts.method,
         encoding or opts.encoding,
-        opts.workers if workers is None else workers,
+        workers=opts.workers if workers is None else workers,
         time_limit_s=opts.time_limit_s if time_limit_s is None else time_limit_s,
         progress=progress,
         ingredients=ingredients or Ingredients(),

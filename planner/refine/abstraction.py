@@ -41,13 +41,6 @@ from planner.visibility import Status
 Target = Box | int
 
 
-@dataclass(frozen=True, slots=True, kw_only=True)
-class Problems:
-    """How a round's problems are built (the ablation switches of ``parkrangers bench``)."""
-
-    hull_first: bool = True  # positive-only atoms: hull test first, full label on demand
-
-
 @dataclass
 class Work:
     """What one refinement step does: labels to compute or complete, cells to split."""
@@ -92,6 +85,8 @@ class Abstraction:
             a: set() for a in self.atoms if self.is_pair(a)
         }
         self.positive_only = positive_only(formula) if hull_first else frozenset()
+        self._graph_key = -1
+        self._graph: tuple[set[int], dict[int, set[int]], dict[int, set[int]]] = (set(), {}, {})
 
     # -- atoms ----------------------------------------------------------------------------
     def is_pair(self, atom: Atom) -> bool:
@@ -146,7 +141,24 @@ class Abstraction:
         return self.lattice.is_leaf(cell) and self.lattice.depth(cell) < self.lattice.max_depth
 
     # -- the cell graph -------------------------------------------------------------------
-    def _graph(self, inner: set[int]) -> tuple[dict[int, set[int]], dict[int, set[int]]]:
+    def _split_free(self) -> tuple[set[int], dict[int, set[int]], dict[int, set[int]]]:
+        """Split cells free for some robot, their adjacency and overlaps (cached per lattice).
+
+        Split free cells stay cells: a plan through a coarse free cell is a plan on a coarser
+        lattice, which refinement must not lose (``planner.solve`` docstring).
+        """
+        lat = self.lattice
+        if self._graph_key != lat.cell_count:  # the lattice only grows, by subdivision
+            inner = {
+                c
+                for c in range(lat.cell_count)
+                if not lat.is_leaf(c) and any(lat.is_free(c, r) for r in self.radius.values())
+            }
+            self._graph = (inner, *self._adjacency(inner))
+            self._graph_key = lat.cell_count
+        return self._graph
+
+    def _adjacency(self, inner: set[int]) -> tuple[dict[int, set[int]], dict[int, set[int]]]:
         """Extra adjacency and the overlaps of split cells kept as whole cells (``inner``)."""
         lat = self.lattice
         extra: dict[int, set[int]] = {c: set() for c in inner}
@@ -177,14 +189,7 @@ class Abstraction:
         """The round's pessimistic or optimistic problem; None if a start has no cell."""
         lat = self.lattice
         leaves = lat.leaves()
-        # split cells that are free stay cells too: a plan through a coarse free cell is a
-        # plan on a coarser lattice, which refinement must not lose (solve.py docstring)
-        inner = {
-            c
-            for c in range(lat.cell_count)
-            if not lat.is_leaf(c) and any(lat.is_free(c, r) for r in self.radius.values())
-        }
-        extra, over = self._graph(inner)
+        inner, extra, over = self._split_free()
         cells, starts = {}, {}
         for r in self.robots:
             ok = [

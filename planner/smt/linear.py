@@ -37,22 +37,19 @@ from planner.ltl.ast import (
     WeakNext,
     subformulas,
 )
+from planner.smt.fewest import fewest_true
+from planner.smt.plancheck import finish
 from planner.smt.problem import (
     Literal,
     Outcome,
     Problem,
     State,
     Value,
-    check_plan,
     literal_truth,
     literals,
-    minimise_uses,
-    pessimistic_truth,
     reach_distances,
     state_source,
 )
-
-FEWEST_OPEN_TRY_S = 0.1  # cap of one bound check in the fewest-assumptions search
 
 
 class _Values:
@@ -109,7 +106,6 @@ class LinearEncoder:
         self._nbrs: dict[int, list[int]] = {}
         self._neg: dict[int, z3.BoolRef] = {}
         self.open_uses: list[z3.BoolRef] = []  # one-robot literals that hold by assumption
-        self._bounds: dict[tuple[int, int], z3.BoolRef] = {}
         self.built = -1
 
     # -- clauses --------------------------------------------------------------------------
@@ -322,54 +318,13 @@ class LinearEncoder:
             assume = [self.end_var(K), *[z3.Not(self.end_var(j)) for j in range(K)]]
             res = self.solver.check(*assume)
             if res == z3.sat:
-                if self.optimistic and self.fewest_open:
-                    self._fewest_open(assume, t0 + time_limit_s)
-                return self._decode(K, t0)
+                model = self.solver.model()
+                if self.optimistic and self.fewest_open and self.open_uses:
+                    model = fewest_true(self.solver, assume, self.open_uses, t0 + time_limit_s)
+                return self._decode(K, t0, model)
             if res == z3.unknown:
                 return self._outcome("unknown", K, t0)
         return self._outcome("infeasible", self.p.horizon, t0)
-
-    def _fewest_open(self, assume: list, deadline: float) -> None:
-        """Leave the solver's model on a plan with the fewest one-robot assumptions.
-
-        Binary search on ``AtMost(open uses, m)`` at the same horizon, each bound behind an
-        assumption literal; the last satisfiable check leaves its model. A heuristic only:
-        the plan found is still an optimistic plan, whichever it is.
-        """
-        s = self.solver
-        best = self._open_count(s.model())
-        lo, improved, current = 0, False, True  # current: the solver holds best's model
-        while lo < best:
-            left = deadline - time.perf_counter()
-            if left <= 0:
-                break
-            m = (lo + best) // 2
-            # bounds near the optimum are pigeonhole-hard to refute: each try is capped, and
-            # a try that runs out counts as "no better plan"
-            s.set("timeout", max(1, int(min(left, FEWEST_OPEN_TRY_S) * 1000)))
-            res = s.check(*assume, self._atmost(m))
-            current = res == z3.sat
-            if current:
-                best, improved = self._open_count(s.model()), True
-            else:
-                lo = m + 1
-        if current:
-            return
-        s.set("timeout", max(1, int(max(deadline - time.perf_counter(), 0.001) * 1000)))
-        if not improved or s.check(*assume, self._atmost(best)) != z3.sat:
-            s.check(*assume)  # back to a model of the plain problem
-
-    def _atmost(self, m: int) -> z3.BoolRef:
-        """An assumption literal that bounds the open uses by ``m``."""
-        key = (len(self.open_uses), m)
-        if key not in self._bounds:
-            guard = z3.Bool(f"atmost:{key}")
-            self.solver.add(z3.Implies(guard, z3.AtMost(*self.open_uses, m)))
-            self._bounds[key] = guard
-        return self._bounds[key]
-
-    def _open_count(self, model) -> int:
-        return sum(z3.is_true(model.eval(o, model_completion=True)) for o in self.open_uses)
 
     def _outcome(self, status: str, K: int, t0: float, **kw) -> Outcome:
         cells = {c for (_, _, c) in self.at}
@@ -381,8 +336,7 @@ class LinearEncoder:
             **kw,
         )
 
-    def _decode(self, K: int, t0: float) -> Outcome:
-        m = self.solver.model()
+    def _decode(self, K: int, t0: float, m: z3.ModelRef) -> Outcome:
         steps = []
         for k in range(K + 1):
             step = {}
@@ -404,27 +358,6 @@ class LinearEncoder:
             cells_in_smt=len({c for (_, _, c) in self.at}),
             t0=t0,
         )
-
-
-def finish(
-    problem: Problem, steps, chosen, optimistic: bool, K: int, *, cells_in_smt: int, t0: float
-) -> Outcome:
-    """Self-check a decoded plan and compute the undetermined literals it relies on."""
-    if optimistic:
-        used = minimise_uses(problem, steps, chosen)
-    else:
-        val, _ = pessimistic_truth(problem, steps)
-        if not check_plan(problem, steps, val):
-            raise AssertionError("decoded plan violates its specification (encoder bug)")
-        used = []
-    return Outcome(
-        status="found",
-        steps=steps,
-        used=used,
-        horizon_tried=K,
-        cells_in_smt=cells_in_smt,
-        time_s=time.perf_counter() - t0,
-    )
 
 
 def _is_neg_lit(g: Formula) -> bool:

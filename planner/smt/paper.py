@@ -32,7 +32,7 @@ from planner.ltl.ast import (
     Until,
     WeakNext,
 )
-from planner.smt.linear import finish
+from planner.smt.plancheck import finish
 from planner.smt.problem import Literal, Outcome, Problem, State, literals, state_source
 
 _COUNTER = itertools.count()

@@ -104,7 +104,7 @@ def test_progress_lines_per_round():
         ln.startswith("round ") and "cells" in ln and "labels" in ln and "optimistic" in ln
         for ln in lines
     )
-    assert lines[-1].endswith("status found")
+    assert lines[-1].endswith(", found")
 
 
 def test_plan_file_round_trip_and_waypoints():

@@ -1,7 +1,8 @@
 """Independent plan validation: re-check a plan file against the scene alone.
 
-Uses a fresh World and fresh label proofs (``planner.visibility.verify_label``), never the
-lattice, the label cache or the SMT encoder. Checks: the file's fields; robots, scene and
+Uses a fresh World and fresh label proofs (``planner.visibility.verify_label``: FULL and
+OCCLUDED re-proved from the raw triangles by ``planner.visibility.recheck``, sharing no
+assumption with the provers), never the lattice, the label cache or the SMT encoder. Checks: the file's fields; robots, scene and
 formula match the scene; every cell inside the bounds and free for the robot's radius; the
 start inside the step-0 cell; consecutive cells equal or face-adjacent; the 2K+1 waypoints
 (planner.plan docstring) inside their cells; every certificate label re-verified and attached
@@ -74,8 +75,11 @@ class _Validator:
                 self.bad(f"formula: {plan.formula!r} is not the scene's formula")
         except InputError as exc:
             self.bad(f"formula: {exc.one_line()}")
-        if not 1 <= self.K <= scene.spec.horizon:
-            self.bad(f"horizon: {self.K} steps, the scene allows 1..{scene.spec.horizon}")
+        bound = scene.spec.horizon_bound
+        if scene.planner.fixed_horizon and bound != self.K:
+            self.bad(f"horizon: {self.K} steps, the scene fixes exactly {bound}")
+        elif not 1 <= self.K <= bound:
+            self.bad(f"horizon: {self.K} steps, the scene allows 1..{bound}")
         self.check_cells()
         if self.reasons:
             return

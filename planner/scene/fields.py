@@ -109,6 +109,12 @@ class FieldReader:
             raise self.err(f"must be {rng}, got {v}", where)
         return v
 
+    def boolean(self, v: Any, where: str) -> bool:
+        """``v`` if it is a boolean."""
+        if not isinstance(v, bool):
+            raise self.err(f"must be true or false, got {_type_name(v)} {toml_repr(v)}", where)
+        return v
+
     def number(self, v: Any, where: str, *, positive: bool = False, nonneg: bool = False) -> float:
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             raise self.err(f"must be a number, got {_type_name(v)} {toml_repr(v)}", where)

@@ -70,7 +70,7 @@ def windfarm(
     jitter: float = 5.0,
     relief: float = 5.0,
     start_altitude: float = 52.0,
-    horizon: int = 10,
+    horizon: int | None = None,
 ) -> dict[str, Any]:
     """A wind farm scene document: turbines on rolling hills, two survey regions per turbine.
 
@@ -93,7 +93,7 @@ def windfarm(
         height: world height (default: the side, a cube).
         start_altitude: drones' start z, m (above the blade tips, below the views that see
             everything).
-        horizon: plan steps.
+        horizon: plan steps (None: no ``spec.horizon``, the planner grows it).
 
     Returns:
         The scene document (version 1), ready for :func:`to_toml` or
@@ -165,12 +165,14 @@ def windfarm(
         "description": f"{len(drones)} drones survey {n_turbines} wind turbines on rolling hills: "
         "at one step every region around every turbine must be fully seen by some drone",
         "world": {"dimensions": 3, "bounds": [[0, 0, 0], [side, side, height]]},
-        "spec": {"formula": "F (" + " & ".join(terms) + ")", "horizon": horizon},
+        "spec": {
+            "formula": "F (" + " & ".join(terms) + ")",
+            **({"horizon": horizon} if horizon is not None else {}),
+        },
         "planner": {
             "method": "fast",
             "encoding": "linear",
             "max_depth": depth + 2,
-            "base_depth": depth,
             "time_limit_s": 600,
             "workers": 0,
         },
@@ -243,7 +245,8 @@ def base_cells_reachable(world: Any, start: Any, radius: float, steps: int) -> d
         between face-adjacent free base cells (a path of leaves in any refinement).
     """
     scene = world.scene
-    n = 2**scene.planner.base_depth
+    # a uniform grid two levels above max_depth (8 m cells on the generated farms)
+    n = 2 ** max(scene.planner.base_depth, scene.planner.max_depth - 2)
     lo, size = scene.bounds.lo_arr, scene.bounds.size / n
 
     def box(c: tuple[int, ...]) -> Box:
@@ -290,7 +293,7 @@ def survey_witness(scene: Any, world: Any = None) -> dict[str, Any] | None:
     names = [r.name for r in scene.regions]
     options: list[list[tuple[int, frozenset[str], Any]]] = []
     for robot in scene.robots:
-        reach = base_cells_reachable(world, robot.start, robot.radius, scene.spec.horizon)
+        reach = base_cells_reachable(world, robot.start, robot.radius, scene.spec.horizon_bound)
         best: dict[frozenset[str], tuple[int, Any]] = {}
         for _c, (d, box) in sorted(reach.items(), key=lambda kv: kv[1][0]):
             seen = frozenset(n for n, r in zip(names, scene.regions) if world.hull_free(box, r.box))

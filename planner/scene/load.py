@@ -9,6 +9,7 @@ formula (:mod:`planner.ltl`) and test every start against the obstacles (:mod:`p
 
 from __future__ import annotations
 
+import dataclasses
 import re
 import tomllib
 from collections.abc import Mapping
@@ -22,6 +23,7 @@ from planner.core.geometry import Box
 from planner.core.model import (
     ENCODINGS,
     FORMAT_VERSION,
+    HORIZON_CAP,
     METHODS,
     BoxObstacle,
     HeightmapObstacle,
@@ -123,12 +125,17 @@ class Loader(FieldReader):
         bounds = self.box(
             {"min": corners[0], "max": corners[1]}, "world.bounds", dims, keys=("[0]", "[1]")
         )
-        spec_t = self.table(data["spec"], "spec", required=("formula", "horizon"), optional=())
+        spec_t = self.table(data["spec"], "spec", required=("formula",), optional=("horizon",))
         formula = self.string(spec_t["formula"], "spec.formula")
         if not formula.strip():
             raise self.err("must not be empty", "spec.formula")
-        spec = Spec(formula=formula, horizon=self.integer(spec_t["horizon"], "spec.horizon", lo=1))
+        horizon = spec_t.get("horizon")
+        if horizon is not None:
+            horizon = self.integer(horizon, "spec.horizon", lo=1, hi=HORIZON_CAP)
+        spec = Spec(formula=formula, horizon=horizon)
         planner = self.planner(data.get("planner", {}))
+        if planner.fixed_horizon and horizon is None:
+            raise self.err("needs spec.horizon (the fixed plan length N)", "planner.fixed_horizon")
         robots = tuple(
             self.robot(t, f"robots[{i}]", bounds) for i, t in enumerate(self.tables(data, "robots"))
         )
@@ -172,7 +179,7 @@ class Loader(FieldReader):
         return scene
 
     def planner(self, v: Any) -> PlannerOptions:
-        fields = ("method", "encoding", "max_depth", "base_depth", "time_limit_s", "workers")
+        fields = tuple(f.name for f in dataclasses.fields(PlannerOptions))
         t = self.table(v, "planner", required=(), optional=fields)
         d = PlannerOptions()
         max_depth = self.integer(
@@ -190,6 +197,7 @@ class Loader(FieldReader):
             encoding=self.choice(t.get("encoding", d.encoding), "planner.encoding", ENCODINGS),
             max_depth=max_depth,
             base_depth=base_depth,
+            fixed_horizon=self.boolean(t.get("fixed_horizon", False), "planner.fixed_horizon"),
             time_limit_s=self.number(
                 t.get("time_limit_s", d.time_limit_s), "planner.time_limit_s", positive=True
             ),

@@ -20,6 +20,7 @@ import time
 from collections import defaultdict
 
 import z3
+from z3 import z3core
 
 from planner.ltl.ast import (
     Always,
@@ -36,17 +37,16 @@ from planner.ltl.ast import (
     WeakNext,
     subformulas,
 )
+from planner.smt.fewest import fewest_true
+from planner.smt.plancheck import finish
 from planner.smt.problem import (
     Literal,
     Outcome,
     Problem,
     State,
     Value,
-    check_plan,
     literal_truth,
     literals,
-    minimise_uses,
-    pessimistic_truth,
     reach_distances,
     state_source,
 )
@@ -68,9 +68,9 @@ class _Values:
             self.single[key] = self.p.atom_value(atom, {atom.a: c})
         return self.single[key]
 
-    def is_open(self, atom: Atom, cells: dict[str, int]) -> bool:
-        """Undetermined and still decidable (optimistic only)."""
-        return self.optimistic and (self.p.fixed is None or not self.p.fixed(atom, cells))
+    def is_open(self, atom: Atom, positive: bool, cells: dict[str, int]) -> bool:
+        """An undetermined literal refinement may still make true (optimistic only)."""
+        return self.optimistic and self.p.is_open(atom, positive, cells)
 
     def pair_map(self, atom: Atom) -> dict[tuple[int, int], Value]:
         if atom not in self.pairs:
@@ -81,9 +81,12 @@ class _Values:
 class LinearEncoder:
     """Incremental encoder; ``solve`` tries horizons 1..H."""
 
-    def __init__(self, problem: Problem, *, optimistic: bool = False) -> None:
+    def __init__(
+        self, problem: Problem, *, optimistic: bool = False, fewest_open: bool = False
+    ) -> None:
         self.p = problem
         self.optimistic = optimistic
+        self.fewest_open = fewest_open
         self.n = len(problem.robots)
         self.dist = {r: reach_distances(problem, r) for r in problem.robots}
         self.vals = _Values(problem, optimistic, self.dist)
@@ -101,7 +104,23 @@ class LinearEncoder:
         ]
         self.forcing = problem.safe_between_steps and self.n > 1
         self._nbrs: dict[int, list[int]] = {}
+        self._neg: dict[int, z3.BoolRef] = {}
+        self.open_uses: list[z3.BoolRef] = []  # one-robot literals that hold by assumption
         self.built = -1
+
+    # -- clauses --------------------------------------------------------------------------
+    def neg(self, x: z3.BoolRef) -> z3.BoolRef:
+        """``Not(x)`` for a variable, built once."""
+        key = x.get_id()
+        if key not in self._neg:
+            self._neg[key] = z3.Not(x)
+        return self._neg[key]
+
+    def clause(self, *lits: z3.BoolRef) -> None:
+        """Assert ``Or(*lits)`` through the C API (the Python wrapper costs ~15x more)."""
+        ctx = self.solver.ctx.ref()
+        arr = (z3core.Ast * len(lits))(*[x.as_ast() for x in lits])
+        z3core.Z3_solver_assert(ctx, self.solver.solver, z3core.Z3_mk_or(ctx, len(lits), arr))
 
     # -- variables ------------------------------------------------------------------------
     def nbrs(self, c: int) -> list[int]:
@@ -126,7 +145,7 @@ class LinearEncoder:
             return z3.BoolVal(g.value)
         if isinstance(g, Atom):
             return self.lit_var((g, True), (k, 0))
-        if _is_neg_lit(g):
+        if isinstance(g, Not) and isinstance(g.arg, Atom):
             return self.lit_var((g.arg, False), (k, 0))
         key = (g, k)
         if key not in self.sub_vars:
@@ -153,10 +172,10 @@ class LinearEncoder:
                         for j in [c, *self.nbrs(c)]
                         if (r, k - 1, j) in self.at
                     ]
-                    s.add(z3.Or(z3.Not(self.at[(r, k, c)]), *prev))
+                    self.clause(self.neg(self.at[(r, k, c)]), *prev)
                 for c in self.layer[(r, k - 1)]:
                     nxt = [self.at[(r, k, j)] for j in [c, *self.nbrs(c)] if (r, k, j) in self.at]
-                    s.add(z3.Or(z3.Not(self.at[(r, k - 1, c)]), *nxt))
+                    self.clause(self.neg(self.at[(r, k - 1, c)]), *nxt)
         if k > 0 and self.p.exclusive and self.n > 1:
             self._exclusive(k)
         for L in self.lits:
@@ -170,13 +189,16 @@ class LinearEncoder:
 
     def _exclusive(self, k: int) -> None:
         """No shared cell at step k, nor between robot i at k and a later robot at k-1."""
-        s, robots = self.solver, self.p.robots
+        robots = self.p.robots
         for i, a in enumerate(robots):
             for b in robots[i + 1 :]:
                 for c in self.layer[(a, k)]:
-                    for kb in (k, k - 1):
-                        if (b, kb, c) in self.at:
-                            s.add(z3.Or(z3.Not(self.at[(a, k, c)]), z3.Not(self.at[(b, kb, c)])))
+                    for d in self.p.clashes(c):
+                        for kb in (k, k - 1):
+                            if (b, kb, d) in self.at:
+                                self.clause(
+                                    self.neg(self.at[(a, k, c)]), self.neg(self.at[(b, kb, d)])
+                                )
 
     def _new_at(self, r: str, k: int, c: int) -> z3.BoolRef:
         v = z3.Bool(f"at:{r}@{k}={c}")
@@ -208,7 +230,6 @@ class LinearEncoder:
 
     def _define_literal(self, L: Literal, state: State) -> None:
         """Constraints tying a literal's variable to the positions (eq. 8 / 9)."""
-        s = self.solver
         atom, positive = L
         k, j = state
         v = self.lit_var(L, state)
@@ -218,17 +239,22 @@ class LinearEncoder:
         if len(rs) == 1:
             (a,) = rs
             ka = step_of[a]
-            support = []
+            support, open_at = [], []
             for c in self.layer[(a, ka)]:
                 val = self.vals.value(atom, c)
                 x = self.at[(a, ka, c)]
                 if literal_truth(val, positive):
                     support.append(x)
                     if forcing:
-                        s.add(z3.Or(z3.Not(x), v))
-                elif val is None and self.vals.is_open(atom, {a: c}):
-                    support.append(x)
-            s.add(z3.Or(z3.Not(v), *support))
+                        self.clause(self.neg(x), v)
+                elif val is None and self.vals.is_open(atom, positive, {a: c}):
+                    open_at.append(x)
+            if open_at:  # "v holds by an assumption": counted by the fewest-assumptions search
+                o = z3.Bool(f"open:{v}")
+                self.open_uses.append(o)
+                self.clause(self.neg(o), *open_at)
+                support.append(o)
+            self.clause(self.neg(v), *support)
         else:
             a, b = rs
             ka, kb = step_of[a], step_of[b]
@@ -242,38 +268,37 @@ class LinearEncoder:
                 if literal_truth(val, positive):
                     good[c1].append(c2)
                     if forcing:
-                        s.add(z3.Or(z3.Not(xa), z3.Not(xb), v))
+                        self.clause(self.neg(xa), self.neg(xb), v)
                 elif self.optimistic and not (
-                    val is None and self.vals.is_open(atom, {a: c1, b: c2})
+                    val is None and self.vals.is_open(atom, positive, {a: c1, b: c2})
                 ):
-                    s.add(z3.Or(z3.Not(v), z3.Not(xa), z3.Not(xb)))
+                    self.clause(self.neg(v), self.neg(xa), self.neg(xb))
             if not self.optimistic:
                 for c1 in sorted(A):
                     xa = self.at[(a, ka, c1)]
-                    s.add(z3.Or(z3.Not(v), z3.Not(xa), *[self.at[(b, kb, c2)] for c2 in good[c1]]))
+                    self.clause(self.neg(v), self.neg(xa), *[self.at[(b, kb, c2)] for c2 in good[c1]])
         if self.optimistic and (atom, not positive) in self.lits:
-            s.add(z3.Or(z3.Not(v), z3.Not(self.lit_var((atom, not positive), state))))
+            self.clause(self.neg(v), self.neg(self.lit_var((atom, not positive), state)))
 
     def _dominance(self, k: int) -> None:
         """Split condition for transition k -> k+1 (planner.smt.problem docstring)."""
-        s = self.solver
         split = [z3.Bool(f"split:{k}>={j}") for j in range(1, self.n)]
         for j in range(1, self.n - 1):
-            s.add(z3.Or(z3.Not(split[j]), split[j - 1]))  # p >= j+1 implies p >= j
+            self.clause(self.neg(split[j]), split[j - 1])  # p >= j+1 implies p >= j
         for j in range(1, self.n):
             a = split[j - 1]
             for L in self.lits:
                 src = state_source(self.p, L[0], j)
                 now, nxt = self.lit_var(L, (k, 0)), self.lit_var(L, (k + 1, 0))
                 if src == 0:
-                    s.add(z3.Or(a, z3.Not(nxt), now))
+                    self.clause(a, self.neg(nxt), now)
                 elif src == 1:
-                    s.add(z3.Or(z3.Not(a), z3.Not(now), nxt))
+                    self.clause(self.neg(a), self.neg(now), nxt)
                 else:
                     self._define_literal(L, (k, j))
                     m = self.lit_var(L, (k, j))
-                    s.add(z3.Or(z3.Not(a), z3.Not(now), m))
-                    s.add(z3.Or(a, z3.Not(nxt), m))
+                    self.clause(self.neg(a), self.neg(now), m)
+                    self.clause(a, self.neg(nxt), m)
 
     # -- solving --------------------------------------------------------------------------
     def solve(self, *, time_limit_s: float = 600.0) -> Outcome:
@@ -293,7 +318,10 @@ class LinearEncoder:
             assume = [self.end_var(K), *[z3.Not(self.end_var(j)) for j in range(K)]]
             res = self.solver.check(*assume)
             if res == z3.sat:
-                return self._decode(K, t0)
+                model = self.solver.model()
+                if self.optimistic and self.fewest_open and self.open_uses:
+                    model = fewest_true(self.solver, assume, self.open_uses, t0 + time_limit_s)
+                return self._decode(K, t0, model)
             if res == z3.unknown:
                 return self._outcome("unknown", K, t0)
         return self._outcome("infeasible", self.p.horizon, t0)
@@ -308,8 +336,7 @@ class LinearEncoder:
             **kw,
         )
 
-    def _decode(self, K: int, t0: float) -> Outcome:
-        m = self.solver.model()
+    def _decode(self, K: int, t0: float, m: z3.ModelRef) -> Outcome:
         steps = []
         for k in range(K + 1):
             step = {}
@@ -333,32 +360,17 @@ class LinearEncoder:
         )
 
 
-def finish(
-    problem: Problem, steps, chosen, optimistic: bool, K: int, *, cells_in_smt: int, t0: float
-) -> Outcome:
-    """Self-check a decoded plan and compute the undetermined literals it relies on."""
-    if optimistic:
-        used = minimise_uses(problem, steps, chosen)
-    else:
-        val, _ = pessimistic_truth(problem, steps)
-        if not check_plan(problem, steps, val):
-            raise AssertionError("decoded plan violates its specification (encoder bug)")
-        used = []
-    return Outcome(
-        status="found",
-        steps=steps,
-        used=used,
-        horizon_tried=K,
-        cells_in_smt=cells_in_smt,
-        time_s=time.perf_counter() - t0,
-    )
-
-
 def _is_neg_lit(g: Formula) -> bool:
     return isinstance(g, Not) and isinstance(g.arg, Atom)
 
 
 def solve_linear(
-    problem: Problem, *, optimistic: bool = False, time_limit_s: float = 600.0
+    problem: Problem,
+    *,
+    optimistic: bool = False,
+    time_limit_s: float = 600.0,
+    fewest_open: bool = False,
 ) -> Outcome:
-    return LinearEncoder(problem, optimistic=optimistic).solve(time_limit_s=time_limit_s)
+    """Shortest plan of ``problem`` (see :class:`LinearEncoder`)."""
+    enc = LinearEncoder(problem, optimistic=optimistic, fewest_open=fewest_open)
+    return enc.solve(time_limit_s=time_limit_s)

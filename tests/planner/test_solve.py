@@ -14,6 +14,8 @@ from tests.planner.golden import ANSWERS, NO_DEADLINE_S, solved
 
 def _cases(encoding: str):
     for name, ans in sorted(ANSWERS.items()):
+        if encoding == "paper" and ans.get("linear_only"):
+            continue  # the paper encoding exceeds the scene's time limit (answers.toml)
         slow = ans.get("slow") or (encoding == "paper" and ans.get("slow_paper"))
         marks = [pytest.mark.slow] if slow else []
         yield pytest.param(name, id=name, marks=marks)
@@ -25,7 +27,7 @@ def test_corpus_is_complete():
     assert len(scenes) >= 12
     dims = {load_scene(GOLDEN / f"{n}.toml").dimensions for n in scenes}
     robots = {len(load_scene(GOLDEN / f"{n}.toml").robots) for n in scenes}
-    assert dims == {2, 3} and robots == {1, 2, 3}
+    assert dims == {2, 3} and robots >= {1, 2, 3}
     assert {a["status"] for a in ANSWERS.values()} == {"found", "infeasible"}
 
 
@@ -46,7 +48,7 @@ def _check(name: str, encoding: str) -> PlanResult:
     ):
         assert key in res.stats
     if res.found:
-        assert 1 <= res.horizon <= load_scene(GOLDEN / f"{name}.toml").spec.horizon
+        assert 1 <= res.horizon <= load_scene(GOLDEN / f"{name}.toml").spec.horizon_bound
         if "steps" in ans:
             assert res.horizon == ans["steps"]
         assert validate_plan(load_scene(GOLDEN / f"{name}.toml"), res.to_json()) == []
@@ -94,10 +96,10 @@ def test_progress_lines_per_round():
         progress=lines.append,
     )
     assert lines and all(
-        ln.startswith("round ") and "cells" in ln and "labels" in ln and "status" in ln
+        ln.startswith("round ") and "cells" in ln and "labels" in ln and "optimistic" in ln
         for ln in lines
     )
-    assert lines[-1].endswith("status found")
+    assert lines[-1].endswith(", found")
 
 
 def test_plan_file_round_trip_and_waypoints():

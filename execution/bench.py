@@ -189,7 +189,7 @@ def render_table(rows: list[dict[str, Any]]) -> str:
                 _fmt(st.get("planning_s"), ".2f"),
                 _fmt(_total(row), ".2f"),
                 _fmt(row.get("peak_rss_mb"), ".0f"),
-                {True: "yes", False: "NO"}.get(bool(row["validated"]), "-")
+                ("yes" if row["validated"] else "NO")
                 if row.get("validated") is not None
                 else "-",
                 speed,

@@ -1,5 +1,10 @@
 """``parkrangers bench``: the paper's Table 1, fast pipeline and paper-faithful one side by side.
 
+Both start from the root and refine (the scenes set no ``base_depth``); the paper-faithful one
+uses the paper's label tests, its encoding and its fixed plan length N = 10. ``--ablation``
+adds rows that each switch one ingredient of the fast pipeline back (:data:`ABLATION`), so each
+speed-up is attributed to its cause.
+
 Each configuration runs in a fresh child process (spawned, so one run's caches and memory never
 flatter the next), under a wall-clock cap; the child plans, validates the plan independently and
 reports its figures and its own peak resident memory. Figures, not pass/fail: exit code 0.
@@ -7,6 +12,7 @@ reports its figures and its own peak resident memory. Figures, not pass/fail: ex
 
 from __future__ import annotations
 
+import dataclasses
 import multiprocessing as mp
 import os
 import platform
@@ -20,7 +26,7 @@ from typing import Any
 from execution.cliutil import info, write_json
 from planner.scene import load_scene, scene_from_dict
 from planner.scene.generate import windfarm
-from planner.solve import solve_scene
+from planner.solve import Ingredients, solve_scene
 from planner.validate import validate_plan
 
 # The paper's Table 1 (24-thread Ryzen 9, CGAL + Z3, 14 labelling threads); plans of 10 steps.
@@ -41,7 +47,40 @@ PAPER_TABLE_1 = {
     },
 }
 DEFAULT_SCENES = ("scenes/wildlife_count.toml", "scenes/industrial_survey.toml")
-PIPELINES = {"fast": ("fast", "linear"), "paper": ("paper", "paper")}
+PAPER_N = 10  # the paper's fixed plan length
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Pipeline:
+    """One configuration: label method, encoding, loop ingredients, fixed plan length."""
+
+    method: str
+    encoding: str
+    ingredients: Ingredients = Ingredients()
+    fixed_n: int | None = None  # None: the horizon grows (no spec.horizon bound)
+
+
+PIPELINES = {
+    "fast": Pipeline(method="fast", encoding="linear"),
+    # the paper's procedure: its label tests, its encoding (Algorithm 2), its fixed N = 10, and
+    # every label in full; refinement from the root as in the paper (Algorithm 3)
+    "paper": Pipeline(method="paper", encoding="paper", fixed_n=PAPER_N),
+}
+# ``--ablation``: the fast pipeline with exactly one ingredient switched back
+ABLATION = {
+    "fast / paper labels": Pipeline(method="paper", encoding="linear"),
+    "fast / paper encoding": Pipeline(method="fast", encoding="paper"),
+    "fast / no hull-only pass": Pipeline(
+        method="fast", encoding="linear", ingredients=Ingredients(hull_first=False)
+    ),
+    "fast / eager MIXED cells": Pipeline(
+        method="fast", encoding="linear", ingredients=Ingredients(lazy_mixed=False)
+    ),
+    "fast / first optimistic plan": Pipeline(
+        method="fast", encoding="linear", ingredients=Ingredients(fewest_open=False)
+    ),
+    "fast / fixed N = 10": Pipeline(method="fast", encoding="linear", fixed_n=PAPER_N),
+}
 # (turbines, drones, team): team adds "G visible(buddy, buddy)" for consecutive drone pairs
 SCALE_FAMILY = ((16, 2, False), (32, 2, False), (64, 2, False), (16, 4, False), (16, 8, False),
                 (16, 8, True))
@@ -52,7 +91,7 @@ class Job:
     label: str  # scene name as shown in the table
     scene_path: str  # "" for a generated scene
     generated: tuple[int, int, bool] | None  # (turbines, drones, team) for --scale
-    pipeline: str  # "fast" | "paper"
+    pipeline: str  # a key of PIPELINES or ABLATION
     time_limit_s: float
 
 
@@ -69,10 +108,21 @@ def _child(job: Job, conn: Any) -> None:
             scene = scene_from_dict(doc)
         else:
             scene = load_scene(job.scene_path)
-        method, encoding = PIPELINES[job.pipeline]
+        pipe = {**PIPELINES, **ABLATION}[job.pipeline]
+        if pipe.fixed_n is not None:
+            scene = dataclasses.replace(
+                scene,
+                spec=dataclasses.replace(scene.spec, horizon=pipe.fixed_n),
+                planner=dataclasses.replace(scene.planner, fixed_horizon=True),
+            )
         t0 = time.perf_counter()
         result = solve_scene(
-            scene, method=method, encoding=encoding, workers=None, time_limit_s=job.time_limit_s
+            scene,
+            method=pipe.method,
+            encoding=pipe.encoding,
+            workers=None,
+            time_limit_s=job.time_limit_s,
+            ingredients=pipe.ingredients,
         )
         wall = time.perf_counter() - t0
         plan = result.to_json()
@@ -255,15 +305,17 @@ def run(ns: Any) -> int:
                     time_limit_s=600.0,
                 )
             )
-            jobs.append(
+            others = ["paper", *(ABLATION if getattr(ns, "ablation", False) else ())]
+            jobs += [
                 Job(
                     label=name,
                     scene_path=str(Path(path)),
                     generated=None,
-                    pipeline="paper",
+                    pipeline=pipe,
                     time_limit_s=float(ns.paper_time_limit),
                 )
-            )
+                for pipe in others
+            ]
     rows = []
     for i, job in enumerate(jobs, 1):
         info(f"bench [{i}/{len(jobs)}] {job.label} {job.pipeline} (cap {job.time_limit_s:.0f} s)")

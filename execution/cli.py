@@ -66,6 +66,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--scenes", nargs="*")
     s.add_argument("--paper-time-limit", type=float, default=300.0, dest="paper_time_limit")
     s.add_argument("--scale", action="store_true")
+    s.add_argument("--ablation", action="store_true",
+                   help="also run the fast pipeline with one ingredient switched back per row")
     return p
 
 

@@ -4,7 +4,7 @@
     python scenes/make_windfarm.py --turbines 64 --drones 8 --out /tmp/farm64.toml
     python scenes/make_windfarm.py --check               # also print a solvability witness
 
-The scene is a pure function of (turbines, drones, seed); see planner/scenegen.py.
+The scene is a pure function of (turbines, drones, seed); see planner/scene/generate.py.
 """
 
 from __future__ import annotations

@@ -9,6 +9,7 @@ live in :mod:`planner.scene.assets`, seeded scene generators in :mod:`planner.sc
 from planner.core.model import (
     ENCODINGS,
     FORMAT_VERSION,
+    HORIZON_CAP,
     METHODS,
     BoxObstacle,
     HeightmapObstacle,
@@ -26,6 +27,7 @@ from planner.scene.load import load_scene, scene_from_dict
 __all__ = [
     "ENCODINGS",
     "FORMAT_VERSION",
+    "HORIZON_CAP",
     "METHODS",
     "BoxObstacle",
     "HeightmapObstacle",

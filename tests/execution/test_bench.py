@@ -34,3 +34,19 @@ def test_table_has_one_row_per_run_plus_the_published_figures():
     assert ">=300x" in lines[2] and "yes" in lines[2]
     published = PAPER_TABLE_1["wildlife-count"]
     assert f"{published['total_s']:.2f}" in lines[-1]
+
+
+def test_each_ablation_row_switches_exactly_one_ingredient():
+    import dataclasses
+
+    from execution.bench import ABLATION, PIPELINES
+
+    def flat(p):
+        d = dataclasses.asdict(p)
+        return {**{k: v for k, v in d.items() if k != "ingredients"}, **d["ingredients"]}
+
+    fast = flat(PIPELINES["fast"])
+    for name, pipe in ABLATION.items():
+        diff = {k for k, v in flat(pipe).items() if fast[k] != v}
+        assert len(diff) == 1, (name, diff)
+    assert PIPELINES["paper"].fixed_n == 10 and PIPELINES["fast"].fixed_n is None

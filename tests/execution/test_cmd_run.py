@@ -229,9 +229,9 @@ def test_make_demo_writes_the_outputs_with_bounded_work(tmp_path):
     assert "verdict: SATISFIED" in proc.stdout
     rep = json.loads((work / "recordings" / "wildlife-count.report.json").read_text())
     assert np.isfinite(rep["sim_time_s"])
-    # the demo's cost in work units, not seconds (measured: 585 nodes, 18728 label tests,
-    # 5 rounds; a 5-step flight of a few hundred ticks at 48 Hz)
+    # the demo's cost in work units, not seconds (measured from the root: 41-97 nodes, 5-12
+    # refinements, under 30 rounds; a 3-step flight of a few hundred ticks at 48 Hz)
     stats = json.loads((work / "recordings" / "wildlife-count.plan.json").read_text())["stats"]
     assert stats["nodes_processed"] <= 2_000 and stats["label_tests"] <= 60_000, stats
-    assert stats["refinements"] == 0 and stats["rounds"] <= 10, stats
+    assert 1 <= stats["refinements"] and stats["rounds"] <= 60, stats  # refined from the root
     assert len(rep["ticks"]) <= 60 * rep["control_hz"], len(rep["ticks"])

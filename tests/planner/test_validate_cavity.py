@@ -7,6 +7,7 @@ the slit are too few for sampling, so only a false solidity assumption proves OC
 
 from __future__ import annotations
 
+import importlib
 import json
 from pathlib import Path
 
@@ -18,9 +19,10 @@ from planner.core.geometry import Box
 from planner.scene import load_scene
 from planner.validate import validate_plan
 from planner.visibility import Status, label_pair
-from planner.visibility import context as context_module
 from planner.world import World
 from tests.planner.visibility.worlds import legacy_convex_components
+
+CONTEXT = importlib.import_module("planner.visibility.context")  # the module, not context()
 
 SCENE = """version = 1
 name = "room"
@@ -107,7 +109,7 @@ def test_check_rejects_occluded_into_a_cavity(tmp_path, monkeypatch, capsys):
     w = World(scene)
     assert not w.segment_blocked([15, 20, 8], region.center)  # hand-computed: through the slit
     # the flawed rule (the room's outer shell as a solid piece) "proves" OCCLUDED
-    monkeypatch.setattr(context_module, "convex_components", legacy_convex_components)
+    monkeypatch.setattr(CONTEXT, "convex_components", legacy_convex_components)
     for method in ("fast", "paper"):
         lab = label_pair(World(scene), CELL, region, method=method)
         assert lab.status is Status.OCCLUDED, (method, lab)

@@ -4,11 +4,12 @@ World's own membership (winding numbers); the hollow-room defect for both method
 
 from __future__ import annotations
 
+import importlib
+
 import numpy as np
 import pytest
 
 from planner.visibility import Status, context, label_pair, verify_label
-from planner.visibility import context as context_module
 from planner.visibility.mesh_pieces import closed_chain, convex_components
 from tests.planner.visibility.worlds import (
     B,
@@ -17,6 +18,8 @@ from tests.planner.visibility.worlds import (
     shells_mesh,
     world,
 )
+
+CONTEXT = importlib.import_module("planner.visibility.context")  # the module, not context()
 
 LO, HI = (0, 0, 0), (10, 10, 10)  # an outer box
 CI = (2, 2, 2), (8, 8, 8)  # and a cavity 2 m inside it
@@ -136,7 +139,7 @@ def test_a_room_cavity_is_not_solid(method, monkeypatch):
     assert lab.status in (Status.PARTIAL, Status.UNKNOWN), lab
     assert verify_label(w, SLIT_A, SLIT_B, lab)
     # the flawed rule (outer shell = piece) proves the false OCCLUDED; check refuses it
-    monkeypatch.setattr(context_module, "convex_components", legacy_convex_components)
+    monkeypatch.setattr(CONTEXT, "convex_components", legacy_convex_components)
     w = slit_room()
     bad = label_pair(w, SLIT_A, SLIT_B, method=method)
     assert bad.status is Status.OCCLUDED, bad

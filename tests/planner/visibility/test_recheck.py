@@ -3,14 +3,17 @@ labels with every prover test disabled, refuse false claims, and bound their wor
 
 from __future__ import annotations
 
+import importlib
+
 import numpy as np
 import pytest
 
 from planner.visibility import Label, Status, fast, mesh_pieces, occluders, paper, verify_label
-from planner.visibility import context as context_module
 from planner.visibility.recheck import full_again, occluded_again, solids
 from planner.world import world as world_module
 from tests.planner.visibility.worlds import B, l_prism_mesh, room_mesh, shells_mesh, world
+
+CONTEXT = importlib.import_module("planner.visibility.context")  # the module, not context()
 
 OCC = Label(status=Status.OCCLUDED, proof="claimed")
 FULL = Label(status=Status.FULL, proof="claimed")
@@ -64,7 +67,7 @@ def _no_provers(monkeypatch):
         (occluders, "convex_occluder"),
         (occluders, "curtain"),
         (occluders, "parity"),
-        (context_module, "convex_components"),
+        (CONTEXT, "convex_components"),
         (mesh_pieces, "convex_components"),
         (mesh_pieces, "shell_crossing"),
         (paper, "Decomposition"),

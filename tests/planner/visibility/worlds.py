@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from planner.core.geometry import Box
+from planner.core.geometry import Box, ConvexPiece
 from planner.scene import (
     BoxObstacle,
     HeightmapObstacle,
@@ -13,6 +13,7 @@ from planner.scene import (
     Scene,
     Spec,
 )
+from planner.visibility.mesh_pieces import _Mesh
 from planner.world import World
 
 
@@ -113,10 +114,6 @@ def room_mesh(lo, hi, wall: float):
 def legacy_convex_components(sol):
     """The flawed rule this repository once had: every closed, outward, convex shell of a mesh
     is a piece, whatever the other shells are (a cavity inside it is ignored)."""
-    from planner.geometry import ConvexPiece
-
-    from planner.visibility.mesh_pieces import _Mesh
-
     m = _Mesh(np.asarray(sol.vertices, float), np.asarray(sol.faces, np.int64))
     out = []
     for k in np.flatnonzero(m.convex):

@@ -233,5 +233,5 @@ def test_make_demo_writes_the_outputs_with_bounded_work(tmp_path):
     # refinements, under 30 rounds; a 3-step flight of a few hundred ticks at 48 Hz)
     stats = json.loads((work / "recordings" / "wildlife-count.plan.json").read_text())["stats"]
     assert stats["nodes_processed"] <= 2_000 and stats["label_tests"] <= 60_000, stats
-    assert 1 <= stats["refinements"] and stats["rounds"] <= 60, stats  # refined from the root
+    assert stats["refinements"] >= 1 and stats["rounds"] <= 60, stats  # refined from the root
     assert len(rep["ticks"]) <= 60 * rep["control_hz"], len(rep["ticks"])

@@ -47,6 +47,14 @@ PAPER_TABLE_1 = {
     },
 }
 DEFAULT_SCENES = ("scenes/wildlife_count.toml", "scenes/industrial_survey.toml")
+# ``--refine``: scenes that only refinement solves (a gap and a slot narrower than any coarse
+# cell, three drones meeting through doors, two drones keeping line of sight in a city)
+REFINE_SCENES = (
+    "scenes/refine/gap_2d.toml",
+    "scenes/refine/slot_3d.toml",
+    "scenes/refine/meet_three_3d.toml",
+    "scenes/refine/city_buddies_3d.toml",
+)
 PAPER_N = 10  # the paper's fixed plan length
 
 
@@ -82,8 +90,14 @@ ABLATION = {
     "fast / fixed N = 10": Pipeline(method="fast", encoding="linear", fixed_n=PAPER_N),
 }
 # (turbines, drones, team): team adds "G visible(buddy, buddy)" for consecutive drone pairs
-SCALE_FAMILY = ((16, 2, False), (32, 2, False), (64, 2, False), (16, 4, False), (16, 8, False),
-                (16, 8, True))
+SCALE_FAMILY = (
+    (16, 2, False),
+    (32, 2, False),
+    (64, 2, False),
+    (16, 4, False),
+    (16, 8, False),
+    (16, 8, True),
+)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -103,8 +117,9 @@ def _child(job: Job, conn: Any) -> None:
             turbines, drones, team = job.generated
             doc = windfarm(n_turbines=turbines, n_drones=drones, seed=0)
             if team:
-                doc["spec"]["formula"] = with_team(doc["spec"]["formula"],
-                                                   [r["name"] for r in doc["robots"]])
+                doc["spec"]["formula"] = with_team(
+                    doc["spec"]["formula"], [r["name"] for r in doc["robots"]]
+                )
             scene = scene_from_dict(doc)
         else:
             scene = load_scene(job.scene_path)
@@ -239,9 +254,7 @@ def render_table(rows: list[dict[str, Any]]) -> str:
                 _fmt(st.get("planning_s"), ".2f"),
                 _fmt(_total(row), ".2f"),
                 _fmt(row.get("peak_rss_mb"), ".0f"),
-                ("yes" if row["validated"] else "NO")
-                if row.get("validated") is not None
-                else "-",
+                ("yes" if row["validated"] else "NO") if row.get("validated") is not None else "-",
                 speed,
             )
         )
@@ -294,7 +307,8 @@ def run(ns: Any) -> int:
                 )
             )
     else:
-        for path in ns.scenes or DEFAULT_SCENES:
+        default = REFINE_SCENES if getattr(ns, "refine", False) else DEFAULT_SCENES
+        for path in ns.scenes or default:
             name = load_scene(path).name  # bad input fails here, before any work
             jobs.append(
                 Job(

@@ -68,6 +68,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--scale", action="store_true")
     s.add_argument("--ablation", action="store_true",
                    help="also run the fast pipeline with one ingredient switched back per row")
+    s.add_argument("--refine", action="store_true",
+                   help="the scenes that only refinement solves (scenes/refine/) instead of "
+                   "the paper's two")
     return p
 
 

@@ -249,6 +249,7 @@ class _Planner:
         return self.result("budget_exhausted", "labels still UNKNOWN at max_depth block every plan")
 
     def apply(self, work: Work) -> None:
+        self.label(work.hull, need="full")
         self.label(work.label)
         self.label(work.complete)
         for c in sorted(work.split):

@@ -126,10 +126,7 @@ class Lattice:
     # ------------------------------------------------------------------ construction
     def _new_cell(self, ilo: tuple[int, ...], ihi: tuple[int, ...], depth: int, parent) -> int:
         cid = len(self._cells)
-        box = Box(
-            tuple(self._coords[i][k] for i, k in enumerate(ilo)),
-            tuple(self._coords[i][k] for i, k in enumerate(ihi)),
-        )
+        box = self.grid_to_box(ilo, ihi)
         self._cells.append(Cell(id=cid, box=box, depth=depth, parent=parent))
         self._ilo.append(ilo)
         self._ihi.append(ihi)
@@ -255,6 +252,13 @@ class Lattice:
     def free_leaves(self, radius: float = 0.0) -> list[int]:
         """Leaves a robot of this radius may occupy, ascending."""
         return [c for c in self.leaves() if self.is_free(c, radius)]
+
+    def grid_to_box(self, ilo, ihi) -> Box:
+        """The box with these integer corners on the ``2**max_depth`` grid."""
+        return Box(
+            tuple(self._coords[i][k] for i, k in enumerate(ilo)),
+            tuple(self._coords[i][k] for i, k in enumerate(ihi)),
+        )
 
     def grid_box(self, cid: int) -> tuple[tuple[int, ...], tuple[int, ...]]:
         """Integer corners of the cell on the ``2**max_depth`` grid."""

@@ -11,7 +11,8 @@ Open literals (``fixed`` is the complement, for undetermined values only):
 
 * ``in(a, R)``: open while a's cell is above max depth (its children may lie inside R).
 * positive ``visible``: open while some cell of it is above max depth, or its label is still
-  missing. At max depth a label that is not FULL is final: FULL is decided exactly by the hull
+  missing; a region literal above max depth is final when ``planner.visibility.never`` proves
+  that no sub-cell can be FULL (the vertex lemma). At max depth a label that is not FULL is final: FULL is decided exactly by the hull
   test (Proposition 1), whatever the label's status (PARTIAL, UNKNOWN or the hull-only
   ``deferred``).
 * negative ``visible``: open above max depth or while unlabelled; at max depth PARTIAL is
@@ -29,6 +30,7 @@ from planner.core.geometry import Box
 from planner.lattice import LabelStore, Lattice
 from planner.ltl import Atom, Formula, Not
 from planner.ltl.ast import atoms as formula_atoms
+from planner.refine.cellgraph import CellGraph
 from planner.scene import Scene
 from planner.smt.problem import (
     Problem,
@@ -37,21 +39,25 @@ from planner.smt.problem import (
     reach_distances,
     state_positions,
 )
-from planner.visibility import Status
+from planner.visibility import Status, context
+from planner.visibility.never import never_full
 
 Target: TypeAlias = Box | int
 
 
 @dataclass
 class Work:
-    """What one refinement step does: labels to compute or complete, cells to split."""
+    """What one refinement step does: labels to compute (``hull``: only FULL matters) or
+    complete, cells to split.
+    """
 
     label: list[tuple[int, Target]] = field(default_factory=list)
     complete: list[tuple[int, Target]] = field(default_factory=list)
     split: set[int] = field(default_factory=set)
+    hull: list[tuple[int, Target]] = field(default_factory=list)  # hull test only
 
     def __bool__(self) -> bool:
-        return bool(self.label or self.complete or self.split)
+        return bool(self.label or self.complete or self.split or self.hull)
 
 
 class Abstraction:
@@ -86,8 +92,9 @@ class Abstraction:
             a: set() for a in self.atoms if self.is_pair(a)
         }
         self.positive_only = positive_only(formula) if hull_first else frozenset()
-        self._graph_key = -1
-        self._graph: tuple[set[int], dict[int, set[int]], dict[int, set[int]]] = (set(), {}, {})
+        self.graph = CellGraph(lattice, tuple(self.radius.values()))
+        self.ctx = context(lattice.world)
+        self._never: dict[tuple[int, str], bool] = {}
 
     # -- atoms ----------------------------------------------------------------------------
     def is_pair(self, atom: Atom) -> bool:
@@ -119,7 +126,7 @@ class Abstraction:
         def fixed(atom: Atom, positive: bool, cells: Mapping[str, int]) -> bool:
             ids = [cells[r] for r in ((atom.a, atom.b) if self.is_pair(atom) else (atom.a,))]
             if any(self.splittable(c) for c in ids):
-                return False
+                return positive and atom.pred == "visible" and self.never_full(atom, ids)
             if atom.pred == "in":
                 return True
             label = self.store.get(ids[0], self.target(atom, cells))
@@ -131,57 +138,22 @@ class Abstraction:
 
         return fixed
 
+    def never_full(self, atom: Atom, ids: list[int]) -> bool:
+        """No sub-cell of the robot's cell can be FULL for the region (``never_full``)."""
+        if len(ids) != 1 or atom.b not in self.regions:
+            return False
+        key = (ids[0], atom.b)
+        if key not in self._never:
+            self._never[key] = never_full(self.ctx, self.lattice.box(ids[0]), self.regions[atom.b])
+        return self._never[key]
+
     def pair_values(self, atom: Atom) -> dict[tuple[int, int], bool | None]:
         """Values of a robot-robot atom on its labelled cell pairs (others: undetermined)."""
-        return {
-            (c1, c2): self.value(atom, {atom.a: c1, atom.b: c2}) for c1, c2 in self.pairs[atom]
-        }
+        return {(c1, c2): self.value(atom, {atom.a: c1, atom.b: c2}) for c1, c2 in self.pairs[atom]}
 
     def splittable(self, cell: int) -> bool:
         """A leaf above max depth: its values may still change under refinement."""
         return self.lattice.is_leaf(cell) and self.lattice.depth(cell) < self.lattice.max_depth
-
-    # -- the cell graph -------------------------------------------------------------------
-    def _split_free(self) -> tuple[set[int], dict[int, set[int]], dict[int, set[int]]]:
-        """Split cells free for some robot, their adjacency and overlaps (cached per lattice).
-
-        Split free cells stay cells: a plan through a coarse free cell is a plan on a coarser
-        lattice, which refinement must not lose (``planner.solve`` docstring).
-        """
-        lat = self.lattice
-        if self._graph_key != lat.cell_count:  # the lattice only grows, by subdivision
-            inner = {
-                c
-                for c in range(lat.cell_count)
-                if not lat.is_leaf(c) and any(lat.is_free(c, r) for r in self.radius.values())
-            }
-            self._graph = (inner, *self._adjacency(inner))
-            self._graph_key = lat.cell_count
-        return self._graph
-
-    def _adjacency(self, inner: set[int]) -> tuple[dict[int, set[int]], dict[int, set[int]]]:
-        """Extra adjacency and the overlaps of split cells kept as whole cells (``inner``)."""
-        lat = self.lattice
-        extra: dict[int, set[int]] = {c: set() for c in inner}
-        over: dict[int, set[int]] = {c: set() for c in inner}
-        for p in inner:
-            cand: set[int] = set()
-            for leaf in lat.leaves_under(p):
-                over[p].add(leaf)
-                over.setdefault(leaf, set()).add(p)
-                for n in lat.neighbors(leaf):
-                    if not lat.is_ancestor(p, n):
-                        cand.add(n)
-                        cand.update(a for a in lat.ancestors(n) if a in inner)
-            for q in inner:
-                if q != p and lat.is_ancestor(p, q):
-                    over[p].add(q)
-                    over[q].add(p)
-            for m in cand:
-                if not (lat.is_ancestor(m, p) or lat.is_ancestor(p, m)) and _touch(lat, p, m):
-                    extra[p].add(m)
-                    extra.setdefault(m, set()).add(p)
-        return extra, over
 
     # -- problems -------------------------------------------------------------------------
     def problem(
@@ -190,7 +162,7 @@ class Abstraction:
         """The round's pessimistic or optimistic problem; None if a start has no cell."""
         lat = self.lattice
         leaves = lat.leaves()
-        inner, extra, over = self._split_free()
+        inner, extra, over = self.graph.split_free()
         cells, starts = {}, {}
         for r in self.robots:
             ok = [
@@ -209,7 +181,8 @@ class Abstraction:
 
         def neighbors(c: int) -> list[int]:
             base = lat.neighbors(c) if lat.is_leaf(c) else frozenset()
-            return sorted(n for n in base | extra.get(c, set()) if n in allowed)
+            near = (n for n in base | extra.get(c, set()) if n in allowed)
+            return sorted(n for n in near if not optimistic or self.graph.crossable(c, n))
 
         def overlaps(c: int) -> list[int]:
             return sorted(n for n in over.get(c, ()) if n in allowed)
@@ -281,7 +254,7 @@ class Abstraction:
                 if len(free[atom.a]) * len(free[atom.b]) <= robot_pairs:
                     pairs = {(c1, c2) for c1 in free[atom.a] for c2 in free[atom.b]}
                     self.pairs[atom] |= pairs
-                    anyl += sorted(pairs)
+                    (full if atom in self.positive_only else anyl).extend(sorted(pairs))
                 continue
             req = [(c, self.target(atom, {atom.a: c})) for c in free[atom.a]]
             (full if atom in self.positive_only else anyl).extend(req)
@@ -305,7 +278,8 @@ class Abstraction:
                     c2 = cells[u.atom.b]
                     if (c, c2) not in self.pairs[u.atom] or self.store.get(c, c2) is None:
                         self.pairs[u.atom].add((c, c2))
-                        out.label.append((c, c2))
+                        hull = u.atom in self.positive_only
+                        (out.hull if hull else out.label).append((c, c2))
                         continue
                 elif self.store.get(c, target) is None:
                     out.label.append((c, target))
@@ -315,8 +289,8 @@ class Abstraction:
                         continue  # not FULL at max depth: final, nothing to learn
                     out.complete.append((c, target))  # OCCLUDED would pass to the children
             out.split |= {c for c in cells.values() if lat.depth(c) < maxd}
-        if out.label and self.pairs:
-            out.label += self._path_pairs(steps)  # lazy robot-robot labels: the whole path
+        if (out.label or out.hull) and self.pairs:
+            self._path_pairs(steps, out)  # lazy robot-robot labels: the whole path
         for step in steps:
             for r, c in step.items():
                 if not lat.is_free(c, self.radius[r]):
@@ -331,34 +305,21 @@ class Abstraction:
         out.split = {c for c in out.split if lat.is_leaf(c) and lat.depth(c) < maxd}
         return out
 
-
-    def _path_pairs(self, steps: Sequence[Mapping[str, int]]) -> list[tuple[int, Target]]:
-        """Unlabelled free cell pairs of robot-robot atoms in every state of a path."""
-        out: list[tuple[int, Target]] = []
+    def _path_pairs(self, steps: Sequence[Mapping[str, int]], out: Work) -> None:
+        """Request the unlabelled free cell pairs of robot-robot atoms in every state of a
+        path (hull test only for atoms that occur only positively).
+        """
         n = len(self.robots)
         states = [(k, j) for k in range(len(steps)) for j in range(n if k + 1 < len(steps) else 1)]
         for atom, known in self.pairs.items():
+            dest = out.hull if atom in self.positive_only else out.label
             for state in states:
                 pos = state_positions(steps, self.robots, state)
                 pr = (pos[atom.a], pos[atom.b])
                 free = all(self.lattice.is_free(pos[r], self.radius[r]) for r in (atom.a, atom.b))
                 if free and pr not in known:
                     known.add(pr)
-                    out.append(pr)
-        return out
-
-
-def _touch(lat: Lattice, a: int, b: int) -> bool:
-    """Cells with disjoint interiors that share a face of positive (d-1)-area."""
-    alo, ahi = lat.grid_box(a)
-    blo, bhi = lat.grid_box(b)
-    touching = 0
-    for i in range(len(alo)):
-        if ahi[i] == blo[i] or bhi[i] == alo[i]:
-            touching += 1
-        elif min(ahi[i], bhi[i]) <= max(alo[i], blo[i]):
-            return False
-    return touching == 1
+                    dest.append(pr)
 
 
 def _closure(problem: Problem, robot: str) -> set[int]:

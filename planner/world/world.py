@@ -41,6 +41,9 @@ class Occupancy(enum.Enum):
     MIXED = "mixed"
 
 
+INSIDE_PARTS = 16  # parts a box is cut into while proving it inside a union of pieces
+
+
 class World:
     """Geometry queries over a scene's obstacles.
 
@@ -255,13 +258,49 @@ class World:
         return self._touches(fcl.Box(*size), fcl.Transform(g.center), g.lo_arr, g.hi_arr)
 
     def _box_inside(self, b: Box) -> bool:
-        """Sufficient: all corners in one convex piece, or under the terrain's minimum."""
-        lo, hi = b.lo_arr, b.hi_arr
+        """Sufficient: the box, cut along the bounds of the pieces that meet it (at most
+        ``INSIDE_PARTS`` parts), has every part inside one convex piece or under the terrain's
+        minimum. So a box inside a union of boxes (a wall built of several) is proven inside.
+        """
+        todo, parts = [(b.lo_arr, b.hi_arr)], 0
+        while todo:
+            lo, hi = todo.pop()
+            if self._part_inside(lo, hi):
+                continue
+            parts += 1
+            cut = self._cut(lo, hi)
+            if cut is None or parts > INSIDE_PARTS:
+                return False
+            ax, c = cut
+            left, right = hi.copy(), lo.copy()
+            left[ax] = right[ax] = c
+            todo += [(lo, left), (right, hi)]
+        return True
+
+    def _part_inside(self, lo: np.ndarray, hi: np.ndarray) -> bool:
+        """All corners of [lo, hi] in one convex piece, or the box under the terrain."""
         cells = self._solid_cells
         idx = np.flatnonzero(np.all(cells.lo <= lo, axis=1) & np.all(cells.hi >= hi, axis=1))
-        if len(idx) and points_in_cells(b.corners(), cells.planes[idx]).all(axis=0).any():
+        if (
+            len(idx)
+            and points_in_cells(Box.of(lo, hi).corners(), cells.planes[idx]).all(axis=0).any()
+        ):
             return True
         return any(lo[2] >= hf.zbot and hi[2] <= hf.min_under(lo, hi) for hf in self.heightfields)
+
+    def _cut(self, lo: np.ndarray, hi: np.ndarray) -> tuple[int, float] | None:
+        """A bound of a piece meeting [lo, hi] strictly inside it (the widest axis first)."""
+        cells = self._solid_cells
+        idx = cells.near(lo, hi)
+        if not len(idx):
+            return None
+        for ax in np.argsort(lo - hi, kind="stable"):
+            ends = np.concatenate([cells.lo[idx, ax], cells.hi[idx, ax]])
+            inner = ends[(ends > lo[ax] + 1e-9) & (ends < hi[ax] - 1e-9)]
+            if len(inner):
+                mid = (lo[ax] + hi[ax]) / 2.0
+                return int(ax), float(inner[np.argmin(np.abs(inner - mid))])
+        return None
 
     def hull_points(self, a: Box, b: Box) -> np.ndarray:
         """(16, 3) corners of a and b (lifted) grown by ``delta``: their hull is the FULL test's

@@ -48,13 +48,14 @@ def run_plan(ns: argparse.Namespace) -> int:
     else:
         sys.stdout.write(json.dumps(doc, indent=2) + "\n")
     s = result.stats
+    assert s is not None  # solve_scene always reports its stats
     if result.found:
         info(
-            f"plan: found, {result.horizon} steps, {s['nodes_processed']} nodes, "
-            f"{s['refinements']} refinements, {s['total_s']:.2f} s"
+            f"plan: found, {result.horizon} steps, {s.nodes_processed} nodes, "
+            f"{s.refinements} refinements, {s.total_s:.2f} s"
         )
         return 0
-    info(f"plan: {result.status} ({result.reason}), {s['total_s']:.2f} s")
+    info(f"plan: {result.status} ({result.reason}), {s.total_s:.2f} s")
     return 1
 
 

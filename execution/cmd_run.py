@@ -199,8 +199,9 @@ def _get_plan(ns: argparse.Namespace, scene: Scene) -> tuple[dict | None, Path |
         print(f"verdict: no plan ({result.status})")
         return None, None
     s = result.stats
+    assert s is not None  # solve_scene always reports its stats
     info(
-        f"plan: {result.horizon} steps, {s.get('nodes_processed')} nodes, "
-        f"{s.get('refinements')} refinements, {s.get('total_s', 0.0):.2f} s"
+        f"plan: {result.horizon} steps, {s.nodes_processed} nodes, "
+        f"{s.refinements} refinements, {s.total_s:.2f} s"
     )
     return result.to_json(), None

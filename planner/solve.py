@@ -63,13 +63,12 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
 
 from planner import smt
 from planner.lattice import LabelStore, Lattice
 from planner.ltl import Const, nnf, parse, to_text
 from planner.ltl.nnf import assume_false
-from planner.plan import PlanResult
+from planner.plan import PlanResult, PlanStats, PlanStatus
 from planner.refine.abstraction import Abstraction, Work
 from planner.refine.certificate import found_result
 from planner.scene import Scene
@@ -184,7 +183,7 @@ class _Planner:
         try:
             return self._run()
         except _OutOfTime:
-            return self.result("budget_exhausted", "time limit (labelling)")
+            return self.result(PlanStatus.BUDGET_EXHAUSTED, "time limit (labelling)")
 
     def _run(self) -> PlanResult:
         ab, H = self.ab, self.H
@@ -193,21 +192,21 @@ class _Planner:
             self.stats.rounds += 1
             before = (self.learned(), self.store.computed, self.lattice.leaf_count)
             if self.left() <= 0:
-                return self.result("budget_exhausted", "time limit")
+                return self.result(PlanStatus.BUDGET_EXHAUSTED, "time limit")
             opt = ab.problem(horizon=H, min_horizon=h_lo, optimistic=True)
             if opt is None:
                 return self.result(
-                    "infeasible", "a start cell is not free at max depth", any_horizon=True
+                    PlanStatus.INFEASIBLE, "a start cell is not free at max depth", any_horizon=True
                 )
             first = (H if self.fixed_n else min(H, h_lo + self.slack), h_lo)
             pess = self.ensure_labels(*first)
             if assume_false(opt.formula, ab.impossible(opt)) == Const(False):
                 return self.result(
-                    "infeasible", "no reachable cell can satisfy the formula", any_horizon=True
+                    PlanStatus.INFEASIBLE, "no reachable cell can satisfy the formula", any_horizon=True
                 )
             out = self.smt(opt, True)
             if out.status == "unknown":
-                return self.result("budget_exhausted", "time limit (SMT)")
+                return self.result(PlanStatus.BUDGET_EXHAUSTED, "time limit (SMT)")
             if out.status == "infeasible":
                 return self._no_optimistic_plan(h_lo)
             K = len(out.steps) - 1
@@ -221,11 +220,11 @@ class _Planner:
                 if res.status == "found":
                     return self.found(res.steps)
                 if res.status == "unknown":
-                    return self.result("budget_exhausted", "time limit (SMT)")
+                    return self.result(PlanStatus.BUDGET_EXHAUSTED, "time limit (SMT)")
             work = ab.work(out.used, out.steps)
             if not work and self.learned() == before[0]:
                 # nothing learned this round: cannot happen (solve.py docstring), never loop
-                return self.result("budget_exhausted", "no refinement possible")
+                return self.result(PlanStatus.BUDGET_EXHAUSTED, "no refinement possible")
             self.apply(work)
 
     def learned(self) -> int:
@@ -245,8 +244,8 @@ class _Planner:
         """Optimistic infeasible: infeasible, unless only UNKNOWN labels at max depth block."""
         relaxed = self.ab.problem(horizon=self.H, min_horizon=h_lo, optimistic=True, relaxed=True)
         if relaxed is not None and self.smt(relaxed, True).status == "infeasible":
-            return self.result("infeasible", "no plan at any depth <= max_depth")
-        return self.result("budget_exhausted", "labels still UNKNOWN at max_depth block every plan")
+            return self.result(PlanStatus.INFEASIBLE, "no plan at any depth <= max_depth")
+        return self.result(PlanStatus.BUDGET_EXHAUSTED, "labels still UNKNOWN at max_depth block every plan")
 
     def apply(self, work: Work) -> None:
         self.label(work.label)
@@ -264,26 +263,26 @@ class _Planner:
         )
 
     # -- results --------------------------------------------------------------------------
-    def stats_dict(self) -> dict[str, Any]:
+    def plan_stats(self) -> PlanStats:
         st, rounds = self.store, max(self.stats.rounds, 1)
-        return {
-            "method": self.method,
-            "encoding": self.encoding,
-            "nodes_processed": self.lattice.nodes_processed,
-            "nodes_in_smt": self.stats.nodes_in_smt,
-            "refinements": self.stats.refinements,
-            "label_tests": st.label_tests,
-            "abstraction_s": round(self.build_s + st.label_time_s, 4),
-            "planning_s": round(self.stats.planning_s, 4),
-            "total_s": round(time.perf_counter() - self.t0, 4),
-            "rounds": self.stats.rounds,
-            "labels": len(st),
-            "labels_computed": st.computed,
-            "labels_inherited": st.inherited + st.carried,
-            "labels_computed_per_round": round(st.computed / rounds, 1),
-        }
+        return PlanStats(
+            method=self.method,
+            encoding=self.encoding,
+            nodes_processed=self.lattice.nodes_processed,
+            nodes_in_smt=self.stats.nodes_in_smt,
+            refinements=self.stats.refinements,
+            label_tests=st.label_tests,
+            abstraction_s=round(self.build_s + st.label_time_s, 4),
+            planning_s=round(self.stats.planning_s, 4),
+            total_s=round(time.perf_counter() - self.t0, 4),
+            rounds=self.stats.rounds,
+            labels=len(st),
+            labels_computed=st.computed,
+            labels_inherited=st.inherited + st.carried,
+            labels_computed_per_round=round(st.computed / rounds, 1),
+        )
 
-    def result(self, status: str, reason: str, *, any_horizon: bool = False) -> PlanResult:
+    def result(self, status: PlanStatus, reason: str, *, any_horizon: bool = False) -> PlanResult:
         """A result without a plan; ``bounds`` say what it covers (``any_horizon``: proved
         for plans of any length, else for at most H steps).
         """
@@ -295,7 +294,7 @@ class _Planner:
             formula=self.formula_text,
             robots=self.ab.robots,
             horizon=self.H,
-            stats=self.stats_dict(),
+            stats=self.plan_stats(),
             reason=f"{reason}; bounds: max_depth {self.lattice.max_depth}, {bound}",
             bounds={"max_depth": self.lattice.max_depth, "horizon": h},  # type: ignore[dict-item]
         )
@@ -306,7 +305,7 @@ class _Planner:
             self.scene,
             steps,
             formula=self.formula_text,
-            stats=self.stats_dict(),
+            stats=self.plan_stats(),
             world=self.world,
         )
 

@@ -42,8 +42,8 @@ def validate_plan(
         plan = PlanResult.from_json(dict(plan_dict))
     except InputError as exc:
         return [exc.one_line()]
-    if plan.status != "found":
-        return [f"status is {plan.status!r}: the file holds no plan"]
+    if not plan.found:
+        return [f"status is {plan.status.value!r}: the file holds no plan"]
     world = world or World(scene)
     v = _Validator(scene, plan, world)
     v.run()

@@ -11,7 +11,7 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 from planner.core.geometry import Box
-from planner.plan import PlanResult, certificate_entry, make_waypoints
+from planner.plan import PlanResult, PlanStats, PlanStatus, certificate_entry, make_waypoints
 from planner.refine.abstraction import Abstraction
 from planner.scene import Scene
 from planner.smt.problem import state_positions
@@ -62,7 +62,7 @@ def found_result(
     steps: Sequence[Mapping[str, int]],
     *,
     formula: str,
-    stats: Mapping[str, Any],
+    stats: PlanStats,
     world: Any,
 ) -> PlanResult:
     """The validated :class:`PlanResult` of a plan (robot -> cell id per step).
@@ -72,7 +72,7 @@ def found_result(
     """
     cells = tuple({r: ab.lattice.box(step[r]) for r in ab.robots} for step in steps)
     plan = PlanResult(
-        status="found",
+        status=PlanStatus.FOUND,
         scene=scene.name,
         formula=formula,
         robots=ab.robots,

@@ -10,11 +10,11 @@ from __future__ import annotations
 
 from planner.smt.linear import solve_linear
 from planner.smt.paper import solve_paper
-from planner.smt.problem import Outcome, Problem, Use
+from planner.smt.problem import Outcome, OutcomeStatus, Problem, Use
 
 ENCODINGS = ("linear", "paper")
 
-__all__ = ["ENCODINGS", "Outcome", "Problem", "Use", "solve"]
+__all__ = ["ENCODINGS", "Outcome", "OutcomeStatus", "Problem", "Use", "solve"]
 
 
 def solve(

@@ -42,6 +42,7 @@ from planner.smt.plancheck import finish
 from planner.smt.problem import (
     Literal,
     Outcome,
+    OutcomeStatus,
     Problem,
     State,
     Value,
@@ -313,7 +314,7 @@ class LinearEncoder:
                 continue
             left = time_limit_s - (time.perf_counter() - t0)
             if left <= 0:
-                return self._outcome("unknown", K, t0)
+                return self._outcome(OutcomeStatus.UNKNOWN, K, t0)
             self.solver.set("timeout", max(1, int(left * 1000)))
             assume = [self.end_var(K), *[z3.Not(self.end_var(j)) for j in range(K)]]
             res = self.solver.check(*assume)
@@ -323,10 +324,10 @@ class LinearEncoder:
                     model = fewest_true(self.solver, assume, self.open_uses, t0 + time_limit_s)
                 return self._decode(K, t0, model)
             if res == z3.unknown:
-                return self._outcome("unknown", K, t0)
-        return self._outcome("infeasible", self.p.horizon, t0)
+                return self._outcome(OutcomeStatus.UNKNOWN, K, t0)
+        return self._outcome(OutcomeStatus.INFEASIBLE, self.p.horizon, t0)
 
-    def _outcome(self, status: str, K: int, t0: float, **kw) -> Outcome:
+    def _outcome(self, status: OutcomeStatus, K: int, t0: float, **kw) -> Outcome:
         cells = {c for (_, _, c) in self.at}
         return Outcome(
             status=status,

@@ -33,7 +33,15 @@ from planner.ltl.ast import (
     WeakNext,
 )
 from planner.smt.plancheck import finish
-from planner.smt.problem import Literal, Outcome, Problem, State, literals, state_source
+from planner.smt.problem import (
+    Literal,
+    Outcome,
+    OutcomeStatus,
+    Problem,
+    State,
+    literals,
+    state_source,
+)
 
 _COUNTER = itertools.count()
 
@@ -249,7 +257,7 @@ def solve_paper(
         left = time_limit_s - (time.perf_counter() - t0)
         if left <= 0:
             return Outcome(
-                status="unknown",
+                status=OutcomeStatus.UNKNOWN,
                 horizon_tried=K,
                 cells_in_smt=cells,
                 time_s=time.perf_counter() - t0,
@@ -262,13 +270,13 @@ def solve_paper(
             return finish(problem, steps, chosen, optimistic, K, cells_in_smt=cells, t0=t0)
         if res == z3.unknown:
             return Outcome(
-                status="unknown",
+                status=OutcomeStatus.UNKNOWN,
                 horizon_tried=K,
                 cells_in_smt=cells,
                 time_s=time.perf_counter() - t0,
             )
     return Outcome(
-        status="infeasible",
+        status=OutcomeStatus.INFEASIBLE,
         horizon_tried=problem.horizon,
         cells_in_smt=cells,
         time_s=time.perf_counter() - t0,

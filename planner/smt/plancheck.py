@@ -29,6 +29,7 @@ from planner.ltl.ast import (
 from planner.smt.problem import (
     Literal,
     Outcome,
+    OutcomeStatus,
     Problem,
     State,
     Use,
@@ -218,7 +219,7 @@ def finish(
             raise AssertionError("decoded plan violates its specification (encoder bug)")
         used = []
     return Outcome(
-        status="found",
+        status=OutcomeStatus.FOUND,
         steps=steps,
         used=used,
         horizon_tried=K,

@@ -21,6 +21,7 @@ plan-level guarantee.
 
 from __future__ import annotations
 
+import enum
 from collections import deque
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -35,7 +36,16 @@ Literal = tuple[Atom, bool]  # (atom, positive)
 State = tuple[int, int]  # (step k, robots moved j); j = 0 is the step state itself
 Value = bool | None
 
-STATUSES = ("found", "infeasible", "unknown")
+
+class OutcomeStatus(enum.StrEnum):
+    """Result of one SMT solve (a str: compares equal to its value)."""
+
+    FOUND = "found"
+    INFEASIBLE = "infeasible"  # no plan of the horizons tried
+    UNKNOWN = "unknown"  # time limit
+
+
+STATUSES = tuple(s.value for s in OutcomeStatus)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -161,7 +171,7 @@ class Outcome:
         time_s: wall time spent building and solving.
     """
 
-    status: str
+    status: OutcomeStatus
     steps: list[dict[str, int]] = field(default_factory=list)
     used: list[Use] = field(default_factory=list)
     horizon_tried: int = 0
@@ -171,6 +181,7 @@ class Outcome:
     def __post_init__(self) -> None:
         if self.status not in STATUSES:
             raise ValueError(f"status must be one of {STATUSES}, got {self.status!r}")
+        object.__setattr__(self, "status", OutcomeStatus(self.status))
 
 
 # ---------------------------------------------------------------------------------------------

@@ -27,15 +27,29 @@
 from __future__ import annotations
 
 import dataclasses
+import enum
 import json
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from planner.ltl import Verdict
+
 FORMAT = "parkrangers-run/1"
-VERDICTS = ("SATISFIED", "VIOLATED", "INCONCLUSIVE")
-STOP_REASONS = ("completed", "violation", "collision", "timeout")
+VERDICTS = tuple(v.value for v in Verdict)
+
+
+class StopReason(enum.StrEnum):
+    """Why a flight ended (``stop_reason``; a str: compares equal to its value)."""
+
+    COMPLETED = "completed"
+    VIOLATION = "violation"
+    COLLISION = "collision"
+    TIMEOUT = "timeout"
+
+
+STOP_REASONS = tuple(s.value for s in StopReason)
 
 
 @dataclass(slots=True, kw_only=True)
@@ -44,7 +58,7 @@ class RunDetails:
 
     plan_steps: int
     steps_reached: int
-    stop_reason: str  # one of STOP_REASONS
+    stop_reason: StopReason
     presumably: bool
     violation_atom: str | None
     violation_atoms: list[str]
@@ -55,6 +69,9 @@ class RunDetails:
     control_hz: int
     faults: dict[str, Any]
 
+    def __post_init__(self) -> None:
+        self.stop_reason = StopReason(self.stop_reason)
+
 
 @dataclass(slots=True, kw_only=True)
 class RunReport:
@@ -62,7 +79,7 @@ class RunReport:
 
     Attributes:
         scene, formula: the scene's name and the formula as written.
-        verdict: ``SATISFIED``, ``VIOLATED`` or ``INCONCLUSIVE``.
+        verdict: ``SATISFIED``, ``VIOLATED`` or ``INCONCLUSIVE`` (a string is converted).
         violation_tick: the tick at which the run was violated (None otherwise).
         collisions: ``{"tick", "robot", "with"}`` per collision.
         sim_time_s, wall_time_s: simulated and wall-clock duration in s.
@@ -76,7 +93,7 @@ class RunReport:
 
     scene: str
     formula: str
-    verdict: str
+    verdict: Verdict
     violation_tick: int | None
     collisions: list[dict[str, Any]]
     sim_time_s: float
@@ -88,16 +105,38 @@ class RunReport:
     plan_step: list[int]
     details: RunDetails | None = None
 
+    def __post_init__(self) -> None:
+        self.verdict = Verdict(self.verdict)
+
     def to_json(self) -> dict[str, Any]:
         """The JSON object: ``format``, the fields in order, then the details' fields."""
         doc: dict[str, Any] = {"format": FORMAT}
-        for f in dataclasses.fields(self):
-            if f.name != "details":
-                doc[f.name] = getattr(self, f.name)
+        for f in _FIXED:
+            doc[f.name] = _plain(getattr(self, f.name))
         if self.details is not None:
             for f in dataclasses.fields(self.details):
-                doc[f.name] = getattr(self.details, f.name)
+                doc[f.name] = _plain(getattr(self.details, f.name))
         return doc
+
+    @classmethod
+    def from_json(cls, doc: Mapping[str, Any]) -> RunReport:
+        """Parse a report's JSON object (ValueError naming the defects when malformed);
+        the details are read when every one of their fields is present.
+        """
+        errs = check_report(doc)
+        if errs:
+            raise ValueError("; ".join(errs))
+        names = [f.name for f in dataclasses.fields(RunDetails)]
+        details = RunDetails(**{k: doc[k] for k in names}) if all(k in doc for k in names) else None
+        return cls(**{f.name: doc[f.name] for f in _FIXED}, details=details)
+
+
+_FIXED = tuple(f for f in dataclasses.fields(RunReport) if f.name != "details")
+
+
+def _plain(v: Any) -> Any:
+    """An enum member as its value (the JSON holds plain strings)."""
+    return v.value if isinstance(v, enum.Enum) else v
 
 
 def _is_num(v: object) -> bool:
@@ -108,6 +147,29 @@ def check_report(rep: object) -> list[str]:
     """Reasons why ``rep`` is not a well-formed ``parkrangers-run/1`` report ([] when it is)."""
     if not isinstance(rep, dict):
         return ["report: must be an object"]
+    errs = _check_scalars(rep)
+    ticks = rep.get("ticks")
+    if not isinstance(ticks, list) or not ticks or not all(_is_num(t) for t in ticks):
+        errs.append("ticks: must be a non-empty list of numbers")
+        return errs
+    n = len(ticks)
+    if any(b < a for a, b in zip(ticks, ticks[1:])):
+        errs.append("ticks: must not decrease")
+    vt = rep.get("violation_tick")
+    if vt is not None and isinstance(vt, int) and vt >= n:
+        errs.append(f"violation_tick: {vt} is past the last tick {n - 1}")
+    errs += _check_trajectory(rep.get("trajectory"), n)
+    errs += _check_atoms(rep.get("atoms"), n)
+    steps = rep.get("plan_step")
+    if not isinstance(steps, list) or len(steps) != n or not all(isinstance(s, int) for s in steps):
+        errs.append(f"plan_step: must have one integer per tick ({n})")
+    elif any(b < a for a, b in zip(steps, steps[1:])):
+        errs.append("plan_step: must not decrease")
+    return errs + _check_collisions(rep.get("collisions"))
+
+
+def _check_scalars(rep: dict) -> list[str]:
+    """The format, names, verdict, violation tick and the times."""
     errs: list[str] = []
 
     def need(name: str, ok: bool, what: str) -> None:
@@ -122,57 +184,54 @@ def check_report(rep: object) -> list[str]:
     need(
         "violation_tick", vt is None or (isinstance(vt, int) and vt >= 0), "must be null or a tick"
     )
-    if rep.get("verdict") == "VIOLATED" and vt is None:
+    if rep.get("verdict") == Verdict.VIOLATED and vt is None:
         errs.append("violation_tick: a VIOLATED run names its tick")
     for name in ("sim_time_s", "wall_time_s", "max_cell_excursion_m"):
         need(name, _is_num(rep.get(name)) and rep[name] >= 0, "must be a number >= 0")
-    ticks = rep.get("ticks")
-    if not isinstance(ticks, list) or not ticks or not all(_is_num(t) for t in ticks):
-        errs.append("ticks: must be a non-empty list of numbers")
-        return errs
-    n = len(ticks)
-    if any(b < a for a, b in zip(ticks, ticks[1:])):
-        errs.append("ticks: must not decrease")
-    if vt is not None and isinstance(vt, int) and vt >= n:
-        errs.append(f"violation_tick: {vt} is past the last tick {n - 1}")
-    traj = rep.get("trajectory")
-    if not isinstance(traj, dict) or not traj:
-        errs.append("trajectory: must map every robot to its positions")
-    else:
-        for robot, pts in traj.items():
-            if not isinstance(pts, list) or len(pts) != n:
-                errs.append(f"trajectory.{robot}: must have one position per tick ({n})")
-            elif not all(
-                isinstance(p, list) and len(p) in (2, 3) and all(map(_is_num, p)) for p in pts
-            ):
-                errs.append(f"trajectory.{robot}: positions must be lists of 2 or 3 numbers")
-    atoms = rep.get("atoms")
-    if not isinstance(atoms, dict):
-        errs.append("atoms: must map atom text to values per tick")
-    else:
-        for atom, vals in atoms.items():
-            if not isinstance(vals, list) or len(vals) != n:
-                errs.append(f"atoms.{atom}: must have one value per tick ({n})")
-            elif not all(v is None or isinstance(v, bool) for v in vals):
-                errs.append(f"atoms.{atom}: values must be true, false or null")
-    steps = rep.get("plan_step")
-    if not isinstance(steps, list) or len(steps) != n or not all(isinstance(s, int) for s in steps):
-        errs.append(f"plan_step: must have one integer per tick ({n})")
-    elif any(b < a for a, b in zip(steps, steps[1:])):
-        errs.append("plan_step: must not decrease")
-    cols = rep.get("collisions")
-    if not isinstance(cols, list):
-        errs.append("collisions: must be a list")
-    else:
-        for j, c in enumerate(cols):
-            if not (
-                isinstance(c, dict)
-                and isinstance(c.get("tick"), int)
-                and isinstance(c.get("robot"), str)
-                and isinstance(c.get("with"), str)
-            ):
-                errs.append(f"collisions[{j}]: must be {{tick, robot, with}}")
     return errs
+
+
+def _check_trajectory(traj: object, n: int) -> list[str]:
+    """``trajectory``: every robot has one position (2 or 3 numbers) per tick."""
+    if not isinstance(traj, dict) or not traj:
+        return ["trajectory: must map every robot to its positions"]
+    errs = []
+    for robot, pts in traj.items():
+        if not isinstance(pts, list) or len(pts) != n:
+            errs.append(f"trajectory.{robot}: must have one position per tick ({n})")
+        elif not all(
+            isinstance(p, list) and len(p) in (2, 3) and all(map(_is_num, p)) for p in pts
+        ):
+            errs.append(f"trajectory.{robot}: positions must be lists of 2 or 3 numbers")
+    return errs
+
+
+def _check_atoms(atoms: object, n: int) -> list[str]:
+    """``atoms``: every atom has one value (true, false or null) per tick."""
+    if not isinstance(atoms, dict):
+        return ["atoms: must map atom text to values per tick"]
+    errs = []
+    for atom, vals in atoms.items():
+        if not isinstance(vals, list) or len(vals) != n:
+            errs.append(f"atoms.{atom}: must have one value per tick ({n})")
+        elif not all(v is None or isinstance(v, bool) for v in vals):
+            errs.append(f"atoms.{atom}: values must be true, false or null")
+    return errs
+
+
+def _check_collisions(cols: object) -> list[str]:
+    if not isinstance(cols, list):
+        return ["collisions: must be a list"]
+    return [
+        f"collisions[{j}]: must be {{tick, robot, with}}"
+        for j, c in enumerate(cols)
+        if not (
+            isinstance(c, dict)
+            and isinstance(c.get("tick"), int)
+            and isinstance(c.get("robot"), str)
+            and isinstance(c.get("with"), str)
+        )
+    ]
 
 
 def summary_lines(rep: Mapping, *, files: Mapping[str, str] | None = None) -> list[str]:

@@ -2,10 +2,10 @@
 
 The team follows :mod:`execution.trajectory` (one robot at a time per plan step) through
 :mod:`execution.tracking`; the environment's run-time monitor gives the verdict. The steps:
-make the environment, fly tick by tick while recording (:class:`Recorder`), then judge the
-trace (verdict, violation tick and blamed atoms, cell excursions, plan comparison) and build
-the :class:`~execution.report.RunReport`. The run stops
-when the last plan step is reached (``completed``), at a permanent violation (``violation``), at
+make the environment, fly tick by tick while recording (:mod:`execution.recorder`), then
+judge the trace (verdict, violation tick and blamed atoms, cell excursions, plan comparison)
+and build the :class:`~execution.report.RunReport`. The run stops when the last plan step is
+reached (``completed``), at a permanent violation (``violation``), at
 a collision (``collision``) or when the step budget runs out (``timeout``). On completion the
 verdict is the monitor's finite-trace value of the whole trace (``Monitor.finish``).
 
@@ -29,11 +29,12 @@ import envs
 from envs.parallel import ParkRangersParallelEnv
 from execution.analysis import blame, compare_with_plan, relied_atoms
 from execution.faults import Push
-from execution.report import RunDetails, RunReport
+from execution.recorder import Recorder, excursions
+from execution.report import RunDetails, RunReport, StopReason
 from execution.tracking import Tracker
-from execution.trajectory import Trajectory, box_distance, build_trajectory
+from execution.trajectory import Trajectory, build_trajectory
 from planner.core.geometry import Box
-from planner.ltl import Monitor, parse
+from planner.ltl import Monitor, Verdict, parse
 from planner.scene import Scene
 from planner.world import World
 
@@ -81,65 +82,6 @@ class FlightOptions:
     timeout_s: float = 30.0
 
 
-@dataclass(slots=True)
-class Recorder:
-    """Everything the report needs, recorded at every monitor tick.
-
-    Args:
-        env: the running environment (its ``unwrapped`` hooks are read).
-        traj: the reference trajectory.
-        dt: the control period in s.
-    """
-
-    env: ParkRangersParallelEnv
-    traj: Trajectory
-    dt: float
-    robots: list[str] = field(init=False)
-    ticks: list[float] = field(default_factory=list)
-    steps: list[int] = field(default_factory=list)
-    planned: list[dict[str, tuple[Box, ...]]] = field(default_factory=list)
-    positions: dict[str, list[list[float]]] = field(init=False)
-    reference: dict[str, list[np.ndarray]] = field(init=False)
-    attitudes: dict[str, list[np.ndarray]] = field(init=False)
-    atoms: dict[str, list[bool | None]] = field(init=False)
-    trace: list[dict[str, bool | None]] = field(default_factory=list)
-    collisions: list[dict] = field(default_factory=list)
-
-    def __post_init__(self) -> None:
-        self.robots = list(self.env.possible_agents)
-        self.positions = {r: [] for r in self.robots}
-        self.reference = {r: [] for r in self.robots}
-        self.attitudes = {r: [] for r in self.robots}
-        self.atoms = {a: [] for a in self.env.atom_monitor.texts}
-
-    def record(self, i: int) -> None:
-        """Record tick ``i``: positions, references, attitudes, planned cells and atom values."""
-        u, traj = self.env, self.traj
-        t = i * self.dt
-        pos = u.positions()
-        self.ticks.append(round(t, 6))
-        self.steps.append(traj.step_at(t + 1e-9))
-        row = {}
-        for r in self.robots:
-            ref = traj.reference(r, t + 1e-9)
-            row[r] = ref.cells
-            self.positions[r].append([round(float(v), 5) for v in pos[r]])
-            self.reference[r].append(ref.position)
-            self.attitudes[r].append(np.asarray(u.drone_state(r).quat, dtype=np.float64))
-        self.planned.append(row)
-        vals = dict(u.atom_values)
-        self.trace.append(vals)
-        for a in self.atoms:
-            self.atoms[a].append(vals.get(a))
-
-
-def _active(cells: Sequence[Box], p) -> tuple[Box, ...]:
-    """The planned cells that contain p, or the nearest one."""
-    d = [box_distance(c, p) for c in cells]
-    inside = tuple(c for c, v in zip(cells, d) if v == 0.0)
-    return inside or (cells[int(np.argmin(d))],)
-
-
 def rollout(
     scene: Scene,
     plan: Mapping,
@@ -166,36 +108,36 @@ def rollout(
     """
     opts = dataclasses.replace(options or FlightOptions(), **overrides)
     wall0 = time.perf_counter()
-    env = _make_env(scene, opts)
-    try:
-        env.reset(seed=opts.seed)
-        traj = build_trajectory(plan, env.positions(), cruise=opts.cruise, accel=opts.accel)
-        rec = Recorder(env, traj, 1.0 / opts.control_hz)
-        stop = _fly(env, rec, opts, progress)
-        monitor = env.monitor
-        early = monitor.verdict.value  # permanent verdicts are decided at a tick
-        verdict = monitor.finish().value if stop == "completed" else early
-        world = env.world
-    finally:
-        env.close()
-    outcome = _Outcome(
-        stop=stop,
-        verdict=verdict,
-        presumably=bool(getattr(monitor, "presumably", verdict == "SATISFIED")),
-        wall_s=time.perf_counter() - wall0,
-    )
-    outcome.violation_tick, outcome.blamed = _violation(
-        monitor, verdict, early, formula=scene.spec.formula, trace=rec.trace
-    )
-    run = _report(scene, plan, rec, opts=opts, outcome=outcome)
+    rec, outcome, world = _flight(scene, plan, opts, progress=progress)
+    outcome.wall_s = time.perf_counter() - wall0
     return RolloutResult(
-        run=run,
-        trajectory=traj,
+        run=_report(scene, plan, rec, opts=opts, outcome=outcome),
+        trajectory=rec.traj,
         reference={r: np.asarray(v, dtype=np.float64) for r, v in rec.reference.items()},
         attitudes={r: np.asarray(v, dtype=np.float64) for r, v in rec.attitudes.items()},
         planned=rec.planned,
         world=world,
     )
+
+
+def _flight(
+    scene: Scene,
+    plan: Mapping,
+    opts: FlightOptions,
+    *,
+    progress: Callable[[float, float], None] | None,
+) -> tuple[Recorder, _Outcome, World]:
+    """Make the environment, fly the plan through it and judge the trace; closes the env."""
+    env = _make_env(scene, opts)
+    try:
+        env.reset(seed=opts.seed)
+        traj = build_trajectory(plan, env.positions(), cruise=opts.cruise, accel=opts.accel)
+        rec = Recorder(env, traj, 1.0 / opts.control_hz)
+        stop = _fly(env, rec, opts=opts, progress=progress)
+        outcome = _judge(env.monitor, stop, formula=scene.spec.formula, trace=rec.trace)
+        return rec, outcome, env.world
+    finally:
+        env.close()
 
 
 def _make_env(scene: Scene, opts: FlightOptions) -> ParkRangersParallelEnv:
@@ -215,105 +157,124 @@ def _make_env(scene: Scene, opts: FlightOptions) -> ParkRangersParallelEnv:
 def _fly(
     env: ParkRangersParallelEnv,
     rec: Recorder,
+    *,
     opts: FlightOptions,
     progress: Callable[[float, float], None] | None,
-) -> str:
+) -> StopReason:
     """Fly tick by tick until the plan is done, violated, a collision or the step budget;
     returns the stop reason.
     """
-    traj, dt, robots = rec.traj, rec.dt, rec.robots
+    traj, dt = rec.traj, rec.dt
     tracker = Tracker(
         traj,
         action_type=opts.action_type,
         spaces={a: env.action_space(a) for a in env.possible_agents},
         kp=opts.kp,
     )
-    max_ticks = int(math.ceil((traj.duration + opts.timeout_s) / dt))
     by_tick: dict[int, list[Push]] = {}
     for push in opts.pushes:
         by_tick.setdefault(push.tick, []).append(push)
-    stop = "timeout"
+    pace = _Pacer(gui=opts.gui, dt=dt, duration=traj.duration, progress=progress)
+    stop = StopReason.TIMEOUT
     rec.record(0)
-    last_progress = last_tick = time.perf_counter()
-    for i in range(1, max_ticks + 1):
+    for i in range(1, int(math.ceil((traj.duration + opts.timeout_s) / dt)) + 1):
         t = (i - 1) * dt
         if traj.step_at(t + 1e-9) >= traj.steps and t >= traj.duration:
-            stop = "completed"
+            stop = StopReason.COMPLETED
             break
-        if env.monitor.verdict.value == "VIOLATED":
-            stop = "violation"
+        if env.monitor.verdict.value == Verdict.VIOLATED:
+            stop = StopReason.VIOLATION
             break
-        for push in by_tick.get(i, ()):
-            for r in push.robots or robots:
-                if r in env.agents:
-                    env.push(r, np.asarray(push.delta))
-        pos = env.positions()
-        actions = {a: tracker.action(a, t, pos[a], dt=dt) for a in env.agents}
-        infos = env.step(actions)[4]
-        rec.record(i)
-        for a, info in infos.items():
-            if info.get("collision"):
-                rec.collisions.append({"tick": i, "robot": a, "with": str(info["collision"])})
+        _push(env, by_tick.get(i, ()), rec.robots)
+        _step(env, tracker, rec, tick=i)
         if rec.collisions:
-            stop = "collision"
+            stop = StopReason.COLLISION
             break
-        if opts.gui:  # pace the GUI in real time
-            time.sleep(max(0.0, dt - (time.perf_counter() - last_tick)))
-            last_tick = time.perf_counter()
-        if progress is not None and time.perf_counter() - last_progress > 0.5:
-            progress(i * dt, traj.duration)
-            last_progress = time.perf_counter()
+        pace(i)
         if not env.agents:
             break
-    if stop == "timeout" and env.monitor.verdict.value == "VIOLATED":
-        stop = "violation"
+    if stop is StopReason.TIMEOUT and env.monitor.verdict.value == Verdict.VIOLATED:
+        stop = StopReason.VIOLATION
     return stop
 
 
+def _push(env: ParkRangersParallelEnv, pushes: Sequence[Push], robots: list[str]) -> None:
+    """Apply the displacement faults of this tick (to the named drones, else to all)."""
+    for push in pushes:
+        for r in push.robots or robots:
+            if r in env.agents:
+                env.push(r, np.asarray(push.delta))
+
+
+def _step(env: ParkRangersParallelEnv, tracker: Tracker, rec: Recorder, *, tick: int) -> None:
+    """One control step of every drone; records the tick and its collisions."""
+    dt = rec.dt
+    pos = env.positions()
+    t = (tick - 1) * dt
+    actions = {a: tracker.action(a, t, pos[a], dt=dt) for a in env.agents}
+    infos = env.step(actions)[4]
+    rec.record(tick)
+    for a, info in infos.items():
+        if info.get("collision"):
+            rec.collisions.append({"tick": tick, "robot": a, "with": str(info["collision"])})
+
+
+@dataclass(slots=True, kw_only=True)
+class _Pacer:
+    """After each tick: pace the GUI in real time, call ``progress`` every 0.5 s of wall time."""
+
+    gui: bool
+    dt: float
+    duration: float
+    progress: Callable[[float, float], None] | None
+    last_tick: float = field(default_factory=time.perf_counter)
+    last_progress: float = field(default_factory=time.perf_counter)
+
+    def __call__(self, tick: int) -> None:
+        if self.gui:
+            time.sleep(max(0.0, self.dt - (time.perf_counter() - self.last_tick)))
+            self.last_tick = time.perf_counter()
+        if self.progress is not None and time.perf_counter() - self.last_progress > 0.5:
+            self.progress(tick * self.dt, self.duration)
+            self.last_progress = time.perf_counter()
+
+
+def _judge(monitor: Monitor, stop: StopReason, *, formula: str, trace: list[dict]) -> _Outcome:
+    """The verdict (the monitor's finite-trace value when the plan was completed), the
+    violation tick and the blamed atoms.
+    """
+    early = Verdict(monitor.verdict.value)  # permanent verdicts are decided at a tick
+    verdict = Verdict(monitor.finish().value) if stop is StopReason.COMPLETED else early
+    tick, blamed = _violation(monitor, verdict, early, formula=formula, trace=trace)
+    return _Outcome(
+        stop=stop,
+        verdict=verdict,
+        presumably=bool(getattr(monitor, "presumably", verdict == Verdict.SATISFIED)),
+        violation_tick=tick,
+        blamed=blamed,
+    )
+
+
 def _violation(
-    monitor: Monitor, verdict: str, early: str, *, formula: str, trace: list[dict]
+    monitor: Monitor, verdict: Verdict, early: Verdict, *, formula: str, trace: list[dict]
 ) -> tuple[int | None, list[str]]:
     """(violation tick, blamed atoms) of a VIOLATED run; (None, []) otherwise."""
-    if verdict != "VIOLATED":
+    if verdict is not Verdict.VIOLATED:
         return None, []
-    final = early != "VIOLATED"  # violated only by the end of the trace (e.g. F never met)
+    final = early is not Verdict.VIOLATED  # violated only by the end of the trace (F never met)
     decided = monitor.decided_at
     tick = len(trace) - 1 if final or decided is None else int(decided)
     return tick, blame(parse(formula), trace, tick, final=final)
-
-
-def _excursions(
-    rec: Recorder,
-) -> tuple[dict[str, float], list[float], list[dict[str, tuple[Box, ...]]]]:
-    """Per robot the largest distance outside its planned cells, per tick the worst robot's,
-    and per tick the planned cells each robot is in (or nearest to).
-    """
-    exc = {r: 0.0 for r in rec.robots}
-    series = []
-    active = []
-    for i in range(len(rec.ticks)):
-        row = {}
-        worst = 0.0
-        for r in rec.robots:
-            cells = rec.planned[i][r]
-            p = rec.positions[r][i]
-            e = min(box_distance(c, p) for c in cells)
-            exc[r] = max(exc[r], e)
-            worst = max(worst, e)
-            row[r] = _active(cells, p)
-        active.append(row)
-        series.append(round(worst, 5))
-    return exc, series, active
 
 
 @dataclass(slots=True, kw_only=True)
 class _Outcome:
     """How a flight ended: stop reason, verdict, violation and wall-clock time."""
 
-    stop: str
-    verdict: str
+    stop: StopReason
+    verdict: Verdict
     presumably: bool
-    wall_s: float
+    wall_s: float = 0.0
     violation_tick: int | None = None
     blamed: list[str] = field(default_factory=list)
 
@@ -322,7 +283,7 @@ def _report(
     scene: Scene, plan: Mapping, rec: Recorder, *, opts: FlightOptions, outcome: _Outcome
 ) -> RunReport:
     """The run report of a recorded flight."""
-    exc, series, active = _excursions(rec)
+    exc, series, active = excursions(rec)
     return RunReport(
         scene=scene.name,
         formula=scene.spec.formula,

@@ -135,7 +135,7 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         self._obs_spaces = {
             a: observation_space(lo, hi, len(self._mentions[a])) for a in self.possible_agents
         }
-        act = action_space(self.config.action_type, self.config.vmax, lo, hi)
+        act = action_space(self.config.action_type, self.config.vmax, lo=lo, hi=hi)
         self._act_spaces = {a: act for a in self.possible_agents}
         self._np_random: np.random.Generator | None = None
         self.monitor = Monitor(self.formula)
@@ -244,7 +244,7 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         texts = self.atom_monitor.texts
         vals = [encode_value(self.atom_values[texts[i]]) for i in self._mentions[agent]]
         state = self.engine.state[agent]
-        return observation(state, vals, self.monitor.verdict.value, self._obs_spaces[agent])
+        return observation(state, vals, self.monitor.verdict.value, space=self._obs_spaces[agent])
 
     def _info(self, agent: str) -> dict:
         return {

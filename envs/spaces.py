@@ -45,7 +45,7 @@ def observation_space(lo: np.ndarray, hi: np.ndarray, n_atoms: int) -> spaces.Bo
     return spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
 
 
-def action_space(action_type: str, vmax: float, lo: np.ndarray, hi: np.ndarray) -> spaces.Box:
+def action_space(action_type: str, vmax: float, *, lo: np.ndarray, hi: np.ndarray) -> spaces.Box:
     """The action ``Box``: velocity (3,) in [-vmax, vmax] m/s, waypoint (3,) inside the (3,)
     bounds ``lo``/``hi`` in m, or rpm (4,) in [0, MAX_RPM].
     """
@@ -57,7 +57,7 @@ def action_space(action_type: str, vmax: float, lo: np.ndarray, hi: np.ndarray) 
 
 
 def observation(
-    state: DroneState, atom_values: Sequence[float], verdict: str, space: spaces.Box
+    state: DroneState, atom_values: Sequence[float], verdict: str, *, space: spaces.Box
 ) -> np.ndarray:
     """One agent's observation vector (float32, clipped into ``space``)."""
     onehot = [1.0 if verdict == v else 0.0 for v in VERDICTS]

@@ -30,7 +30,7 @@ from execution.report import dumps_report, summary_lines
 from execution.rollout import RolloutResult, rollout
 from planner.core.errors import InputError
 from planner.core.model import Scene
-from planner.ltl import parse
+from planner.ltl import Verdict, parse
 from planner.scene import load_scene
 from planner.solve import solve_scene
 from planner.validate import validate_plan
@@ -64,19 +64,14 @@ def run(ns: argparse.Namespace) -> int:
         plan_path = req.paths["report"].parent / f"{scene.name}.plan.json"
         write_json(plan_path, plan)
     res = _fly(scene, plan, req)
-    written = _write_outputs(scene, plan, res, req)
-    written = {"plan": str(plan_path), **written}
-    for key in ("report", "recording", "plot"):
-        _publish(req.paths[key])
-    if not req.given_plan:
-        _publish(plan_path)
-    rep = res.report
+    written = {"plan": str(plan_path), **_write_outputs(scene, plan, res, req=req)}
+    _publish_all(req, plan_path)
     print(f"scene: {scene.name}  ({ns.scene})")
-    for line in summary_lines(rep, files=written):
+    for line in summary_lines(res.report, files=written):
         print(line)
     what = "plan validation" if req.given_plan else "planning"
     print(f"{what}: {plan_s:.2f} s   total wall time: {time.perf_counter() - t0:.2f} s")
-    ok = rep["verdict"] == "SATISFIED" and not rep["collisions"]
+    ok = res.run.verdict is Verdict.SATISFIED and not res.run.collisions
     return 0 if ok else 1
 
 
@@ -144,7 +139,9 @@ def _fly(scene: Scene, plan: dict, req: RunRequest) -> RolloutResult:
     return res
 
 
-def _write_outputs(scene: Scene, plan: dict, res: RolloutResult, req: RunRequest) -> dict[str, str]:
+def _write_outputs(
+    scene: Scene, plan: dict, res: RolloutResult, *, req: RunRequest
+) -> dict[str, str]:
     """Write the report, the recording and the picture; returns what was written where."""
     rep, paths = res.report, req.paths
     write_atomic(paths["report"], dumps_report(rep))
@@ -155,7 +152,7 @@ def _write_outputs(scene: Scene, plan: dict, res: RolloutResult, req: RunRequest
         paths["recording"],
         scene,
         plan,
-        rep,
+        report=rep,
         cells=res.trajectory.cells,
         reference=res.reference,
         attitudes=res.attitudes,
@@ -169,6 +166,14 @@ def _write_outputs(scene: Scene, plan: dict, res: RolloutResult, req: RunRequest
     save_plot(paths["plot"], plot_run(scene, plan, rep, roles=roles, solids=solids))
     written["plot"] = str(paths["plot"])
     return written
+
+
+def _publish_all(req: RunRequest, plan_path: Path) -> None:
+    """Publish the outputs written here (the ``--plan`` file given is left alone)."""
+    for key in ("report", "recording", "plot"):
+        _publish(req.paths[key])
+    if not req.given_plan:
+        _publish(plan_path)
 
 
 def _publish(path: Path) -> None:

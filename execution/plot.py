@@ -43,7 +43,7 @@ def _rect(ax, box: Box, axes: tuple[int, int], **kw) -> None:
     ax.add_patch(Rectangle((lo[i], lo[j]), hi[i] - lo[i], hi[j] - lo[j], **kw))
 
 
-def _draw_obstacles(ax, scene: Scene, solids, axes: tuple[int, int]) -> None:
+def _draw_obstacles(ax, scene: Scene, solids, *, axes: tuple[int, int]) -> None:
     side = axes[1] == 2
     for k, obs in enumerate(scene.obstacles):
         if isinstance(obs, BoxObstacle):
@@ -86,7 +86,7 @@ def _draw_terrain(ax, scene: Scene, obs: HeightmapObstacle, *, side: bool) -> No
         )
 
 
-def _draw_regions(ax, scene: Scene, roles: Mapping[str, str], axes: tuple[int, int]) -> None:
+def _draw_regions(ax, scene: Scene, roles: Mapping[str, str], *, axes: tuple[int, int]) -> None:
     crowded = len(scene.regions) > 8  # many regions: small labels, top view only
     for reg in scene.regions:
         c = ROLE_COLOURS[roles.get(reg.name, "other")]
@@ -110,7 +110,7 @@ def _draw_regions(ax, scene: Scene, roles: Mapping[str, str], axes: tuple[int, i
         )
 
 
-def _draw_cells(ax, robots, cells, axes: tuple[int, int]) -> None:
+def _draw_cells(ax, robots, cells, *, axes: tuple[int, int]) -> None:
     """Dashed outline of every planned cell (projected), labelled with its plan steps."""
     i, j = axes
     for ri, r in enumerate(robots):
@@ -148,7 +148,7 @@ def _draw_cells(ax, robots, cells, axes: tuple[int, int]) -> None:
             )
 
 
-def _draw_paths(ax, report: Mapping, robots, axes: tuple[int, int]) -> None:
+def _draw_paths(ax, report: Mapping, robots, *, axes: tuple[int, int]) -> None:
     vt = report.get("violation_tick")
     for ri, r in enumerate(robots):
         pts = np.asarray(report["trajectory"].get(r, []), dtype=np.float64)
@@ -229,11 +229,11 @@ def plot_run(
         squeeze=False,
     )
     for ax, (title, axes) in zip(axs[0], views):
-        _draw_obstacles(ax, scene, solids, axes)
-        _draw_regions(ax, scene, roles, axes)
+        _draw_obstacles(ax, scene, solids, axes=axes)
+        _draw_regions(ax, scene, roles, axes=axes)
         if cells:
-            _draw_cells(ax, robots, cells, axes)
-        _draw_paths(ax, report, robots, axes)
+            _draw_cells(ax, robots, cells, axes=axes)
+        _draw_paths(ax, report, robots, axes=axes)
         i, j = axes
         ax.set_xlim(b.lo[i], b.hi[i])
         ax.set_ylim(b.lo[j], b.hi[j])

@@ -110,7 +110,7 @@ class Trajectory:
         length = float(np.linalg.norm(leg.p1 - leg.p0))
         if length == 0.0:
             return Reference(position=leg.p0.copy(), velocity=np.zeros(self.dims), cells=leg.cells)
-        s, v = _trapezoid(length, t - leg.t0, self.cruise, self.accel)
+        s, v = _trapezoid(length, t - leg.t0, vmax=self.cruise, amax=self.accel)
         u = (leg.p1 - leg.p0) / length
         return Reference(position=leg.p0 + u * s, velocity=u * v, cells=leg.cells)
 
@@ -119,7 +119,7 @@ class Trajectory:
         return self.reference(robot, t).cells
 
 
-def _trapezoid(length: float, t: float, vmax: float, amax: float) -> tuple[float, float]:
+def _trapezoid(length: float, t: float, *, vmax: float, amax: float) -> tuple[float, float]:
     """Distance travelled and speed at time t on a rest-to-rest trapezoidal profile."""
     if length <= 0.0:
         return 0.0, 0.0

@@ -148,7 +148,7 @@ class _Planner:
         self.formula_text = to_text(parse(scene.spec.formula))
         formula = nnf(parse(scene.spec.formula, file=scene.path, field="spec.formula"))
         self.ab = Abstraction(
-            scene, self.lattice, self.store, formula, hull_first=ing.hull_first and method == "fast"
+            scene, self.lattice, self.store, formula=formula, hull_first=ing.hull_first and method == "fast"
         )
         self.stats = _Stats()
 

@@ -119,12 +119,12 @@ class Lattice:
         self._occ: dict[float, dict[int, str]] = {}
         self._by_depth: dict[int, list[int]] = {}
         self.occupancy_queries = 0
-        self._new_cell((0,) * self.dimensions, (n,) * self.dimensions, 0, None)
+        self._new_cell((0,) * self.dimensions, (n,) * self.dimensions, depth=0, parent=None)
         self._adj[0] = set()
         self._build()
 
     # ------------------------------------------------------------------ construction
-    def _new_cell(self, ilo: tuple[int, ...], ihi: tuple[int, ...], depth: int, parent) -> int:
+    def _new_cell(self, ilo: tuple[int, ...], ihi: tuple[int, ...], *, depth: int, parent) -> int:
         cid = len(self._cells)
         box = Box(
             tuple(self._coords[i][k] for i, k in enumerate(ilo)),
@@ -298,7 +298,7 @@ class Lattice:
         for choice in bits:
             lo = tuple(plo[i] if c == 0 else mid[i] for i, c in enumerate(choice))
             hi = tuple(mid[i] if c == 0 else phi[i] for i, c in enumerate(choice))
-            kids.append(self._new_cell(lo, hi, depth + 1, cid))
+            kids.append(self._new_cell(lo, hi, depth=depth + 1, parent=cid))
         self._children[cid] = tuple(kids)
         index = {choice: k for choice, k in zip(bits, kids)}
         adj = self._adj
@@ -307,13 +307,16 @@ class Lattice:
         for n in adj.pop(cid):
             nset = adj[n]
             nset.discard(cid)
-            for k in self._facing_children(plo, phi, mid, n, index):
+            for k in self._facing_children(n, split=(plo, phi, mid), index=index):
                 adj[k].add(n)
                 nset.add(k)
         return kids
 
-    def _facing_children(self, plo, phi, mid, n, index) -> list[int]:
-        """Children of the split cell (grid plo..phi, midpoint mid) that share a face with n."""
+    def _facing_children(self, n: int, *, split, index) -> list[int]:
+        """Children of the split cell (``split``: grid plo..phi, midpoint mid) that share a face
+        with n.
+        """
+        plo, phi, mid = split
         nlo, nhi = self._ilo[n], self._ihi[n]
         options: list[tuple[int, ...]] = []
         for i in range(self.dimensions):

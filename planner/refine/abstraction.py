@@ -70,8 +70,8 @@ class Abstraction:
         scene: Scene,
         lattice: Lattice,
         store: LabelStore,
-        formula: Formula,
         *,
+        formula: Formula,
         hull_first: bool,
     ) -> None:
         self.lattice = lattice

@@ -19,7 +19,7 @@ TRY_S = 0.1  # cap of one bound check, s
 
 
 def fewest_true(
-    solver: z3.Solver, assume: Sequence[z3.BoolRef], flags: Sequence[z3.BoolRef], deadline: float
+    solver: z3.Solver, assume: Sequence[z3.BoolRef], flags: Sequence[z3.BoolRef], *, deadline: float
 ) -> z3.ModelRef:
     """A model of ``solver`` under ``assume`` with few ``flags`` true.
 

@@ -321,7 +321,7 @@ class LinearEncoder:
             if res == z3.sat:
                 model = self.solver.model()
                 if self.optimistic and self.fewest_open and self.open_uses:
-                    model = fewest_true(self.solver, assume, self.open_uses, t0 + time_limit_s)
+                    model = fewest_true(self.solver, assume, self.open_uses, deadline=t0 + time_limit_s)
                 return self._decode(K, t0, model)
             if res == z3.unknown:
                 return self._outcome(OutcomeStatus.UNKNOWN, K, t0)
@@ -354,8 +354,8 @@ class LinearEncoder:
             self.p,
             steps,
             chosen,
-            self.optimistic,
-            K,
+            optimistic=self.optimistic,
+            K=K,
             cells_in_smt=len({c for (_, _, c) in self.at}),
             t0=t0,
         )

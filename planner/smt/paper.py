@@ -267,7 +267,9 @@ def solve_paper(
         res = enc.check(max(left, 0.001))
         if res == z3.sat:
             steps, chosen = enc.decode()
-            return finish(problem, steps, chosen, optimistic, K, cells_in_smt=cells, t0=t0)
+            return finish(
+                problem, steps, chosen, optimistic=optimistic, K=K, cells_in_smt=cells, t0=t0
+            )
         if res == z3.unknown:
             return Outcome(
                 status=OutcomeStatus.UNKNOWN,

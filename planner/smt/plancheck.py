@@ -95,7 +95,7 @@ def holds(f: Formula, n: int, lit: Callable[[Atom, bool, int], bool]) -> bool:
 
 
 def transition_safe(
-    n_robots: int, lits: Sequence[Literal], val: Callable[[Literal, State], bool], k: int
+    n_robots: int, lits: Sequence[Literal], val: Callable[[Literal, State], bool], *, k: int
 ) -> bool:
     """Whether the transition k -> k+1 satisfies the split condition (module docstring).
 
@@ -143,13 +143,13 @@ def check_plan(
     if problem.safe_between_steps and len(problem.robots) > 1:
         lits = literals(problem.formula)
         for k in range(n - 1):
-            if not transition_safe(len(problem.robots), lits, val, k):
+            if not transition_safe(len(problem.robots), lits, val, k=k):
                 return False
     return True
 
 
 def pessimistic_truth(problem: Problem, steps: Sequence[Mapping[str, int]]):
-    """literal truth function of a decoded plan under the problem's (pessimistic) values."""
+    """Literal truth function of a decoded plan under the problem's (pessimistic) values."""
     cache: dict[tuple[Atom, tuple[int, ...]], Value] = {}
 
     def value(atom: Atom, state: State) -> Value:
@@ -208,7 +208,14 @@ def minimise_uses(
 
 
 def finish(
-    problem: Problem, steps, chosen, optimistic: bool, K: int, *, cells_in_smt: int, t0: float
+    problem: Problem,
+    steps,
+    chosen,
+    *,
+    optimistic: bool,
+    K: int,
+    cells_in_smt: int,
+    t0: float,
 ) -> Outcome:
     """Self-check a decoded plan and compute the undetermined literals it relies on."""
     if optimistic:

@@ -137,7 +137,8 @@ class Problem:
 
     def pair_table(self, atom: Atom, candidates: Mapping[str, Iterable[int]]) -> dict:
         """Values of a robot-robot atom per (cell of a, cell of b): ``pair_values`` when given
-        (unlisted pairs are undetermined), else ``atom_value`` over the candidate cells."""
+        (unlisted pairs are undetermined), else ``atom_value`` over the candidate cells.
+        """
         if self.pair_values is not None:
             return dict(self.pair_values(atom))
         a, b = self.atom_robots(atom)
@@ -250,7 +251,8 @@ def cross_states(problem: Problem, atom: Atom) -> list[int]:
 
 def state_source(problem: Problem, atom: Atom, j: int) -> int | None:
     """Where an atom's value comes from in intermediate state j: 0 = step k, 1 = step k+1,
-    None = a genuinely mixed state (only for atoms over two robots)."""
+    None = a genuinely mixed state (only for atoms over two robots).
+    """
     idx = [problem.robots.index(r) for r in problem.atom_robots(atom)]
     moved = [i < j for i in idx]
     if all(moved):

@@ -64,7 +64,7 @@ def recorded(tmp_path_factory):
         path,
         scene,
         plan,
-        res.report,
+        report=res.report,
         cells=res.trajectory.cells,
         reference=res.reference,
         attitudes=res.attitudes,
@@ -136,5 +136,5 @@ def test_rerun_off_writes_nothing(tmp_path, monkeypatch):
     }
     monkeypatch.setenv("RERUN", "off")
     out = tmp_path / "off.rrd"
-    assert not record_run(out, scene, plan, rep, cells=(), reference={}, attitudes={})
+    assert not record_run(out, scene, plan, report=rep, cells=(), reference={}, attitudes={})
     assert not out.exists() and list(tmp_path.iterdir()) == []

@@ -267,15 +267,9 @@ class AtomMonitor:
     def _find_occluder(self, p: np.ndarray, box: Box) -> int | None:
         """A convex piece blocking every segment from p to ``box`` (exact), or None."""
         c = self._box_corners(box)
-        p3 = lift_points(p[None, :])
-        cand = self._pieces.near(np.minimum(p3[0], c.min(0)), np.maximum(p3[0], c.max(0)))
+        p3 = lift_points(p[None, :])[0]
+        cand = self._pieces.near(np.minimum(p3, c.min(0)), np.maximum(p3, c.max(0)))
         if len(cand) == 0:
             return None
-        m, k = len(cand), len(c)
-        hits = segment_hits(
-            np.broadcast_to(p3, (m * k, 3)),
-            np.tile(c, (m, 1)),
-            np.repeat(self._pieces.planes[cand], k, axis=0),
-        ).reshape(m, k)
-        full = np.flatnonzero(hits.all(axis=1))
+        full = np.flatnonzero(self._occluders_block([p] * len(cand), [box] * len(cand), cand))
         return int(cand[full[0]]) if len(full) else None

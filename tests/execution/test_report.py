@@ -2,22 +2,28 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import pytest
 
 from execution.analysis import blame, region_roles
 from execution.faults import parse_push
-from execution.report import FORMAT, RunReport, check_report, dumps_report
+from execution.report import FORMAT, RunDetails, RunReport, StopReason, check_report, dumps_report
 from execution.rollout import rollout
 from planner.core.geometry import Box
-from planner.ltl import evaluate, parse
+from planner.ltl import Verdict, evaluate, parse
 from planner.scene import load_scene
 from tests.paths import EXECUTION_DATA as DATA
 
 
-def _minimal() -> dict:
-    """The design example's fields only (no details), as JSON."""
+# written by `parkrangers run` (tests/golden/g02_reach_2d.toml) before verdict and stop reason
+# were typed: the typed report must read and write it back to the same bytes
+BEFORE_TYPES = DATA / "g02_reach_2d.report.json"
+
+
+def _report() -> RunReport:
+    """The design example's fields only (no details)."""
     return RunReport(
         scene="s",
         formula="G !visible(x,R)",
@@ -31,7 +37,40 @@ def _minimal() -> dict:
         trajectory={"x": [[0, 0, 0], [0, 0, 1]]},
         atoms={"visible(x,R)": [False, None]},
         plan_step=[0, 0],
-    ).to_json()
+    )
+
+
+def _minimal() -> dict:
+    """The design example's fields only (no details), as JSON."""
+    return _report().to_json()
+
+
+def _types(doc: dict) -> list[tuple[str, str]]:
+    return [(k, type(v).__name__) for k, v in doc.items()]
+
+
+def test_a_report_written_before_the_types_round_trips_byte_identical():
+    text = BEFORE_TYPES.read_text()
+    run = RunReport.from_json(json.loads(text))
+    assert run.verdict is Verdict.SATISFIED and run.details is not None
+    assert run.details.stop_reason is StopReason.COMPLETED
+    assert dumps_report(run.to_json()) == text
+
+
+def test_report_dataclass_round_trips_and_writes_plain_strings():
+    run = _report()
+    assert run.verdict is Verdict.VIOLATED  # a string is converted
+    doc = json.loads(json.dumps(run.to_json()))
+    assert RunReport.from_json(doc) == run
+    assert type(run.to_json()["verdict"]) is str
+    full = json.loads(BEFORE_TYPES.read_text())
+    again = RunReport.from_json(full)
+    assert isinstance(again.details, RunDetails) and again.to_json() == full
+    assert type(again.to_json()["stop_reason"]) is str
+    with pytest.raises(ValueError, match="verdict: must be one of"):
+        RunReport.from_json({**full, "verdict": "OK"})
+    with pytest.raises(ValueError):
+        dataclasses.replace(run, verdict="OK")
 
 
 def test_check_report_accepts_the_design_example_and_finds_defects():
@@ -98,6 +137,8 @@ def test_2d_flight_ends_inside_the_target_region():
     plan = json.loads((DATA / "flat_2d.plan.json").read_text())
     rep = rollout(scene, plan, seed=0).report
     assert check_report(rep) == [] and rep["verdict"] == "SATISFIED"
+    # the same fields, in the same order and of the same JSON types, as before the types
+    assert _types(rep) == _types(json.loads(BEFORE_TYPES.read_text()))
     assert all(len(p) == 2 for p in rep["trajectory"]["x"])  # scene dimensions
     g = scene.region("G").box
     end = rep["trajectory"]["x"][-1]

@@ -16,7 +16,6 @@ from planner.ltl import Verdict, evaluate, parse
 from planner.scene import load_scene
 from tests.paths import EXECUTION_DATA as DATA
 
-
 # written by `parkrangers run` (tests/golden/g02_reach_2d.toml) before verdict and stop reason
 # were typed: the typed report must read and write it back to the same bytes
 BEFORE_TYPES = DATA / "g02_reach_2d.report.json"

@@ -66,7 +66,7 @@ def test_meeting_needs_shared_coarse_cells():
     'infeasible' (the defect this corpus was built for)."""
     _, scene = _at_depth("m01_meet_2d", 0)
     res = solve_scene(scene, workers=1)
-    assert res.found and res.stats["refinements"] > 0
+    assert res.found and res.stats is not None and res.stats.refinements > 0
 
 
 def test_fixed_horizon_bound_is_named_and_respected():

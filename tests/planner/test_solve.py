@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from planner.plan import PlanResult
+from planner.plan import STAT_KEYS, PlanResult, PlanStats, PlanStatus
 from planner.scene import load_scene
 from planner.solve import solve_scene
 from planner.validate import validate_plan
@@ -34,25 +34,16 @@ def test_corpus_is_complete():
 def _check(name: str, encoding: str) -> PlanResult:
     ans = ANSWERS[name]
     res = solved(name, encoding)
-    assert res.status == ans["status"], (name, encoding, res.reason)
-    assert res.stats["encoding"] == encoding
-    for key in (
-        "method",
-        "nodes_processed",
-        "nodes_in_smt",
-        "refinements",
-        "label_tests",
-        "abstraction_s",
-        "planning_s",
-        "total_s",
-    ):
-        assert key in res.stats
+    assert res.status is PlanStatus(ans["status"]), (name, encoding, res.reason)
+    st = res.stats
+    assert isinstance(st, PlanStats) and st.encoding == encoding and st.rounds is not None
+    assert set(STAT_KEYS) <= set(res.to_json()["stats"])
     if res.found:
         assert 1 <= res.horizon <= load_scene(GOLDEN / f"{name}.toml").spec.horizon_bound
         if "steps" in ans:
             assert res.horizon == ans["steps"]
         assert validate_plan(load_scene(GOLDEN / f"{name}.toml"), res.to_json()) == []
-        assert res.stats["rounds"] >= ans.get("min_rounds", 1)
+        assert st.rounds >= ans.get("min_rounds", 1)
     else:
         doc = res.to_json()
         assert doc["cells"] == [] and doc["waypoints"] == {} and doc["certificate"] == []
@@ -69,21 +60,24 @@ def test_golden_paper_agrees_with_linear(name):
     paper = _check(name, "paper")
     linear = solved(name, "linear")
     assert paper.status == linear.status
-    if paper.found and linear.stats["refinements"] == paper.stats["refinements"] == 0:
+    assert paper.stats is not None and linear.stats is not None
+    if paper.found and linear.stats.refinements == paper.stats.refinements == 0:
         assert paper.horizon == linear.horizon  # same lattice: both shortest
 
 
 def test_refinement_rounds_lead_to_a_plan():
     res = solved("g13_peek_refine_2d", "linear")
-    assert res.found and res.stats["rounds"] >= 3 and res.stats["refinements"] >= 2
+    st = res.stats
+    assert res.found and st is not None and st.rounds is not None
+    assert st.rounds >= 3 and st.refinements >= 2
     # the coarse lattice alone has no plan within the horizon: the rounds were needed
-    assert res.stats["nodes_processed"] > res.stats["nodes_in_smt"]
+    assert st.nodes_processed > st.nodes_in_smt
 
 
 def test_budget_exhausted_on_a_tiny_time_limit():
     scene = load_scene(GOLDEN / "g13_peek_refine_2d.toml")
     res = solve_scene(scene, workers=1, time_limit_s=1e-3)
-    assert res.status == "budget_exhausted"
+    assert res.status is PlanStatus.BUDGET_EXHAUSTED
     assert res.to_json()["cells"] == []
 
 

@@ -72,6 +72,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _dispatch(ns: argparse.Namespace) -> int:
+    """Run the chosen subcommand, importing its module only now (deliberately lazy).
+
+    Importing every subcommand at the top would load z3, scipy, PyBullet, rerun and
+    matplotlib for every call: measured 3.3 s against 0.14 s for ``parkrangers --help``
+    (``execution.cmd_plan`` alone: 1.9 s). The imports stay plain ``from ... import``
+    statements, so import-linter and mypy see them like any other.
+    """
     if ns.command == "validate":
         from execution.cmd_validate import run
     elif ns.command == "label":

@@ -234,23 +234,38 @@ def plot_run(
         if cells:
             _draw_cells(ax, robots, cells, axes=axes)
         _draw_paths(ax, report, robots, axes=axes)
-        i, j = axes
-        ax.set_xlim(b.lo[i], b.hi[i])
-        ax.set_ylim(b.lo[j], b.hi[j])
-        ax.set_aspect("equal")
-        ax.set_xlabel("xyz"[i] + " (m)")
-        ax.set_ylabel("xyz"[j] + " (m)")
-        ax.set_title(title, fontsize=10)
-        ax.grid(True, lw=0.3, alpha=0.4)
-    handles, labels = axs[0][0].get_legend_handles_labels()
-    role_text = {
-        "avoid": "avoid (never be seen)",
-        "target": "target (to see / reach)",
-        "mixed": "avoid and target",
-        "other": "other region",
-    }
+        _frame(ax, b, axes=axes, title=title)
+    _legend(fig, axs[0][0], scene, report, roles=roles, ncol=8 if len(views) > 1 else 4)
+    _title(fig, scene, report)
+    fig.tight_layout(rect=(0, 0.07 if len(views) > 1 else 0.11, 1, 0.95))
+    return fig
+
+
+def _frame(ax, b, *, axes: tuple[int, int], title: str) -> None:
+    """Limits (the scene bounds), equal aspect, axis labels, title and grid of one panel."""
+    i, j = axes
+    ax.set_xlim(b.lo[i], b.hi[i])
+    ax.set_ylim(b.lo[j], b.hi[j])
+    ax.set_aspect("equal")
+    ax.set_xlabel("xyz"[i] + " (m)")
+    ax.set_ylabel("xyz"[j] + " (m)")
+    ax.set_title(title, fontsize=10)
+    ax.grid(True, lw=0.3, alpha=0.4)
+
+
+_ROLE_TEXT = {
+    "avoid": "avoid (never be seen)",
+    "target": "target (to see / reach)",
+    "mixed": "avoid and target",
+    "other": "other region",
+}
+
+
+def _legend(fig, ax, scene: Scene, report: Mapping, *, roles: Mapping[str, str], ncol: int) -> None:
+    """One legend for the figure: the first panel's entries, region roles, cells, start, end."""
+    handles, labels = ax.get_legend_handles_labels()
     present = set(roles.get(r.name, "other") for r in scene.regions)
-    for k, text in role_text.items():
+    for k, text in _ROLE_TEXT.items():
         if k in present:
             handles.append(Rectangle((0, 0), 1, 1, color=ROLE_COLOURS[k], alpha=0.5))
             labels.append(text)
@@ -264,13 +279,12 @@ def plot_run(
         handles.append(Line2D([], [], color="#d62728", marker="X", ls="", mec="black", ms=9))
         labels.append("violation")
     fig.legend(
-        handles,
-        labels,
-        loc="lower center",
-        ncol=min(8 if len(views) > 1 else 4, len(labels)),
-        fontsize=8,
-        frameon=False,
+        handles, labels, loc="lower center", ncol=min(ncol, len(labels)), fontsize=8, frameon=False
     )
+
+
+def _title(fig, scene: Scene, report: Mapping) -> None:
+    """The verdict (and violation), sim time and the largest excursion."""
     verdict = report.get("verdict", "?")
     extra = ""
     if report.get("violation_tick") is not None:
@@ -280,8 +294,6 @@ def plot_run(
         f"excursion {report.get('max_cell_excursion_m', 0):.3f} m",
         fontsize=11,
     )
-    fig.tight_layout(rect=(0, 0.07 if len(views) > 1 else 0.11, 1, 0.95))
-    return fig
 
 
 def save_plot(path: str | Path, fig) -> None:

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from envs.parallel import ParkRangersParallelEnv
-from execution.trajectory import Trajectory, box_distance
+from execution.trajectory import Trajectory, box_distance, excursion
 from planner.core.geometry import Box
 
 
@@ -92,7 +92,7 @@ def excursions(
         for r in rec.robots:
             cells = rec.planned[i][r]
             p = rec.positions[r][i]
-            e = min(box_distance(c, p) for c in cells)
+            e = excursion(cells, p)
             exc[r] = max(exc[r], e)
             worst = max(worst, e)
             row[r] = _active(cells, p)

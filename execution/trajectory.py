@@ -270,18 +270,11 @@ def build_trajectory(
                     field=f"cells[{k + 1}].{r}",
                 )
             f, q = crossing_points(a, b, pos[r], margin=margin, depth=depth)
-            for p0, p1 in ((pos[r], f), (f, q)):
-                dt = leg_duration(float(np.linalg.norm(p1 - p0)), cruise, accel)
-                legs[r].append(
-                    Leg(robot=r, step=k, p0=p0.copy(), p1=p1.copy(), t0=t, t1=t + dt, cells=(a, b))
-                )
-                t += dt
-            if dwell > 0:
-                legs[r].append(
-                    Leg(robot=r, step=k, p0=q.copy(), p1=q.copy(), t0=t, t1=t + dwell, cells=(b,))
-                )
-                t += dwell
-            pos[r] = q
+            move = _move_legs(
+                r, k, (pos[r], f, q), cells=(a, b), t=t, speed=(cruise, accel), dwell=dwell
+            )
+            legs[r] += move
+            t, pos[r] = move[-1].t1, q
         step_times.append(t)
     return Trajectory(
         robots=robots,
@@ -295,6 +288,34 @@ def build_trajectory(
         _starts={r: np.asarray(starts[r], dtype=np.float64) for r in robots},
         _t0s={r: [leg.t0 for leg in v] for r, v in legs.items()},
     )
+
+
+def _move_legs(
+    robot: str,
+    step: int,
+    points: tuple[np.ndarray, np.ndarray, np.ndarray],
+    *,
+    cells: tuple[Box, Box],
+    t: float,
+    speed: tuple[float, float],
+    dwell: float,
+) -> list[Leg]:
+    """The legs of one move from time ``t``: start -> face point -> parking point (``points``,
+    at ``speed`` = (cruise, accel)), then ``dwell`` s parked in the new cell.
+    """
+    out = []
+    for p0, p1 in zip(points, points[1:]):
+        dt = leg_duration(float(np.linalg.norm(p1 - p0)), *speed)
+        out.append(
+            Leg(robot=robot, step=step, p0=p0.copy(), p1=p1.copy(), t0=t, t1=t + dt, cells=cells)
+        )
+        t += dt
+    if dwell > 0:
+        q = points[-1]
+        out.append(
+            Leg(robot=robot, step=step, p0=q.copy(), p1=q.copy(), t0=t, t1=t + dwell, cells=cells[1:])
+        )
+    return out
 
 
 def box_distance(box: Box, p) -> float:

@@ -269,6 +269,35 @@ def _nlp(
     dec: Decomposition, path: list[int], *, alo, ahi, blo, bhi
 ) -> tuple[np.ndarray, np.ndarray] | None:
     """Eq. (4)-(5) with SLSQP: a segment through the shared facets of ``path``."""
+    facets = _shared_facets(dec, path)
+    if facets is None:
+        return None
+    k = len(facets)
+    inset = 1e-4 * max(float(np.max(ahi - alo)), float(np.max(bhi - blo)), 1.0)
+    p0 = (alo + ahi) / 2.0
+    q0 = (blo + bhi) / 2.0
+    x0 = np.concatenate([p0, q0, np.linspace(0.0, 1.0, k + 2)[1:-1]])
+    cents = [f.mean(axis=0) for _, f in facets]
+    bounds = _inset_bounds(alo, ahi, inset) + _inset_bounds(blo, bhi, inset) + [(0.0, 1.0)] * k
+
+    def obj(x):
+        return sum(float(np.sum((_facet_point(x, m) - c) ** 2)) for m, c in enumerate(cents))
+
+    res = minimize(
+        obj,
+        x0,
+        method="SLSQP",
+        bounds=bounds,
+        constraints=_facet_constraints(facets, cents, inset=inset),
+        options={"maxiter": 100, "ftol": 1e-10},
+    )
+    return res.x[:3], res.x[3:6]
+
+
+def _shared_facets(dec: Decomposition, path: list[int]) -> list[tuple[np.ndarray, np.ndarray]] | None:
+    """(plane, polygon) of the facet shared by each consecutive pair of ``path``; None when a
+    pair shares none of positive area.
+    """
     facets = []
     for i, j in zip(path, path[1:]):
         pl = dec.crossing(i, j)
@@ -288,21 +317,17 @@ def _nlp(
         if f is None or polygon_area(f) <= 1e-12:
             return None
         facets.append((pl, f))
-    k = len(facets)
-    inset = 1e-4 * max(float(np.max(ahi - alo)), float(np.max(bhi - blo)), 1.0)
-    p0 = (alo + ahi) / 2.0
-    q0 = (blo + bhi) / 2.0
-    x0 = np.concatenate([p0, q0, np.linspace(0.0, 1.0, k + 2)[1:-1]])
-    cents = [f.mean(axis=0) for _, f in facets]
+    return facets
+
+
+def _facet_constraints(facets, cents, *, inset: float) -> list[dict]:
+    """SLSQP constraints: the segment's m-th point (parameter x[6 + m]) lies on facet m's
+    plane and ``inset`` inside its polygon's edges.
+    """
     cons = []
     for m, (pl, f) in enumerate(facets):
         n, d = pl[:3], pl[3]
-        cons.append(
-            {
-                "type": "eq",
-                "fun": lambda x, m=m, n=n, d=d: (x[:3] + x[6 + m] * (x[3:6] - x[:3])) @ n - d,
-            }
-        )
+        cons.append({"type": "eq", "fun": lambda x, m=m, n=n, d=d: _facet_point(x, m) @ n - d})
         edges = []
         for a, b in zip(f, np.roll(f, -1, axis=0)):
             en = np.cross(b - a, n)
@@ -314,37 +339,21 @@ def _nlp(
             edges.append((en, en @ a - inset))
         E = np.array([e for e, _ in edges])
         ed = np.array([v for _, v in edges])
-        cons.append(
-            {
-                "type": "ineq",
-                "fun": lambda x, m=m, E=E, ed=ed: ed - E @ (x[:3] + x[6 + m] * (x[3:6] - x[:3])),
-            }
-        )
-    bounds = [
-        (alo[i] + inset, ahi[i] - inset) if ahi[i] - alo[i] > 2 * inset else (alo[i], ahi[i])
+        cons.append({"type": "ineq", "fun": lambda x, m=m, E=E, ed=ed: ed - E @ _facet_point(x, m)})
+    return cons
+
+
+def _facet_point(x: np.ndarray, m: int) -> np.ndarray:
+    """The NLP's point on facet m: parameter ``x[6 + m]`` along the segment x[:3] -> x[3:6]."""
+    return x[:3] + x[6 + m] * (x[3:6] - x[:3])
+
+
+def _inset_bounds(lo, hi, inset: float) -> list[tuple[float, float]]:
+    """Per axis [lo + inset, hi - inset] (the box itself where it is thinner than 2 insets)."""
+    return [
+        (lo[i] + inset, hi[i] - inset) if hi[i] - lo[i] > 2 * inset else (lo[i], hi[i])
         for i in range(3)
     ]
-    bounds += [
-        (blo[i] + inset, bhi[i] - inset) if bhi[i] - blo[i] > 2 * inset else (blo[i], bhi[i])
-        for i in range(3)
-    ]
-    bounds += [(0.0, 1.0)] * k
-
-    def obj(x):
-        return sum(
-            float(np.sum((x[:3] + x[6 + m] * (x[3:6] - x[:3]) - c) ** 2))
-            for m, c in enumerate(cents)
-        )
-
-    res = minimize(
-        obj,
-        x0,
-        method="SLSQP",
-        bounds=bounds,
-        constraints=cons,
-        options={"maxiter": 100, "ftol": 1e-10},
-    )
-    return res.x[:3], res.x[3:6]
 
 
 def label_paper(

@@ -201,7 +201,7 @@ class _Validator:
             )
             if key not in verified:
                 try:
-                    verified[key] = bool(verify_label(self.world, cell, tbox, label))
+                    verified[key] = bool(verify_label(self.world, cell, tbox, label=label))
                 except ValueError as exc:
                     self.bad(f"{where}: cannot verify ({exc})")
                     continue

@@ -109,7 +109,7 @@ class Solids:
         return False
 
     def flat_in_solid(
-        self, pts: np.ndarray, planes: np.ndarray, dirs: np.ndarray, held: list[int]
+        self, pts: np.ndarray, planes: np.ndarray, dirs: np.ndarray, *, held: list[int]
     ) -> bool:
         """conv(pts) (a polygon or any convex point set; ``planes`` are halfspaces containing
         it, ``dirs`` include its edge directions) lies in one obstacle: meets no triangle of a
@@ -119,12 +119,12 @@ class Solids:
         gap = ROUND * (1.0 + float(np.abs(pts).max()))
         for i in held:
             f = self.faces_near(i, lo, hi)
-            if not tris_maybe_meet_hull(self.tris[f], planes, pts, dirs, gap=gap).any():
+            if not tris_maybe_meet_hull(self.tris[f], planes, pts, edge_dirs=dirs, gap=gap).any():
                 return True
         return False
 
     def polytope_in_solid(
-        self, planes: np.ndarray, lo, hi, c: np.ndarray, *, own: np.ndarray | None = None
+        self, planes: np.ndarray, lo, hi, *, c: np.ndarray, own: np.ndarray | None = None
     ) -> bool:
         """The polytope ``planes`` (bounded by [lo, hi], c strictly inside it) lies in one
         obstacle: some facet plane has all three vertices of every triangle of a solid holding c
@@ -173,7 +173,7 @@ class Solids:
             planes, lo, hi, c, f = self.shells[k]
             pl = planes.copy()
             pl[:, 3] -= EPS
-            self._certified[k] = self.polytope_in_solid(pl, lo, hi, c, own=f)
+            self._certified[k] = self.polytope_in_solid(pl, lo, hi, c=c, own=f)
         return self._certified[k]
 
     def crossed(self, k: int, boxes) -> bool:

@@ -80,13 +80,14 @@ def _label(ctx: Context, a: Box, b: Box, *, seed: int, run: _Run, top: bool) -> 
     if _blocked_inside(world, a) or _blocked_inside(world, b):
         return Label(status=Status.OCCLUDED, proof="inside")
     rng = np.random.default_rng(pair_seed(a, b, seed))
-    s, batches = witness.search(world, a, b, rng, n_random=1024 if top else CHILD_SAMPLES, n_more=0)
+    n_first = 1024 if top else CHILD_SAMPLES
+    s, batches = witness.search(world, a, b, rng=rng, n_random=n_first, n_more=0)
     run.tests += batches
     free: Segment | None = None
     blocked: Segment | None = None
     sh = None
     if s.any_free:
-        free, t = witness.verified_free(world, a, b, s)
+        free, t = witness.verified_free(world, a, b, s=s)
         run.tests += t
     if free is None:
         sh = Shaft(*lift_box(a), *lift_box(b))
@@ -95,18 +96,18 @@ def _label(ctx: Context, a: Box, b: Box, *, seed: int, run: _Run, top: bool) -> 
         if proof is not None:
             return Label(status=Status.OCCLUDED, proof=proof)
         if top:  # no proof: look harder for a line of sight before splitting
-            s = witness.extend(world, a, b, rng, samples=s, n=3072)
+            s = witness.extend(world, a, b, rng=rng, samples=s, n=3072)
             run.tests += 1
             if s.any_free:
-                free, t = witness.verified_free(world, a, b, s)
+                free, t = witness.verified_free(world, a, b, s=s)
                 run.tests += t
     if free is not None:
         if s.any_blocked:
-            blocked, t = witness.verified_blocked(world, a, b, s)
+            blocked, t = witness.verified_blocked(world, a, b, s=s)
             run.tests += t
         if blocked is None:  # no blocked sample: aim at a piece that meets the shaft
             sh = sh or Shaft(*lift_box(a), *lift_box(b))
-            blocked, t = witness.blocked_through_pieces(ctx, a, b, sh)
+            blocked, t = witness.blocked_through_pieces(ctx, a, b, sh=sh)
             run.tests += t
         if blocked is not None:
             return Label(
@@ -122,7 +123,7 @@ def _cut(box: Box, ax: int, c: float) -> tuple[Box, Box]:
 
 
 def choose_split(
-    ctx: Context, a: Box, b: Box, s: witness.Samples, *, sh: Shaft | None = None
+    ctx: Context, a: Box, b: Box, *, s: witness.Samples, sh: Shaft | None = None
 ) -> tuple[bool, Box, Box] | None:
     """Where to split the pair: (split a?, child 1, child 2), or None (both boxes are points).
 
@@ -140,7 +141,8 @@ def choose_split(
     best = (0.0, split_a, ax, (box.lo[ax] + box.hi[ax]) / 2.0)
     if len(s.p):
         sh = sh or Shaft(*lift_box(a), *lift_box(b))
-        m = occluders.blocker_matrix(ctx, sh, lift_points(s.p), lift_points(s.q)).astype(np.float64)
+        m = occluders.blocker_matrix(ctx, sh, p=lift_points(s.p), q=lift_points(s.q))
+        m = m.astype(np.float64)
         n = len(m)  # the first samples only (bounded memory)
         blocked = s.blocked[:n]
         base = _score(m, np.ones(n, dtype=bool), blocked)
@@ -193,7 +195,7 @@ def _split(
     unknown = Label(status=Status.UNKNOWN, proof="none")
     if run.budget < 2:
         return unknown
-    choice = choose_split(ctx, a, b, s, sh=sh)
+    choice = choose_split(ctx, a, b, s=s, sh=sh)
     if choice is None:
         return unknown
     split_a, *parts = choice
@@ -224,16 +226,16 @@ def _split(
         if free is None and lab.status is Status.FULL:
             run.tests += 1
             c = (tuple(ca.center.tolist()), tuple(cb.center.tolist()))
-            if witness.verify_free_segment(world, a, b, c):
+            if witness.verify_free_segment(world, a, b, seg=c):
                 free = c
     if free is None:
         return unknown
     if blocked is None and s.any_blocked:
-        blocked, t = witness.verified_blocked(world, a, b, s)
+        blocked, t = witness.verified_blocked(world, a, b, s=s)
         run.tests += t
     for ca, cb, lab in kids:
         if blocked is None and lab.status is Status.OCCLUDED:
-            seg, t = witness.find_blocked(ctx, ca, cb, rng)
+            seg, t = witness.find_blocked(ctx, ca, cb, rng=rng)
             run.tests += t
             blocked = seg
     if blocked is None:

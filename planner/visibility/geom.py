@@ -187,8 +187,8 @@ def tris_maybe_meet_hull(
     tris: np.ndarray,
     planes: np.ndarray,
     hull_pts: np.ndarray,
-    edge_dirs: np.ndarray | None = None,
     *,
+    edge_dirs: np.ndarray | None = None,
     gap: float = 0.0,
 ) -> np.ndarray:
     """(n,) bool separating-axis test of triangles against a convex hull: False only if an axis

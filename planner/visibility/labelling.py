@@ -19,7 +19,7 @@ from planner.world import World
 METHODS = ("fast", "paper")
 
 
-def _check(world: World, a: Box, b: Box, method: str) -> None:
+def _check(world: World, a: Box, b: Box, *, method: str) -> None:
     if method not in METHODS:
         raise ValueError(f"method: expected one of {METHODS}, got {method!r}")
     for name, box in (("a", a), ("b", b)):
@@ -45,13 +45,13 @@ def label_pair(
     Returns:
         the Label; ``tests`` counts the elementary tests spent.
     """
-    _check(world, a, b, method)
+    _check(world, a, b, method=method)
     if method == "fast":
         return label_fast(context(world), a, b, seed=seed, budget=budget)
     return label_paper(context(world), a, b, seed=seed, budget=budget)
 
 
-def verify_label(world: World, a: Box, b: Box, label: Label) -> bool:
+def verify_label(world: World, a: Box, b: Box, *, label: Label) -> bool:
     """Independent re-check of a label (used by ``planner.validate``).
 
     FULL and OCCLUDED by fresh proofs that share no assumption with the provers
@@ -66,8 +66,8 @@ def verify_label(world: World, a: Box, b: Box, label: Label) -> bool:
         if f is None or g is None:
             return False
         return witness.verify_free_segment(
-            world, a, b, f, tol=1e-7
-        ) and witness.verify_blocked_segment(world, a, b, g, tol=1e-7)
+            world, a, b, seg=f, tol=1e-7
+        ) and witness.verify_blocked_segment(world, a, b, seg=g, tol=1e-7)
     if label.status is Status.OCCLUDED:
         return recheck.occluded_again(world, a, b)
     return label.free_segment is None and label.blocked_segment is None

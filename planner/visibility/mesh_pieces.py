@@ -103,7 +103,7 @@ def inside_planes(pts: np.ndarray, planes: np.ndarray, tol: float) -> bool:
 
 
 def _shrink_needed(
-    tris: np.ndarray, planes: np.ndarray, verts: np.ndarray, tol: float
+    tris: np.ndarray, planes: np.ndarray, verts: np.ndarray, *, tol: float
 ) -> float | None:
     """The least mu >= 0 such that no triangle meets int(P eroded by mu), P = the planes'
     polytope (contained in conv(verts)), from two kinds of separating planes: a face plane of P
@@ -224,7 +224,7 @@ class _Mesh:
         mu = 0.0
         skip = set()
         for j in np.unique(self.shell_of[near]):
-            need = _shrink_needed(self.tris[near[self.shell_of[near] == j]], pl, v, self.tol)
+            need = _shrink_needed(self.tris[near[self.shell_of[near] == j]], pl, v, tol=self.tol)
             if need is None:
                 if not self.positive[j]:
                     return None  # a cavity or a non-convex shell may lie inside

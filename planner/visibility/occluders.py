@@ -116,7 +116,7 @@ def candidate_pieces(ctx: Context, sh: Shaft) -> np.ndarray:
     return np.flatnonzero(m)
 
 
-def blocker_matrix(ctx: Context, sh: Shaft, p: np.ndarray, q: np.ndarray) -> np.ndarray:
+def blocker_matrix(ctx: Context, sh: Shaft, *, p: np.ndarray, q: np.ndarray) -> np.ndarray:
     """(s', c) bool: segment i meets candidate occluder j (pieces near the shaft, then terrain
     columns), each shrunk by ``EPS``, for the first ``MAX_SPLIT_SAMPLES`` segments. Used to
     choose splits, never as a proof.
@@ -210,15 +210,15 @@ def curtain(ctx: Context, sh: Shaft) -> tuple[bool, int]:
             border[:, -1] = True
         outside = set(np.unique(lab[border & open_]).tolist()) - {0}
 
-        ca = _components(hf, sl, lab, outside, lo=sh.alo, hi=sh.ahi)
-        cb = _components(hf, sl, lab, outside, lo=sh.blo, hi=sh.bhi)
+        ca = _components(hf, sl, lab, outside=outside, lo=sh.alo, hi=sh.ahi)
+        cb = _components(hf, sl, lab, outside=outside, lo=sh.blo, hi=sh.bhi)
         if not (ca & cb):
             return True, tests
     return False, tests
 
 
 def _components(
-    hf: Heightfield, sl: tuple[slice, slice], lab: np.ndarray, outside: set[int], *, lo, hi
+    hf: Heightfield, sl: tuple[slice, slice], lab: np.ndarray, *, outside: set[int], lo, hi
 ) -> set[int]:
     """Open components (labels in the window ``sl``) under the box's footprint; -1 = outside."""
     s: set[int] = set()
@@ -252,7 +252,9 @@ def parity(ctx: Context, sh: Shaft, rng: np.random.Generator) -> tuple[bool, int
     if len(cand) == 0:
         return False, 0
     dirs = np.concatenate([np.eye(3), sh.q - sh.p])
-    cand = cand[tris_maybe_meet_hull(ctx.tris[cand], sh.planes, sh.pts, dirs, gap=2 * EPS)]
+    cand = cand[
+        tris_maybe_meet_hull(ctx.tris[cand], sh.planes, sh.pts, edge_dirs=dirs, gap=2 * EPS)
+    ]
     if len(cand) == 0:
         return False, 1
     # a generic segment between interior points of A and B, crossing numbers per triangle

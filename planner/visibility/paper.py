@@ -127,7 +127,7 @@ class Decomposition:
             pv = ctx.pieces[k].vertices
             out: list[Poly] = []
             for c in cells:
-                if separated(c.vertices, c.planes, pv, planes, tol=TOL):
+                if separated(c.vertices, c.planes, vj=pv, pj=planes, tol=TOL):
                     out.append(c)
                     continue
                 rest: Poly | None = c
@@ -147,7 +147,7 @@ class Decomposition:
 
     def _meets_box(self, i: int, lo: np.ndarray, hi: np.ndarray) -> bool:
         return not separated(
-            self.verts[i], self.cells[i].planes, corners3(lo, hi), box_planes(lo, hi), tol=TOL
+            self.verts[i], self.cells[i].planes, vj=corners3(lo, hi), pj=box_planes(lo, hi), tol=TOL
         )
 
     def connected(self) -> bool:
@@ -186,10 +186,10 @@ def _lp(dec: Decomposition, path: list[int], planes_dir: list[np.ndarray], *, fi
     for n in planes_dir:
         rows.append([n[0], n[1], n[2], -n[0], -n[1], -n[2], 1.0])
         rhs.append(0.0)
-    return _solve(rows, rhs, dec.box_a, dec.box_b)
+    return _solve(rows, rhs, box_p=dec.box_a, box_q=dec.box_b)
 
 
-def _solve(rows, rhs, box_p, box_q) -> bool:
+def _solve(rows, rhs, *, box_p, box_q) -> bool:
     bounds: list[tuple[float | None, float | None]] = [
         (float(box_p[0][k]), float(box_p[1][k])) for k in range(3)
     ]
@@ -209,7 +209,7 @@ def _solve(rows, rhs, box_p, box_q) -> bool:
     return -float(res.fun) > LP_EPS
 
 
-def _pair_lps(dec: Decomposition, path: list[int], dirs: list[np.ndarray], limit: int) -> bool:
+def _pair_lps(dec: Decomposition, path: list[int], dirs: list[np.ndarray], *, limit: int) -> bool:
     """The paper's (3) for pairs (c_i, c_j), j >= i + 2: o in c_i, o + v in c_j, v·n >= s."""
     k = 0
     big = (np.full(3, -1e9), np.full(3, 1e9))
@@ -228,7 +228,7 @@ def _pair_lps(dec: Decomposition, path: list[int], dirs: list[np.ndarray], limit
             for n in dirs:
                 rows.append([n[0], n[1], n[2], -n[0], -n[1], -n[2], 1.0])
                 rhs.append(0.0)
-            if not _solve(rows, rhs, big, big):
+            if not _solve(rows, rhs, box_p=big, box_q=big):
                 return False
     return True
 
@@ -252,7 +252,7 @@ def _search(dec: Decomposition, max_lp: int) -> tuple[list[list[int]], bool, int
             continue
         if last in dec.goal:
             count += 1
-            if _lp(dec, path, dirs, final=True) and _pair_lps(dec, path, dirs, 6):
+            if _lp(dec, path, dirs, final=True) and _pair_lps(dec, path, dirs, limit=6):
                 if len(alive) < 8:
                     alive.append(path)
                 else:
@@ -383,9 +383,9 @@ def label_paper(
             continue
         p, q = cand[0][:d], cand[1][:d]
         tests += 1
-        if not witness.verify_free_segment(world, a, b, (p, q), tol=1e-9):
+        if not witness.verify_free_segment(world, a, b, seg=(p, q), tol=1e-9):
             continue
-        blocked, t = witness.find_blocked(ctx, a, b, rng)
+        blocked, t = witness.find_blocked(ctx, a, b, rng=rng)
         tests += t
         if blocked is None:
             break

@@ -78,7 +78,7 @@ def polygon_area(poly: np.ndarray) -> float:
     return float(np.linalg.norm(np.cross(r[:-1], r[1:]).sum(axis=0)) / 2.0)
 
 
-def _clip(p: Poly, n: np.ndarray, d: float, tol: float) -> Poly | None:
+def _clip(p: Poly, n: np.ndarray, d: float, *, tol: float) -> Poly | None:
     """P ∩ {n·x <= d} (callers have checked that the plane cuts p)."""
     faces: list[tuple[int, np.ndarray]] = []
     cap: list[np.ndarray] = []
@@ -126,11 +126,11 @@ def split(p: Poly, plane: np.ndarray, tol: float) -> tuple[Poly | None, Poly | N
         return p, None
     if np.all(s >= -tol):
         return None, p
-    return _clip(p, n, d, tol), _clip(p, -n, -d, tol)
+    return _clip(p, n, d, tol=tol), _clip(p, -n, -d, tol=tol)
 
 
 def separated(
-    vi: np.ndarray, pi: np.ndarray, vj: np.ndarray, pj: np.ndarray, *, tol: float
+    vi: np.ndarray, pi: np.ndarray, *, vj: np.ndarray, pj: np.ndarray, tol: float
 ) -> bool:
     """True if a facet plane of one polytope has all the other's vertices beyond ``tol``: the
     polytopes are disjoint. False means they may touch (conservative).

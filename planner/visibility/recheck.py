@@ -62,7 +62,7 @@ class _Pair:
 
     __slots__ = ("alo", "ahi", "blo", "bhi", "p", "q", "lo", "hi")
 
-    def __init__(self, alo: np.ndarray, ahi: np.ndarray, blo: np.ndarray, bhi: np.ndarray):
+    def __init__(self, *, alo: np.ndarray, ahi: np.ndarray, blo: np.ndarray, bhi: np.ndarray):
         self.alo, self.ahi, self.blo, self.bhi = alo, ahi, blo, bhi
         self.p = np.repeat(corners3(alo, ahi), 8, axis=0)
         self.q = np.tile(corners3(blo, bhi), (8, 1))
@@ -82,7 +82,7 @@ def _halves(a: Box, b: Box) -> list[tuple[Box, Box]] | None:
     return [(left, b), (right, b)] if split_a else [(a, left), (a, right)]
 
 
-def _subdivide(a: Box, b: Box, leaf, budget: int, *, refuted=None) -> bool:
+def _subdivide(a: Box, b: Box, leaf, *, budget: int, refuted=None) -> bool:
     """True if ``leaf`` holds for every sub-pair of a midpoint subdivision of (a, b) within
     ``budget`` leaf evaluations; False at once when ``refuted`` holds for a sub-pair whose leaf
     failed (a proof that the claim is false).
@@ -130,12 +130,12 @@ def full_again(world, a: Box, b: Box, *, budget: int = FULL_LEAVES) -> bool:
         if len(f) == 0:
             return True
         planes, dirs = _hull(pts)
-        return not tris_maybe_meet_hull(data.tris[f], planes, pts, dirs).any()
+        return not tris_maybe_meet_hull(data.tris[f], planes, pts, edge_dirs=dirs).any()
 
     def blocked_centre(pa: Box, pb: Box) -> bool:  # a blocked segment: not FULL
         return bool(world.segment_blocked(pa.center, pb.center))
 
-    if not _subdivide(a, b, free, budget, refuted=blocked_centre):
+    if not _subdivide(a, b, free, budget=budget, refuted=blocked_centre):
         return False
     return not world.contains(world.hull_points(a, b)[:1])[0]
 
@@ -152,13 +152,13 @@ def occluded_again(world, a: Box, b: Box, *, budget: int = OCCLUDED_LEAVES) -> b
         blo, bhi = lift_box(pb)
         if data.box_in_solid(alo, ahi) or data.box_in_solid(blo, bhi):
             return True
-        sh = _Pair(alo, ahi, blo, bhi)
+        sh = _Pair(alo=alo, ahi=ahi, blo=blo, bhi=bhi)
         return _blocker(data, sh) or _cross_section(data, sh)
 
     def free_centre(pa: Box, pb: Box) -> bool:  # a verified free segment: not OCCLUDED
         return bool(world.verify_free(pa.center, pb.center))
 
-    return _subdivide(a, b, leaf, budget, refuted=free_centre)
+    return _subdivide(a, b, leaf, budget=budget, refuted=free_centre)
 
 
 def _blocks(planes: np.ndarray, sh: _Pair) -> np.ndarray:
@@ -210,7 +210,7 @@ def _cross_section(data: Solids, sh: _Pair) -> bool:
         if not held:
             continue  # the section's centroid is in no obstacle
         hull_pts, planes, dirs = _section(x, n, c)
-        if data.flat_in_solid(hull_pts, planes, dirs, held):
+        if data.flat_in_solid(hull_pts, planes, dirs, held=held):
             return True
     return False
 

@@ -65,7 +65,9 @@ def corner_pairs(a: Box, b: Box, rng: np.random.Generator) -> tuple[np.ndarray, 
     return np.repeat(pa, len(pb), axis=0), np.tile(pb, (len(pa), 1))
 
 
-def random_pairs(a: Box, b: Box, rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
+def random_pairs(
+    a: Box, b: Box, rng: np.random.Generator, *, n: int
+) -> tuple[np.ndarray, np.ndarray]:
     """``n`` random segment endpoints (p in a, q in b), inset from the faces: (n, d) each."""
     u = INSET + (1 - 2 * INSET) * rng.random((n, a.dims))
     w = INSET + (1 - 2 * INSET) * rng.random((n, b.dims))
@@ -73,18 +75,18 @@ def random_pairs(a: Box, b: Box, rng: np.random.Generator, n: int) -> tuple[np.n
 
 
 def search(
-    world, a: Box, b: Box, rng: np.random.Generator, *, n_random: int = 1024, n_more: int = 3072
+    world, a: Box, b: Box, *, rng: np.random.Generator, n_random: int = 1024, n_more: int = 3072
 ) -> tuple[Samples, int]:
     """Corner pairs then ``n_random`` random pairs, cast in one batch; if every candidate reads
     blocked, ``n_more`` further random pairs. Returns the samples and the number of batches.
     """
     pc, qc = corner_pairs(a, b, rng)
-    pr, qr = random_pairs(a, b, rng, n_random)
+    pr, qr = random_pairs(a, b, rng, n=n_random)
     p, q = np.concatenate([pc, pr]), np.concatenate([qc, qr])
     blocked = np.asarray(world.segments_blocked(p, q), dtype=bool)
     batches = 1
     if n_more and blocked.all():
-        p2, q2 = random_pairs(a, b, rng, n_more)
+        p2, q2 = random_pairs(a, b, rng, n=n_more)
         b2 = np.asarray(world.segments_blocked(p2, q2), dtype=bool)
         p, q, blocked = (
             np.concatenate([p, p2]),
@@ -96,10 +98,10 @@ def search(
 
 
 def extend(
-    world: World, a: Box, b: Box, rng: np.random.Generator, *, samples: Samples, n: int
+    world: World, a: Box, b: Box, *, rng: np.random.Generator, samples: Samples, n: int
 ) -> Samples:
     """The samples plus ``n`` more random pairs, cast in one batch."""
-    p, q = random_pairs(a, b, rng, n)
+    p, q = random_pairs(a, b, rng, n=n)
     blocked = np.asarray(world.segments_blocked(p, q), dtype=bool)
     return Samples(
         p=np.concatenate([samples.p, p]),
@@ -112,7 +114,9 @@ def _seg(p: np.ndarray, q: np.ndarray) -> Segment:
     return (tuple(float(v) for v in p), tuple(float(v) for v in q))
 
 
-def verify_free_segment(world: World, a: Box, b: Box, seg: SegmentLike, *, tol: float = 1e-9) -> bool:
+def verify_free_segment(
+    world: World, a: Box, b: Box, *, seg: SegmentLike, tol: float = 1e-9
+) -> bool:
     """Proof that ``seg`` = (p, q) is a free segment from a to b (endpoints in the boxes,
     outside solids).
     """
@@ -125,7 +129,7 @@ def verify_free_segment(world: World, a: Box, b: Box, seg: SegmentLike, *, tol: 
 
 
 def verify_blocked_segment(
-    world: World, a: Box, b: Box, seg: SegmentLike, *, tol: float = 1e-9
+    world: World, a: Box, b: Box, *, seg: SegmentLike, tol: float = 1e-9
 ) -> bool:
     """Proof that ``seg`` = (p, q) is a blocked segment from a to b."""
     p, q = (np.asarray(v, dtype=np.float64) for v in seg)
@@ -134,7 +138,7 @@ def verify_blocked_segment(
     return bool(world.verify_blocked(p, q, margin=MARGIN))
 
 
-def _order(idx: np.ndarray, s: Samples, a: Box, b: Box) -> np.ndarray:
+def _order(idx: np.ndarray, s: Samples, *, a: Box, b: Box) -> np.ndarray:
     """Candidates most central first (far from the box faces: robust to verify)."""
     if len(idx) <= TRIES:
         return idx
@@ -143,47 +147,47 @@ def _order(idx: np.ndarray, s: Samples, a: Box, b: Box) -> np.ndarray:
     return idx[np.argsort(ua + ub, kind="stable")]
 
 
-def verified_free(world, a: Box, b: Box, s: Samples) -> tuple[Segment | None, int]:
+def verified_free(world, a: Box, b: Box, *, s: Samples) -> tuple[Segment | None, int]:
     """First verified free segment among the candidates read free (at most TRIES tried)."""
     tests = 0
-    for i in _order(np.flatnonzero(~s.blocked), s, a, b)[:TRIES]:
+    for i in _order(np.flatnonzero(~s.blocked), s, a=a, b=b)[:TRIES]:
         tests += 1
-        if verify_free_segment(world, a, b, (s.p[i], s.q[i])):
+        if verify_free_segment(world, a, b, seg=(s.p[i], s.q[i])):
             return _seg(s.p[i], s.q[i]), tests
     return None, tests
 
 
-def verified_blocked(world, a: Box, b: Box, s: Samples) -> tuple[Segment | None, int]:
+def verified_blocked(world, a: Box, b: Box, *, s: Samples) -> tuple[Segment | None, int]:
     """First verified blocked segment among the candidates read blocked (at most TRIES tried)."""
     tests = 0
-    for i in _order(np.flatnonzero(s.blocked), s, a, b)[:TRIES]:
+    for i in _order(np.flatnonzero(s.blocked), s, a=a, b=b)[:TRIES]:
         tests += 1
-        if verify_blocked_segment(world, a, b, (s.p[i], s.q[i])):
+        if verify_blocked_segment(world, a, b, seg=(s.p[i], s.q[i])):
             return _seg(s.p[i], s.q[i]), tests
     return None, tests
 
 
 def find_blocked(
-    ctx: Context, a: Box, b: Box, rng: np.random.Generator, *, n: int = 256
+    ctx: Context, a: Box, b: Box, *, rng: np.random.Generator, n: int = 256
 ) -> tuple[Segment | None, int]:
     """A verified blocked segment: the centre segment, else cast samples, else a segment aimed
     at a convex piece in the shaft (:func:`blocked_through_pieces`).
     """
     world = ctx.world
     c = _seg(a.center, b.center)
-    if verify_blocked_segment(world, a, b, c):
+    if verify_blocked_segment(world, a, b, seg=c):
         return c, 1
-    s, batches = search(world, a, b, rng, n_random=n, n_more=0)
-    seg, t = verified_blocked(world, a, b, s)
+    s, batches = search(world, a, b, rng=rng, n_random=n, n_more=0)
+    seg, t = verified_blocked(world, a, b, s=s)
     tests = 1 + batches + t
     if seg is None:
-        seg, t = blocked_through_pieces(ctx, a, b, Shaft(*lift_box(a), *lift_box(b)))
+        seg, t = blocked_through_pieces(ctx, a, b, sh=Shaft(*lift_box(a), *lift_box(b)))
         tests += t
     return seg, tests
 
 
 def blocked_through_pieces(
-    ctx: Context, a: Box, b: Box, sh: Shaft, *, max_lp: int = 24
+    ctx: Context, a: Box, b: Box, *, sh: Shaft, max_lp: int = 24
 ) -> tuple[Segment | None, int]:
     """A verified blocked segment aimed at a convex piece that meets the shaft.
 
@@ -223,6 +227,6 @@ def blocked_through_pieces(
         p = np.clip(res.x[:3] / (1 - t), sh.alo, sh.ahi)[:d]
         q = np.clip(res.x[3:6] / t, sh.blo, sh.bhi)[:d]
         tests += 1
-        if verify_blocked_segment(ctx.world, a, b, (p, q)):
+        if verify_blocked_segment(ctx.world, a, b, seg=(p, q)):
             return _seg(p, q), tests
     return None, tests

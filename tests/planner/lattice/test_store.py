@@ -43,7 +43,7 @@ def _check_against_sampling(world, a: Box, b: Box, label, rng) -> None:
     elif label.status is Status.OCCLUDED:
         assert blocked.all(), f"OCCLUDED {a} -> {b} with a free sample"
     elif label.status is Status.PARTIAL:
-        assert verify_label(world, a, b, label)
+        assert verify_label(world, a, b, label=label)
 
 
 @pytest.mark.parametrize("dims", [2, 3])
@@ -111,8 +111,8 @@ def test_cell_pairs_are_symmetric_and_inherit_from_ancestor_pairs():
             partial += 1
             assert ab.free_segment == ba.free_segment[::-1]
             assert ab.blocked_segment == ba.blocked_segment[::-1]
-            assert verify_label(world, lattice.box(a), lattice.box(b), ab)
-            assert verify_label(world, lattice.box(b), lattice.box(a), ba)
+            assert verify_label(world, lattice.box(a), lattice.box(b), label=ab)
+            assert verify_label(world, lattice.box(b), lattice.box(a), label=ba)
     assert partial > 0
     assert len(list(store.items())) == len(store)
     a, b = next(iter(pairs))

@@ -162,7 +162,7 @@ def test_fast_method_decides_the_hand_case(name, worlds):
     w = worlds(name)
     lab = label_pair(w, a, b)
     assert lab.status is truth, lab
-    assert verify_label(w, a, b, lab)
+    assert verify_label(w, a, b, label=lab)
     assert lab.tests >= 1
     # deterministic for a seed
     assert label_pair(w, a, b) == lab
@@ -174,7 +174,7 @@ def test_paper_method_agrees_on_the_hand_case(name, worlds):
     w = worlds(name)
     lab = label_pair(w, a, b, method="paper")
     assert lab.status in (truth, Status.UNKNOWN), lab
-    assert verify_label(w, a, b, lab)
+    assert verify_label(w, a, b, label=lab)
 
 
 def test_paper_method_decides_the_walls_and_the_ridge(worlds):
@@ -196,10 +196,12 @@ def test_verify_label_rejects_false_claims(worlds):
 
     _, a, b, _ = CASES["thick wall"]
     w = worlds("thick wall")
-    assert not verify_label(w, a, b, Label(status=Status.FULL, proof="hull"))
+    assert not verify_label(w, a, b, label=Label(status=Status.FULL, proof="hull"))
     seg = (tuple(a.center), tuple(b.center))
     bogus = Label(status=Status.PARTIAL, proof="witness", free_segment=seg, blocked_segment=seg)
-    assert not verify_label(w, a, b, bogus)
+    assert not verify_label(w, a, b, label=bogus)
     _, a2, b2, _ = CASES["slit"]
-    assert not verify_label(worlds("slit"), a2, b2, Label(status=Status.OCCLUDED, proof="parity"))
-    assert verify_label(w, a, b, Label(status=Status.UNKNOWN, proof="none"))
+    assert not verify_label(
+        worlds("slit"), a2, b2, label=Label(status=Status.OCCLUDED, proof="parity")
+    )
+    assert verify_label(w, a, b, label=Label(status=Status.UNKNOWN, proof="none"))

@@ -137,10 +137,10 @@ def test_a_room_cavity_is_not_solid(method, monkeypatch):
     assert not any(p.solid == 0 for p in context(w).pieces)  # the room is not one piece
     lab = label_pair(w, SLIT_A, SLIT_B, method=method)
     assert lab.status in (Status.PARTIAL, Status.UNKNOWN), lab
-    assert verify_label(w, SLIT_A, SLIT_B, lab)
+    assert verify_label(w, SLIT_A, SLIT_B, label=lab)
     # the flawed rule (outer shell = piece) proves the false OCCLUDED; check refuses it
     monkeypatch.setattr(CONTEXT, "convex_components", legacy_convex_components)
     w = slit_room()
     bad = label_pair(w, SLIT_A, SLIT_B, method=method)
     assert bad.status is Status.OCCLUDED, bad
-    assert not verify_label(w, SLIT_A, SLIT_B, bad)
+    assert not verify_label(w, SLIT_A, SLIT_B, label=bad)

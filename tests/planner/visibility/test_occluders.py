@@ -75,7 +75,7 @@ def test_triangle_hull_overlap_never_misses_a_contact():
     planes = hull_planes(pts)
     dirs = np.concatenate([np.eye(3), (pts[8:][None] - pts[:8][:, None]).reshape(-1, 3)])
     tris = rng.uniform(-2, 8, (3000, 3, 3)) * [1, 0.8, 0.5]
-    maybe = tris_maybe_meet_hull(tris, planes, pts, dirs)
+    maybe = tris_maybe_meet_hull(tris, planes, pts, edge_dirs=dirs)
     w = rng.dirichlet([1, 1, 1], 400)
     tp = np.einsum("sk,nkj->nsj", w, tris)
     inside = np.all(np.einsum("nsj,kj->nsk", tp, planes[:, :3]) <= planes[:, 3], axis=2).any(axis=1)
@@ -116,9 +116,11 @@ def test_bsp_split_keeps_the_volume():
         for c in pieces:
             assert np.all(c.vertices @ c.planes[:, :3].T - c.planes[:, 3] <= 1e-9)
     a, b = Poly.box(np.zeros(3), np.ones(3)), Poly.box(np.array([1.0, 1, 1]), np.array([2.0, 2, 2]))
-    assert not separated(a.vertices, a.planes, b.vertices, b.planes, tol=1e-9)  # vertex contact
+    assert not separated(
+        a.vertices, a.planes, vj=b.vertices, pj=b.planes, tol=1e-9
+    )  # vertex contact
     c = Poly.box(np.array([1.1, 0, 0]), np.array([2.0, 1, 1]))
-    assert separated(a.vertices, a.planes, c.vertices, c.planes, tol=1e-9)
+    assert separated(a.vertices, a.planes, vj=c.vertices, pj=c.planes, tol=1e-9)
 
 
 def _shaft(a, b):

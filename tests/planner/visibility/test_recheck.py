@@ -84,8 +84,8 @@ def test_recheck_proves_true_labels_without_any_prover_test(name, monkeypatch):
     make, a, b, label = TRUE[name]
     w = make()
     _no_provers(monkeypatch)
-    assert verify_label(w, a, b, label)
-    assert verify_label(w, b, a, label)  # symmetric
+    assert verify_label(w, a, b, label=label)
+    assert verify_label(w, b, a, label=label)  # symmetric
 
 
 def test_recheck_refuses_false_claims():

@@ -149,14 +149,14 @@ def violations(w, a, b, lab, rng) -> list[str]:
                 break
     elif lab.status is Status.PARTIAL:
         if not (
-            verify_free_segment(w, a, b, lab.free_segment)
-            and verify_blocked_segment(w, a, b, lab.blocked_segment)
+            verify_free_segment(w, a, b, seg=lab.free_segment)
+            and verify_blocked_segment(w, a, b, seg=lab.blocked_segment)
         ):
             out.append("PARTIAL witness does not verify")
         if w.segment_blocked(*lab.free_segment) or not w.segment_blocked(*lab.blocked_segment):
             out.append("PARTIAL witness contradicts segment_blocked")
     # check must re-prove every label a plan can hold (a robot's cell is always free)
-    if not verify_label(w, a, b, lab) and (
+    if not verify_label(w, a, b, label=lab) and (
         lab.status is not Status.OCCLUDED or _plan_like(w, a, b)
     ):
         out.append(f"verify_label rejects {lab}")

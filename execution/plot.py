@@ -235,7 +235,7 @@ def plot_run(
             _draw_cells(ax, robots, cells, axes=axes)
         _draw_paths(ax, report, robots, axes=axes)
         _frame(ax, b, axes=axes, title=title)
-    _legend(fig, axs[0][0], scene, report, roles=roles, ncol=8 if len(views) > 1 else 4)
+    _legend(fig, axs[0][0], scene, report=report, roles=roles, ncol=8 if len(views) > 1 else 4)
     _title(fig, scene, report)
     fig.tight_layout(rect=(0, 0.07 if len(views) > 1 else 0.11, 1, 0.95))
     return fig
@@ -261,7 +261,7 @@ _ROLE_TEXT = {
 }
 
 
-def _legend(fig, ax, scene: Scene, report: Mapping, *, roles: Mapping[str, str], ncol: int) -> None:
+def _legend(fig, ax, scene: Scene, *, report: Mapping, roles: Mapping[str, str], ncol: int) -> None:
     """One legend for the figure: the first panel's entries, region roles, cells, start, end."""
     handles, labels = ax.get_legend_handles_labels()
     present = set(roles.get(r.name, "other") for r in scene.regions)

@@ -27,7 +27,7 @@ def grid_shape(n_turbines: int) -> tuple[int, int]:
     return cols, math.ceil(n_turbines / cols)
 
 
-def _terrain(rng: np.random.Generator, side: float, step: float, relief: float) -> np.ndarray:
+def _terrain(rng: np.random.Generator, side: float, step: float, *, relief: float) -> np.ndarray:
     """(n, n) heights in [0, relief] m on a grid every ``step`` m: a few random long waves."""
     n = int(round(side / step)) + 1
     xs = np.linspace(0.0, side, n)
@@ -41,7 +41,7 @@ def _terrain(rng: np.random.Generator, side: float, step: float, relief: float) 
 
 
 def _terrain_min(
-    heights: np.ndarray, step: float, centre: tuple[float, float], r: float
+    heights: np.ndarray, step: float, centre: tuple[float, float], *, r: float
 ) -> float:
     """Lowest grid height among the grid squares touched by the square [x-r, x+r]x[y-r, y+r]."""
     x, y = centre
@@ -109,13 +109,13 @@ def windfarm(
     height = float(side if height is None else height)
     start_z = float(start_altitude)
     step = 4.0
-    heights = _terrain(rng, side, step, relief)
+    heights = _terrain(rng, side, step, relief=relief)
     turbines, regions = [], []
     for k in range(n_turbines):
         i, j = k % cols, k // cols
         x = (i + 0.5) * side / cols + rng.uniform(-jitter, jitter)
         y = (j + 0.5) * side / rows + rng.uniform(-jitter, jitter)
-        base_z = _terrain_min(heights, step, (x, y), tower_radius) - 0.5
+        base_z = _terrain_min(heights, step, (x, y), r=tower_radius) - 0.5
         hub = hub_height + rng.uniform(-2.0, 2.0)
         yaw = rng.uniform(-20.0, 20.0)
         rotor = rng.uniform(0.0, 120.0)
@@ -237,7 +237,7 @@ def _is_table_array(v: Any) -> bool:
 # Solvability witness for survey scenes
 
 
-def base_cells_reachable(world: Any, start: Any, radius: float, steps: int) -> dict:
+def base_cells_reachable(world: Any, start: Any, radius: float, *, steps: int) -> dict:
     """BFS over the free cells of the uniform base lattice from the cell holding ``start``.
 
     Returns:
@@ -293,7 +293,8 @@ def survey_witness(scene: Any, world: Any = None) -> dict[str, Any] | None:
     names = [r.name for r in scene.regions]
     options: list[list[tuple[int, frozenset[str], Any]]] = []
     for robot in scene.robots:
-        reach = base_cells_reachable(world, robot.start, robot.radius, scene.spec.horizon_bound)
+        steps = scene.spec.horizon_bound
+        reach = base_cells_reachable(world, robot.start, robot.radius, steps=steps)
         best: dict[frozenset[str], tuple[int, Any]] = {}
         for _c, (d, box) in sorted(reach.items(), key=lambda kv: kv[1][0]):
             seen = frozenset(n for n, r in zip(names, scene.regions) if world.hull_free(box, r.box))
@@ -310,7 +311,7 @@ def survey_witness(scene: Any, world: Any = None) -> dict[str, Any] | None:
         for k in range(len(options) + 1)
     ]
 
-    def search(k: int, seen: frozenset[str], chosen: list, worst: int) -> None:
+    def search(k: int, seen: frozenset[str], chosen: list, *, worst: int) -> None:
         if found and worst >= found[0][0] or seen | rest[k] != everything:
             return
         if k == len(options):
@@ -318,9 +319,9 @@ def survey_witness(scene: Any, world: Any = None) -> dict[str, Any] | None:
                 found[:] = [(worst, list(chosen))]
             return
         for d, s, b in options[k]:
-            search(k + 1, seen | s, [*chosen, (d, s, b)], max(worst, d))
+            search(k + 1, seen | s, [*chosen, (d, s, b)], worst=max(worst, d))
 
-    search(0, frozenset(), [], 0)
+    search(0, frozenset(), [], worst=0)
     if not found:
         return None
     worst, chosen = found[0]

@@ -243,12 +243,12 @@ class Loader(FieldReader):
             self.table(t, where, required=("type", "min", "max"), optional=())
             return BoxObstacle(index=index, box=self.box(t, where, self.dims))
         if kind == "heightmap":
-            return self.heightmap(t, index, where, bounds)
+            return self.heightmap(t, index, where, bounds=bounds)
         if kind == "mesh":
             return self.mesh(t, index, where)
         return self.turbine(t, index, where)
 
-    def heightmap(self, t: Mapping, index: int, where: str, bounds: Box) -> HeightmapObstacle:
+    def heightmap(self, t: Mapping, index: int, where: str, *, bounds: Box) -> HeightmapObstacle:
         self.table(
             t, where, required=("type", "min", "max"), optional=("heights", "file", "height_max")
         )

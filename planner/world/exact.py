@@ -69,7 +69,7 @@ class ExactSegments:
             if len(cells):
                 yield cells, cells.near(lo, hi, pad)
         for hf, cells in self.terrain:
-            yield cells, terrain_prisms(hf, p, q, pad)
+            yield cells, terrain_prisms(hf, p, q, pad=pad)
 
     def first_hit(self, p: np.ndarray, q: np.ndarray, offset: float) -> tuple[float, int] | None:
         """(t, solid) of the earliest contact of p->q with the cells grown by ``offset``."""
@@ -77,7 +77,7 @@ class ExactSegments:
         for cells, idx in self.candidates(p, q, max(offset, 0.0)):
             if len(idx) == 0:
                 continue
-            hit, t0, _ = clip_segment(p, q, cells.planes[idx], offset)
+            hit, t0, _ = clip_segment(p, q, cells.planes[idx], offset=offset)
             if hit.any():
                 j = int(np.argmin(np.where(hit, t0, np.inf)))
                 if best is None or t0[j] < best[0]:
@@ -107,7 +107,7 @@ class ExactSegments:
             idx = cells.near(seg_lo.min(axis=0), seg_hi.max(axis=0))
             if not len(idx):
                 continue
-            near = _boxes_meet(seg_lo, seg_hi, cells.lo[idx], cells.hi[idx])
+            near = _boxes_meet(seg_lo, seg_hi, blo=cells.lo[idx], bhi=cells.hi[idx])
             alone |= near.sum(axis=1) > MAX_ROW_CELLS
             near &= ~(out | alone)[:, None]
             rows, cols = np.nonzero(near)
@@ -129,23 +129,23 @@ class ExactSegments:
         for cells, idx in self.candidates(p3, q3, 0.0):
             if cells is self.slabs or len(idx) == 0:
                 continue
-            if clip_segment(p3, q3, cells.planes[idx], -float(margin))[0].any():
+            if clip_segment(p3, q3, cells.planes[idx], offset=-float(margin))[0].any():
                 return True
         for hf in self.heightfields:
-            if _terrain_deep_point(hf, p3, q3, float(margin)):
+            if _terrain_deep_point(hf, p3, q3, margin=float(margin)):
                 return True
         for s in self.meshes:
             if not (np.all(s.lo <= hi) and np.all(s.hi >= lo)):
                 continue
-            if self._mesh_deep_point(s, p3, q3, float(margin)):
+            if self._mesh_deep_point(s, p3, q3, margin=float(margin)):
                 return True
         return False
 
-    def _mesh_deep_point(self, s: Solid, p: np.ndarray, q: np.ndarray, margin: float) -> bool:
+    def _mesh_deep_point(self, s: Solid, p: np.ndarray, q: np.ndarray, *, margin: float) -> bool:
         """A point of p->q between two surface crossings, inside the mesh, margin-far from it."""
         own = self.slabs.solid == s.index
         planes = self.slabs.planes[own]
-        hit, t0, _ = clip_segment(p, q, planes, 0.0)
+        hit, t0, _ = clip_segment(p, q, planes, offset=0.0)
         ts = np.unique(np.concatenate([[0.0, 1.0], t0[hit]]))
         cand = np.concatenate([ts, (ts[:-1] + ts[1:]) / 2])
         x = p + cand[:, None] * (q - p)
@@ -159,7 +159,7 @@ class ExactSegments:
         return bool((~close).any())
 
 
-def _terrain_deep_point(hf: Heightfield, p: np.ndarray, q: np.ndarray, margin: float) -> bool:
+def _terrain_deep_point(hf: Heightfield, p: np.ndarray, q: np.ndarray, *, margin: float) -> bool:
     """A sampled point x of p->q with the box x ± margin under the terrain's cell minima
     (covers segments along the shared faces of terrain prisms).
     """
@@ -170,7 +170,9 @@ def _terrain_deep_point(hf: Heightfield, p: np.ndarray, q: np.ndarray, margin: f
     return False
 
 
-def _boxes_meet(alo: np.ndarray, ahi: np.ndarray, blo: np.ndarray, bhi: np.ndarray) -> np.ndarray:
+def _boxes_meet(
+    alo: np.ndarray, ahi: np.ndarray, *, blo: np.ndarray, bhi: np.ndarray
+) -> np.ndarray:
     """(n, m) bool: closed box i of (n, 3) ``alo``/``ahi`` meets box j of (m, 3) ``blo``/``bhi``."""
     out = blo[None, :, 0] <= ahi[:, None, 0]
     for k in range(3):

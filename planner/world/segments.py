@@ -118,7 +118,7 @@ def triangle_slabs(vertices: np.ndarray, faces: np.ndarray, solid: int) -> Plane
 
 
 def clip(
-    p: np.ndarray, d: np.ndarray, planes: np.ndarray, offset: float = 0.0
+    p: np.ndarray, d: np.ndarray, planes: np.ndarray, *, offset: float = 0.0
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Cyrus-Beck clip of closed segments against closed convex cells: the one exact kernel.
 
@@ -171,14 +171,14 @@ def clip_interval(
 
 
 def clip_segment(
-    p: np.ndarray, q: np.ndarray, planes: np.ndarray, offset: float = 0.0
+    p: np.ndarray, q: np.ndarray, planes: np.ndarray, *, offset: float = 0.0
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """:func:`clip` of one closed segment p->q ((3,) float64) against (n, k, 4) cells.
 
     Returns:
         (hit, t0, t1), each (n,).
     """
-    return clip(p, q - p, planes, offset)
+    return clip(p, q - p, planes, offset=offset)
 
 
 def segment_hits(p: np.ndarray, q: np.ndarray, planes: np.ndarray) -> np.ndarray:

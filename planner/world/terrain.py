@@ -264,7 +264,7 @@ def _hf_reindexed(hf: Heightfield, k: int) -> Heightfield:
     )
 
 
-def terrain_prisms(hf: Heightfield, p: np.ndarray, q: np.ndarray, pad: float) -> np.ndarray:
+def terrain_prisms(hf: Heightfield, p: np.ndarray, q: np.ndarray, *, pad: float) -> np.ndarray:
     """Indices of the terrain prisms (2 per grid square, row-major, lower triangle first) that
     p->q may come within ``pad`` of: squares its xy projection crosses (grown by pad) where the
     segment's lowest z over the square is at most the square's max height + pad.

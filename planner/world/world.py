@@ -131,7 +131,7 @@ class World:
         m = np.all(self._solid_lo <= hi, axis=1) & np.all(self._solid_hi >= lo, axis=1)
         return np.flatnonzero(m)
 
-    def _touches(self, geom: fcl.CollisionGeometry, tf: fcl.Transform, lo, hi) -> bool:
+    def _touches(self, geom: fcl.CollisionGeometry, tf: fcl.Transform, *, lo, hi) -> bool:
         """Whether the FCL geometry (placed by tf, bounds [lo, hi]) meets any solid's triangles."""
         near = self._near_solids(lo, hi)
         if len(near) == 0:
@@ -252,7 +252,7 @@ class World:
 
     def _box_touches(self, g: Box) -> bool:
         size = g.size
-        return self._touches(fcl.Box(*size), fcl.Transform(g.center), g.lo_arr, g.hi_arr)
+        return self._touches(fcl.Box(*size), fcl.Transform(g.center), lo=g.lo_arr, hi=g.hi_arr)
 
     def _box_inside(self, b: Box) -> bool:
         """Sufficient: all corners in one convex piece, or under the terrain's minimum."""
@@ -291,7 +291,7 @@ class World:
         flat[:, 0] = 3
         flat[:, 1:] = hull.simplices
         geom = fcl.Convex(pts, len(flat), flat.ravel().tolist())
-        return not self._touches(geom, fcl.Transform(), lo, hi)
+        return not self._touches(geom, fcl.Transform(), lo=lo, hi=hi)
 
     # ------------------------------------------------------------------ exact segments
 

@@ -160,7 +160,9 @@ def test_industrial_survey_has_a_witness_checked_by_lp() -> None:
     for robot in scene.robots:
         entry = witness["cells"][robot.name]
         cell = Box.of(entry["cell"]["min"], entry["cell"]["max"])
-        reach = base_cells_reachable(world, robot.start, robot.radius, scene.spec.horizon_bound)
+        reach = base_cells_reachable(
+            world, robot.start, robot.radius, steps=scene.spec.horizon_bound
+        )
         assert any(b == cell and d == entry["steps"] for d, b in reach.values())
         for name in entry["sees"]:
             assert full_by_lp(world, cell, scene.region(name).box), (robot.name, name)
@@ -177,7 +179,7 @@ def test_wildlife_count_has_a_hidden_route_to_a_view_of_g() -> None:
     world = World(scene)
     robot = scene.robot("x")
     R, G = scene.region("R").box, scene.region("G").box
-    reach = base_cells_reachable(world, robot.start, robot.radius, scene.spec.horizon_bound)
+    reach = base_cells_reachable(world, robot.start, robot.radius, steps=scene.spec.horizon_bound)
     hidden = {c for c, (_, box) in reach.items() if occluded_by_one_piece(world, box, R)}
     first = min(reach, key=lambda c: reach[c][0])
     assert first in hidden  # step 0 is hidden too

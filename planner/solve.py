@@ -72,7 +72,7 @@ from planner.plan import PlanResult, PlanStats, PlanStatus
 from planner.refine.abstraction import Abstraction, Work
 from planner.refine.certificate import found_result
 from planner.scene import Scene
-from planner.smt.problem import Problem
+from planner.smt.problem import OutcomeStatus, Problem
 from planner.world import World
 
 EAGER_PAIRS = 256  # robot-robot pairs labelled up front while an atom has at most this many
@@ -148,7 +148,11 @@ class _Planner:
         self.formula_text = to_text(parse(scene.spec.formula))
         formula = nnf(parse(scene.spec.formula, file=scene.path, field="spec.formula"))
         self.ab = Abstraction(
-            scene, self.lattice, self.store, formula=formula, hull_first=ing.hull_first and method == "fast"
+            scene,
+            self.lattice,
+            self.store,
+            formula=formula,
+            hull_first=ing.hull_first and method == "fast",
         )
         self.stats = _Stats()
 
@@ -202,12 +206,14 @@ class _Planner:
             pess = self.ensure_labels(*first)
             if assume_false(opt.formula, ab.impossible(opt)) == Const(False):
                 return self.result(
-                    PlanStatus.INFEASIBLE, "no reachable cell can satisfy the formula", any_horizon=True
+                    PlanStatus.INFEASIBLE,
+                    "no reachable cell can satisfy the formula",
+                    any_horizon=True,
                 )
             out = self.smt(opt, True)
-            if out.status == "unknown":
+            if out.status is OutcomeStatus.UNKNOWN:
                 return self.result(PlanStatus.BUDGET_EXHAUSTED, "time limit (SMT)")
-            if out.status == "infeasible":
+            if out.status is OutcomeStatus.INFEASIBLE:
                 return self._no_optimistic_plan(h_lo)
             K = len(out.steps) - 1
             h_lo = K
@@ -217,9 +223,9 @@ class _Planner:
             if pess is not None:
                 res = self.smt(pess, False)
                 self._log(before, K, res.status)
-                if res.status == "found":
+                if res.status is OutcomeStatus.FOUND:
                     return self.found(res.steps)
-                if res.status == "unknown":
+                if res.status is OutcomeStatus.UNKNOWN:
                     return self.result(PlanStatus.BUDGET_EXHAUSTED, "time limit (SMT)")
             work = ab.work(out.used, out.steps)
             if not work and self.learned() == before[0]:
@@ -243,9 +249,11 @@ class _Planner:
     def _no_optimistic_plan(self, h_lo: int) -> PlanResult:
         """Optimistic infeasible: infeasible, unless only UNKNOWN labels at max depth block."""
         relaxed = self.ab.problem(horizon=self.H, min_horizon=h_lo, optimistic=True, relaxed=True)
-        if relaxed is not None and self.smt(relaxed, True).status == "infeasible":
+        if relaxed is not None and self.smt(relaxed, True).status is OutcomeStatus.INFEASIBLE:
             return self.result(PlanStatus.INFEASIBLE, "no plan at any depth <= max_depth")
-        return self.result(PlanStatus.BUDGET_EXHAUSTED, "labels still UNKNOWN at max_depth block every plan")
+        return self.result(
+            PlanStatus.BUDGET_EXHAUSTED, "labels still UNKNOWN at max_depth block every plan"
+        )
 
     def apply(self, work: Work) -> None:
         self.label(work.label)

@@ -21,6 +21,7 @@ plan-level guarantee.
 
 from __future__ import annotations
 
+import enum
 from collections import deque
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -35,7 +36,16 @@ Literal = tuple[Atom, bool]  # (atom, positive)
 State = tuple[int, int]  # (step k, robots moved j); j = 0 is the step state itself
 Value = bool | None
 
-STATUSES = ("found", "infeasible", "unknown")
+
+class OutcomeStatus(enum.StrEnum):
+    """Result of one SMT solve (a str: compares equal to its value)."""
+
+    FOUND = "found"
+    INFEASIBLE = "infeasible"  # no plan of the horizons tried
+    UNKNOWN = "unknown"  # time limit
+
+
+STATUSES = tuple(s.value for s in OutcomeStatus)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -127,7 +137,8 @@ class Problem:
 
     def pair_table(self, atom: Atom, candidates: Mapping[str, Iterable[int]]) -> dict:
         """Values of a robot-robot atom per (cell of a, cell of b): ``pair_values`` when given
-        (unlisted pairs are undetermined), else ``atom_value`` over the candidate cells."""
+        (unlisted pairs are undetermined), else ``atom_value`` over the candidate cells.
+        """
         if self.pair_values is not None:
             return dict(self.pair_values(atom))
         a, b = self.atom_robots(atom)
@@ -161,7 +172,7 @@ class Outcome:
         time_s: wall time spent building and solving.
     """
 
-    status: str
+    status: OutcomeStatus
     steps: list[dict[str, int]] = field(default_factory=list)
     used: list[Use] = field(default_factory=list)
     horizon_tried: int = 0
@@ -171,6 +182,7 @@ class Outcome:
     def __post_init__(self) -> None:
         if self.status not in STATUSES:
             raise ValueError(f"status must be one of {STATUSES}, got {self.status!r}")
+        object.__setattr__(self, "status", OutcomeStatus(self.status))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -239,7 +251,8 @@ def cross_states(problem: Problem, atom: Atom) -> list[int]:
 
 def state_source(problem: Problem, atom: Atom, j: int) -> int | None:
     """Where an atom's value comes from in intermediate state j: 0 = step k, 1 = step k+1,
-    None = a genuinely mixed state (only for atoms over two robots)."""
+    None = a genuinely mixed state (only for atoms over two robots).
+    """
     idx = [problem.robots.index(r) for r in problem.atom_robots(atom)]
     moved = [i < j for i in idx]
     if all(moved):

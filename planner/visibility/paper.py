@@ -127,7 +127,7 @@ class Decomposition:
             pv = ctx.pieces[k].vertices
             out: list[Poly] = []
             for c in cells:
-                if separated(c.vertices, c.planes, pv, planes, tol=TOL):
+                if separated(c.vertices, c.planes, vj=pv, pj=planes, tol=TOL):
                     out.append(c)
                     continue
                 rest: Poly | None = c
@@ -147,7 +147,7 @@ class Decomposition:
 
     def _meets_box(self, i: int, lo: np.ndarray, hi: np.ndarray) -> bool:
         return not separated(
-            self.verts[i], self.cells[i].planes, corners3(lo, hi), box_planes(lo, hi), tol=TOL
+            self.verts[i], self.cells[i].planes, vj=corners3(lo, hi), pj=box_planes(lo, hi), tol=TOL
         )
 
     def connected(self) -> bool:
@@ -186,10 +186,10 @@ def _lp(dec: Decomposition, path: list[int], planes_dir: list[np.ndarray], *, fi
     for n in planes_dir:
         rows.append([n[0], n[1], n[2], -n[0], -n[1], -n[2], 1.0])
         rhs.append(0.0)
-    return _solve(rows, rhs, dec.box_a, dec.box_b)
+    return _solve(rows, rhs, box_p=dec.box_a, box_q=dec.box_b)
 
 
-def _solve(rows, rhs, box_p, box_q) -> bool:
+def _solve(rows, rhs, *, box_p, box_q) -> bool:
     bounds: list[tuple[float | None, float | None]] = [
         (float(box_p[0][k]), float(box_p[1][k])) for k in range(3)
     ]
@@ -209,7 +209,7 @@ def _solve(rows, rhs, box_p, box_q) -> bool:
     return -float(res.fun) > LP_EPS
 
 
-def _pair_lps(dec: Decomposition, path: list[int], dirs: list[np.ndarray], limit: int) -> bool:
+def _pair_lps(dec: Decomposition, path: list[int], dirs: list[np.ndarray], *, limit: int) -> bool:
     """The paper's (3) for pairs (c_i, c_j), j >= i + 2: o in c_i, o + v in c_j, v·n >= s."""
     k = 0
     big = (np.full(3, -1e9), np.full(3, 1e9))
@@ -228,7 +228,7 @@ def _pair_lps(dec: Decomposition, path: list[int], dirs: list[np.ndarray], limit
             for n in dirs:
                 rows.append([n[0], n[1], n[2], -n[0], -n[1], -n[2], 1.0])
                 rhs.append(0.0)
-            if not _solve(rows, rhs, big, big):
+            if not _solve(rows, rhs, box_p=big, box_q=big):
                 return False
     return True
 
@@ -252,7 +252,7 @@ def _search(dec: Decomposition, max_lp: int) -> tuple[list[list[int]], bool, int
             continue
         if last in dec.goal:
             count += 1
-            if _lp(dec, path, dirs, final=True) and _pair_lps(dec, path, dirs, 6):
+            if _lp(dec, path, dirs, final=True) and _pair_lps(dec, path, dirs, limit=6):
                 if len(alive) < 8:
                     alive.append(path)
                 else:
@@ -269,6 +269,35 @@ def _nlp(
     dec: Decomposition, path: list[int], *, alo, ahi, blo, bhi
 ) -> tuple[np.ndarray, np.ndarray] | None:
     """Eq. (4)-(5) with SLSQP: a segment through the shared facets of ``path``."""
+    facets = _shared_facets(dec, path)
+    if facets is None:
+        return None
+    k = len(facets)
+    inset = 1e-4 * max(float(np.max(ahi - alo)), float(np.max(bhi - blo)), 1.0)
+    p0 = (alo + ahi) / 2.0
+    q0 = (blo + bhi) / 2.0
+    x0 = np.concatenate([p0, q0, np.linspace(0.0, 1.0, k + 2)[1:-1]])
+    cents = [f.mean(axis=0) for _, f in facets]
+    bounds = _inset_bounds(alo, ahi, inset) + _inset_bounds(blo, bhi, inset) + [(0.0, 1.0)] * k
+
+    def obj(x):
+        return sum(float(np.sum((_facet_point(x, m) - c) ** 2)) for m, c in enumerate(cents))
+
+    res = minimize(
+        obj,
+        x0,
+        method="SLSQP",
+        bounds=bounds,
+        constraints=_facet_constraints(facets, cents, inset=inset),
+        options={"maxiter": 100, "ftol": 1e-10},
+    )
+    return res.x[:3], res.x[3:6]
+
+
+def _shared_facets(dec: Decomposition, path: list[int]) -> list[tuple[np.ndarray, np.ndarray]] | None:
+    """(plane, polygon) of the facet shared by each consecutive pair of ``path``; None when a
+    pair shares none of positive area.
+    """
     facets = []
     for i, j in zip(path, path[1:]):
         pl = dec.crossing(i, j)
@@ -288,21 +317,17 @@ def _nlp(
         if f is None or polygon_area(f) <= 1e-12:
             return None
         facets.append((pl, f))
-    k = len(facets)
-    inset = 1e-4 * max(float(np.max(ahi - alo)), float(np.max(bhi - blo)), 1.0)
-    p0 = (alo + ahi) / 2.0
-    q0 = (blo + bhi) / 2.0
-    x0 = np.concatenate([p0, q0, np.linspace(0.0, 1.0, k + 2)[1:-1]])
-    cents = [f.mean(axis=0) for _, f in facets]
+    return facets
+
+
+def _facet_constraints(facets, cents, *, inset: float) -> list[dict]:
+    """SLSQP constraints: the segment's m-th point (parameter x[6 + m]) lies on facet m's
+    plane and ``inset`` inside its polygon's edges.
+    """
     cons = []
     for m, (pl, f) in enumerate(facets):
         n, d = pl[:3], pl[3]
-        cons.append(
-            {
-                "type": "eq",
-                "fun": lambda x, m=m, n=n, d=d: (x[:3] + x[6 + m] * (x[3:6] - x[:3])) @ n - d,
-            }
-        )
+        cons.append({"type": "eq", "fun": lambda x, m=m, n=n, d=d: _facet_point(x, m) @ n - d})
         edges = []
         for a, b in zip(f, np.roll(f, -1, axis=0)):
             en = np.cross(b - a, n)
@@ -314,37 +339,21 @@ def _nlp(
             edges.append((en, en @ a - inset))
         E = np.array([e for e, _ in edges])
         ed = np.array([v for _, v in edges])
-        cons.append(
-            {
-                "type": "ineq",
-                "fun": lambda x, m=m, E=E, ed=ed: ed - E @ (x[:3] + x[6 + m] * (x[3:6] - x[:3])),
-            }
-        )
-    bounds = [
-        (alo[i] + inset, ahi[i] - inset) if ahi[i] - alo[i] > 2 * inset else (alo[i], ahi[i])
+        cons.append({"type": "ineq", "fun": lambda x, m=m, E=E, ed=ed: ed - E @ _facet_point(x, m)})
+    return cons
+
+
+def _facet_point(x: np.ndarray, m: int) -> np.ndarray:
+    """The NLP's point on facet m: parameter ``x[6 + m]`` along the segment x[:3] -> x[3:6]."""
+    return x[:3] + x[6 + m] * (x[3:6] - x[:3])
+
+
+def _inset_bounds(lo, hi, inset: float) -> list[tuple[float, float]]:
+    """Per axis [lo + inset, hi - inset] (the box itself where it is thinner than 2 insets)."""
+    return [
+        (lo[i] + inset, hi[i] - inset) if hi[i] - lo[i] > 2 * inset else (lo[i], hi[i])
         for i in range(3)
     ]
-    bounds += [
-        (blo[i] + inset, bhi[i] - inset) if bhi[i] - blo[i] > 2 * inset else (blo[i], bhi[i])
-        for i in range(3)
-    ]
-    bounds += [(0.0, 1.0)] * k
-
-    def obj(x):
-        return sum(
-            float(np.sum((x[:3] + x[6 + m] * (x[3:6] - x[:3]) - c) ** 2))
-            for m, c in enumerate(cents)
-        )
-
-    res = minimize(
-        obj,
-        x0,
-        method="SLSQP",
-        bounds=bounds,
-        constraints=cons,
-        options={"maxiter": 100, "ftol": 1e-10},
-    )
-    return res.x[:3], res.x[3:6]
 
 
 def label_paper(
@@ -374,9 +383,9 @@ def label_paper(
             continue
         p, q = cand[0][:d], cand[1][:d]
         tests += 1
-        if not witness.verify_free_segment(world, a, b, (p, q), tol=1e-9):
+        if not witness.verify_free_segment(world, a, b, seg=(p, q), tol=1e-9):
             continue
-        blocked, t = witness.find_blocked(ctx, a, b, rng)
+        blocked, t = witness.find_blocked(ctx, a, b, rng=rng)
         tests += t
         if blocked is None:
             break

@@ -68,7 +68,7 @@ def never_full(ctx: Context, cell: Box, target: Box) -> bool:
         pl = planes.copy()
         pl[..., 3] -= EPS
         t0, t1 = clip_params(p, q, pl)  # (pieces, segments)
-        met = (t0 <= t1).reshape(len(pl), len(verts), len(ends)).any(axis=2)
-        if met.all(axis=1).any():
+        met = np.any(np.reshape(t0 <= t1, (len(pl), len(verts), len(ends))), axis=2)
+        if np.any(np.all(met, axis=1)):
             return True
     return False

@@ -4,7 +4,9 @@
 (:class:`envs.parallel.ParkRangersParallelEnv`, whose docstring is the spec); ``env(...)`` is
 its AEC form with PettingZoo's standard wrappers, ``raw_env(...)`` the AEC form without the
 action-clipping wrapper. Importing the package registers the Gymnasium id
-``parkrangers/Drones-v0`` (:class:`envs.gym_env.DronesGymEnv`, all drones under one policy).
+``parkrangers/Drones-v0`` (:class:`envs.gym_env.DronesGymEnv`, all drones under one policy);
+without importing it first, ``gymnasium.make("envs:parkrangers/Drones-v0")`` imports it
+(Gymnasium 1.x has no plugin entry points).
 
 Modules: :mod:`envs.config` (options), :mod:`envs.spaces` (observation / action layout),
 :mod:`envs.engine` (the PyBullet team: :mod:`envs.quadrotor`, :mod:`envs.control`,
@@ -48,12 +50,11 @@ from pettingzoo.utils import wrappers  # noqa: E402
 from pettingzoo.utils.conversions import parallel_to_aec  # noqa: E402
 from pettingzoo.utils.env import AECEnv  # noqa: E402
 
-from envs.config import require_default_scene  # noqa: E402
+from envs.config import EnvConfig, require_default_scene  # noqa: E402
 from envs.parallel import ParkRangersParallelEnv  # noqa: E402
 from planner.scene import Scene  # noqa: E402
 
 GYM_ID = "parkrangers/Drones-v0"
-
 
 def parallel_env(scene: str | Path | Scene | None = None, **options: Any) -> ParkRangersParallelEnv:
     """The PettingZoo ``ParallelEnv`` for a scene (path or ``planner.scene.Scene``; default:
@@ -75,9 +76,17 @@ def env(scene: str | Path | Scene | None = None, **options: Any) -> AECEnv:
 
 
 def _register() -> None:
-    """Register ``GYM_ID``; the default scene is looked up when the env is made, not here."""
+    """Register ``GYM_ID``; the default scene is looked up when the env is made, not here.
+
+    ``max_episode_steps`` is the env's own default ``max_steps`` (the env truncates there and
+    pays the finite-trace value; change the length with ``max_steps=``).
+    """
     if GYM_ID not in gymnasium.envs.registry:
-        gymnasium.register(id=GYM_ID, entry_point="envs.gym_env:DronesGymEnv")
+        gymnasium.register(
+            id=GYM_ID,
+            entry_point="envs.gym_env:DronesGymEnv",
+            max_episode_steps=EnvConfig().max_steps,
+        )
 
 
 _register()

@@ -18,6 +18,7 @@ from pathlib import Path
 from planner.core.errors import InputError
 
 DEFAULT_SCENE = "wildlife_count.toml"
+REWARDS = ("sparse", "automaton")
 ACTION_TYPES = ("velocity", "waypoint", "rpm")
 RENDER_MODES = (None, "human", "rgb_array")
 CAMERAS = ("overview", "chase")
@@ -41,6 +42,13 @@ class EnvConfig:
         render_size: (width, height) of ``rgb_array`` frames in pixels.
         camera: ``overview`` or ``chase``.
         seed: seed of the first reset that is given none.
+        reward: ``sparse`` (the formula's verdict) or ``automaton`` (plus potential-based
+            shaping from the formula's automaton; :mod:`envs.rewards`).
+        shaping_gamma: discount of the shaping term, in (0, 1].
+        collision_penalty: subtracted from the reward of a colliding agent (>= 0).
+        observe_automaton: append the automaton state one-hot and the accepting flag.
+        observe_regions: append each spec region's centre relative to the drone.
+        normalize_actions: actions in [-1, 1] (:func:`envs.spaces.to_command`).
 
     Raises:
         InputError: an option is out of range, naming it (``field``) and the value.
@@ -59,6 +67,12 @@ class EnvConfig:
     render_size: tuple[int, int] = (320, 240)
     camera: str = "overview"
     seed: int | None = None
+    reward: str = "sparse"
+    shaping_gamma: float = 0.99
+    collision_penalty: float = 0.0
+    observe_automaton: bool = False
+    observe_regions: bool = False
+    normalize_actions: bool = False
 
     def __post_init__(self) -> None:
         if self.action_type not in ACTION_TYPES:
@@ -80,6 +94,12 @@ class EnvConfig:
             _bad("vmax", f"must be positive, got {self.vmax}")
         if self.render_mode not in RENDER_MODES:
             _bad("render_mode", f"must be None, 'human' or 'rgb_array', got {self.render_mode!r}")
+        if self.reward not in REWARDS:
+            _bad("reward", f"must be one of {REWARDS}, got {self.reward!r}")
+        if not (math.isfinite(self.shaping_gamma) and 0.0 < self.shaping_gamma <= 1.0):
+            _bad("shaping_gamma", f"must be in (0, 1], got {self.shaping_gamma}")
+        if not math.isfinite(self.collision_penalty) or self.collision_penalty < 0:
+            _bad("collision_penalty", f"must be a finite number >= 0, got {self.collision_penalty}")
         if self.camera not in CAMERAS:
             _bad("camera", f"must be 'overview' or 'chase', got {self.camera!r}")
         for name, value in (
@@ -90,6 +110,11 @@ class EnvConfig:
             ("wind", float(self.wind)),
             ("start_noise", float(self.start_noise)),
             ("vmax", float(self.vmax)),
+            ("shaping_gamma", float(self.shaping_gamma)),
+            ("collision_penalty", float(self.collision_penalty)),
+            ("observe_automaton", bool(self.observe_automaton)),
+            ("observe_regions", bool(self.observe_regions)),
+            ("normalize_actions", bool(self.normalize_actions)),
         ):
             object.__setattr__(self, name, value)
 

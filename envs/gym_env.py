@@ -28,7 +28,8 @@ class DronesGymEnv(gym.Env[np.ndarray, np.ndarray]):
 
     ## Action Space
     ``Box`` float32 of shape ``(n_robots, k)``: row i is robot i's action for the chosen
-    ``action_type`` (``velocity`` k=3 m/s, ``waypoint`` k=3 m, ``rpm`` k=4).
+    ``action_type`` (``velocity`` k=3 m/s, ``waypoint`` k=3 m, ``rpm`` k=4), in [-1, 1] with
+    ``normalize_actions=True``.
 
     ## Observation Space
     ``Box`` float32: the per-robot observations concatenated in robot order (their lengths
@@ -37,10 +38,13 @@ class DronesGymEnv(gym.Env[np.ndarray, np.ndarray]):
 
     | part | content |
     |---|---|
-    | per robot | position (3), velocity (3), quaternion (4), angular velocity (3), its atoms (k), verdict one-hot (3) |
+    | per robot | position (3), velocity (3), quaternion (4), angular velocity (3), its atoms (k), verdict one-hot (3), optional automaton one-hot + flag, optional region offsets |
 
     ## Rewards
-    The team reward: +1 when the monitor verdict becomes SATISFIED, -1 when VIOLATED, else 0.
+    The team reward of :mod:`envs.rewards`: +1 when the monitor verdict becomes SATISFIED
+    (at the step limit the trace is closed and its finite-trace value paid: +1 if it satisfies
+    the formula, else 0), -1 when it becomes VIOLATED early; ``reward="automaton"`` adds the
+    automaton's potential-based shaping, ``collision_penalty`` is subtracted on a collision.
 
     ## Starting State
     The scene's robot starts (jittered by ``start_noise``), level and at rest.
@@ -48,7 +52,8 @@ class DronesGymEnv(gym.Env[np.ndarray, np.ndarray]):
     ## Episode End
     Terminated when any drone collides (``info["collisions"]`` names it) or, with
     ``terminate_on_verdict=True``, when the verdict is permanent; truncated after
-    ``max_steps`` control steps.
+    ``max_steps`` control steps (the registration's ``max_episode_steps`` is the default
+    2400: change the length with ``max_steps``, which also closes the trace).
 
     ## Arguments
     ``scene`` (path or Scene; default the shipped ``scenes/wildlife_count.toml``) and every
@@ -114,7 +119,8 @@ class DronesGymEnv(gym.Env[np.ndarray, np.ndarray]):
         self._last.update(obs)
         terminated = any(term.values())
         truncated = (not terminated) and (any(trunc.values()) or not self.par.agents)
-        reward = float(next(iter(rew.values()), 0.0))
+        collided = any(i["collision"] for i in infos.values())
+        reward = self.par.rewards.reward(ended=terminated or truncated, collided=collided)
         return self._stack(self._last), reward, terminated, truncated, self._info(infos)
 
     def _stack(self, obs: dict[str, np.ndarray]) -> np.ndarray:

@@ -19,11 +19,19 @@ from envs.config import EnvConfig
 from envs.engine import TeamEngine
 from envs.monitoring import AtomMonitor, encode_value
 from envs.quadrotor import DroneState
-from envs.spaces import action_space, checked_action, observation, observation_space
+from envs.rewards import EpisodeReward
+from envs.spaces import (
+    action_space,
+    checked_action,
+    observation,
+    observation_space,
+    to_command,
+)
 from planner.core.errors import InputError
 from planner.core.geometry import lift_points
 from planner.ltl import Monitor, Verdict, parse
 from planner.ltl.ast import atoms as formula_atoms
+from planner.ltl.progress import reachable_states
 from planner.scene import Scene, load_scene
 from planner.world import World
 
@@ -44,7 +52,10 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
     ## Action Space
     ``Box`` float32, chosen by ``action_type``; out-of-range values are clipped, wrong shapes or
     non-finite values raise ``InputError`` naming the agent. A live agent missing from the
-    actions dict holds (zero velocity / its current reference / hover rpm).
+    actions dict holds (zero velocity / its current reference / hover rpm). With
+    ``normalize_actions=True`` every action is in [-1, 1] (same shape), mapped to velocity
+    ``vmax * a``, waypoint ``lo + (a + 1) / 2 * (hi - lo)`` (the bounds below), rpm
+    ``14468 * (1 + 0.05 * a)`` (hover rpm; gym-pybullet-drones' mapping).
 
     | action_type | shape | range | meaning |
     |---|---|---|---|
@@ -62,12 +73,18 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
     | 6-9 | attitude quaternion (x, y, z, w) | +-1 |
     | 10-12 | angular velocity (rad/s, world frame) | +-100 |
     | 13..13+k-1 | value of each spec atom naming this agent, sorted by text: 1 true, 0 false, 0.5 neither | [0, 1] |
-    | last 3 | monitor verdict one-hot: SATISFIED, VIOLATED, INCONCLUSIVE | [0, 1] |
+    | next 3 | monitor verdict one-hot: SATISFIED, VIOLATED, INCONCLUSIVE | [0, 1] |
+    | next n + 1 | with ``observe_automaton``: automaton state one-hot (n reachable states, ``automaton_states``), then 1 if the trace so far satisfies the formula | [0, 1] |
+    | next 3 m | with ``observe_regions``: centre of each of the m spec regions (``target_regions``, sorted) minus the drone position, m (2D: z = 0) | +-(scene size + 2 m) |
 
     ## Rewards
-    Shared by all live agents: +1 at the step whose tick makes the verdict SATISFIED, -1 when
-    it becomes VIOLATED (a verdict already decided at reset is paid at the first step), 0
-    otherwise; at most once per episode, since both verdicts are permanent.
+    Shared by all live agents (``envs.rewards``; docs/running.md gives the formula): +1 at the
+    step whose tick makes the verdict SATISFIED, -1 when it becomes VIOLATED before the end (a
+    verdict already decided at reset is paid at the first step), at most once per episode. At
+    the step limit the trace ends: the monitor is closed (``Monitor.finish()``) and the
+    verdict becomes the finite-trace value, paid +1 if SATISFIED and 0 if VIOLATED.
+    ``reward="automaton"`` adds potential-based shaping from the formula's automaton;
+    ``collision_penalty`` is subtracted from a colliding agent's reward.
 
     ## Starting State
     The scene's robot starts (or ``reset(options={"start": {agent: position}})``), level, at
@@ -94,7 +111,9 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
     (m), ``vmax=2.0`` (m/s), ``render_mode=None | "rgb_array" | "human"``,
     ``render_size=(320, 240)`` (W, H; ``human`` opens the PyBullet GUI, or runs DIRECT
     without a display, since PyBullet would end the process), ``camera="overview" | "chase"``
-    (``rgb_array`` from TinyRenderer), ``seed=None`` (used by the first reset without a seed).
+    (``rgb_array`` from TinyRenderer), ``seed=None`` (used by the first reset without a seed),
+    ``reward="sparse" | "automaton"``, ``shaping_gamma=0.99``, ``collision_penalty=0.0``,
+    ``observe_automaton=False``, ``observe_regions=False``, ``normalize_actions=False``.
 
     ## Hooks (for execution and tests)
     ``positions()`` (every robot, scene dims), ``drone_state(agent)``, ``set_position(agent,
@@ -104,7 +123,8 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
     (``envs.config.EnvConfig``), ``engine`` (``envs.engine.TeamEngine``, the PyBullet side).
 
     ## Version History
-    * v0: initial version.
+    * v0: initial version; the finite-trace value at the step limit, the automaton reward,
+      observation and normalised-action options added without changing the defaults' layout.
     """
 
     metadata = {
@@ -124,26 +144,51 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         self.render_mode = self.config.render_mode
         self.world = World(self.scene)
         self.formula = parse(self.scene.spec.formula)
+        cfg = self.config
         self.atom_monitor = AtomMonitor(
-            self.world, formula_atoms(self.formula), rays=self.config.monitor_rays
+            self.world, formula_atoms(self.formula), rays=cfg.monitor_rays
         )
+        self._template = Monitor(self.formula)  # reset copies it: the automaton is built once
+        self.automaton_states = self._enumerate_states() if cfg.observe_automaton else ()
+        self._state_index = {s: i for i, s in enumerate(self.automaton_states)}
+        regions = {r.name: r.box for r in self.scene.regions}
+        self.target_regions = tuple(sorted({a.b for a in self.atom_monitor.atoms} & set(regions)))
+        self._centres = {n: regions[n].lifted().center for n in self.target_regions}
         self.possible_agents = [r.name for r in self.scene.robots]
         self.agents: list[str] = []
-        self.engine = TeamEngine(self.world, self.config)
+        self.engine = TeamEngine(self.world, cfg)
         lo, hi = self.engine.bounds_lo, self.engine.bounds_hi
         self._mentions = {a: self.atom_monitor.mentions(a) for a in self.possible_agents}
+        n_regions = len(self.target_regions) if cfg.observe_regions else 0
         self._obs_spaces = {
-            a: observation_space(lo, hi, len(self._mentions[a])) for a in self.possible_agents
+            a: observation_space(
+                lo, hi, len(self._mentions[a]), n_states=len(self.automaton_states),
+                n_regions=n_regions,
+            )
+            for a in self.possible_agents
         }
-        act = action_space(self.config.action_type, self.config.vmax, lo, hi)
+        act = action_space(cfg.action_type, cfg.vmax, lo, hi, normalized=cfg.normalize_actions)
         self._act_spaces = {a: act for a in self.possible_agents}
         self._np_random: np.random.Generator | None = None
-        self.monitor = Monitor(self.formula)
+        self.monitor = self._template.copy()
+        self.rewards = EpisodeReward(
+            cfg.reward, gamma=cfg.shaping_gamma, collision_penalty=cfg.collision_penalty
+        )
         self.atom_values: dict[str, bool | None] = {}
         self.sim_time = 0.0
         self.steps = 0
         self._collision: dict[str, str | None] = {}
-        self._rewarded: set[str] = set()
+
+    def _enumerate_states(self) -> tuple[int, ...]:
+        states = reachable_states(self._template.automaton)
+        if states is None:
+            raise InputError(
+                "the formula's automaton has too many reachable states (over 64) for a "
+                "one-hot observation",
+                file=self.scene.path or None,
+                field="observe_automaton",
+            )
+        return states
 
     # ----------------------------------------------------------------- spaces
     def observation_space(self, agent: str) -> spaces.Box:
@@ -178,10 +223,10 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         self.engine.reset(starts)
         self.agents = list(self.possible_agents)
         self._collision = {a: None for a in self.possible_agents}
-        self.monitor = Monitor(self.formula)
-        self._rewarded = set()
+        self.monitor = self._template.copy()
         self.sim_time, self.steps = 0.0, 0
         self._tick()
+        self.rewards.reset(self.monitor)
         return ({a: self._observe(a) for a in self.agents}, {a: self._info(a) for a in self.agents})
 
     # ------------------------------------------------------------------- step
@@ -205,30 +250,37 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         live = list(self.agents)
         if not live:
             return {}, {}, {}, {}, {}
-        checked = {a: checked_action(a, actions.get(a), self._act_spaces[a]) for a in live}
+        checked = {a: self._command(a, actions.get(a)) for a in live}
         hits = self.engine.step(checked, self.possible_agents, self._rng())
         self.steps += 1
         self.sim_time = self.steps * self.config.control_dt
         self._tick()
-        verdict = self.monitor.verdict
-        reward = 0.0
-        if verdict != Verdict.INCONCLUSIVE and verdict.value not in self._rewarded:
-            reward = 1.0 if verdict == Verdict.SATISFIED else -1.0
-            self._rewarded.add(verdict.value)
-        decided = self.config.terminate_on_verdict and verdict != Verdict.INCONCLUSIVE
         truncate = self.steps >= self.config.max_steps
+        decided = self.monitor.verdict != Verdict.INCONCLUSIVE
+        if truncate and not decided:  # the trace ends here: its finite-trace value
+            self.monitor.finish()
+        self.rewards.tick(self.monitor, closed=truncate and not decided)
+        decided = decided and self.config.terminate_on_verdict
         obs, rew, term, trunc, infos = {}, {}, {}, {}, {}
         for a in live:
             self._collision[a] = hits.get(a)
             obs[a] = self._observe(a)
-            rew[a] = reward
             term[a] = a in hits or decided
             trunc[a] = truncate and not term[a]
+            rew[a] = self.rewards.reward(ended=term[a] or trunc[a], collided=a in hits)
             infos[a] = self._info(a)
         for a in hits:
             self.engine.remove(a)
         self.agents = [a for a in live if not (term[a] or trunc[a])]
         return obs, rew, term, trunc, infos
+
+    def _command(self, agent: str, action: object) -> np.ndarray | None:
+        """The checked action in physical units (None: hold)."""
+        got = checked_action(agent, action, self._act_spaces[agent])
+        if got is None or not self.config.normalize_actions:
+            return got
+        lo, hi = self.engine.bounds_lo, self.engine.bounds_hi
+        return to_command(self.config.action_type, got, vmax=self.config.vmax, lo=lo, hi=hi)
 
     def _rng(self) -> np.random.Generator:
         if self._np_random is None:
@@ -244,7 +296,18 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         texts = self.atom_monitor.texts
         vals = [encode_value(self.atom_values[texts[i]]) for i in self._mentions[agent]]
         state = self.engine.state[agent]
-        return observation(state, vals, self.monitor.verdict.value, self._obs_spaces[agent])
+        extra: list[float] = []
+        if self.config.observe_automaton:
+            onehot = [0.0] * len(self.automaton_states)
+            i = self._state_index.get(self.monitor.state)
+            if i is not None:
+                onehot[i] = 1.0
+            extra += [*onehot, float(self.monitor.presumably)]
+        if self.config.observe_regions:
+            for name in self.target_regions:
+                extra.extend(self._centres[name] - state.pos)
+        space = self._obs_spaces[agent]
+        return observation(state, vals, self.monitor.verdict.value, space, extra)
 
     def _info(self, agent: str) -> dict:
         return {

@@ -2,7 +2,10 @@
 
 Observation: position (3), linear velocity (3), quaternion (4), angular velocity (3), the
 values of the k spec atoms naming the agent (1 true, 0 false, 0.5 neither), the monitor
-verdict one-hot (3); float32, clipped into the bounds. Action: by ``action_type``.
+verdict one-hot (3), then the optional parts: the automaton state one-hot (n) and whether the
+trace so far satisfies the formula (1), each target region's centre minus the drone's
+position (3 per region); float32, clipped into the bounds. Action: by ``action_type``, in
+physical units or normalised to [-1, 1] (:func:`to_command`).
 """
 
 from __future__ import annotations
@@ -12,7 +15,7 @@ from collections.abc import Sequence
 import numpy as np
 from gymnasium import spaces
 
-from envs.quadrotor import MAX_RPM, DroneState
+from envs.quadrotor import HOVER_RPM, MAX_RPM, DroneState
 from planner.core.errors import InputError
 
 VERDICTS = ("SATISFIED", "VIOLATED", "INCONCLUSIVE")
@@ -20,17 +23,26 @@ VEL_LIMIT = 20.0  # m/s, observation bound
 ANG_LIMIT = 100.0  # rad/s, observation bound
 POS_MARGIN = 1.0  # m, observation bound beyond the scene bounds
 STATE_SIZE = 13  # position, velocity, quaternion, angular velocity
+RPM_SPAN = 0.05  # normalised rpm: HOVER_RPM * (1 + RPM_SPAN * a), as gym-pybullet-drones
 
 
-def observation_space(lo: np.ndarray, hi: np.ndarray, n_atoms: int) -> spaces.Box:
-    """The observation ``Box`` for (3,) scene bounds ``lo``/``hi`` and ``n_atoms`` atoms."""
+def observation_space(
+    lo: np.ndarray, hi: np.ndarray, n_atoms: int, *, n_states: int = 0, n_regions: int = 0
+) -> spaces.Box:
+    """The observation ``Box`` for (3,) scene bounds ``lo``/``hi``, ``n_atoms`` atoms, an
+    ``n_states`` automaton one-hot plus its accepting flag (none when 0) and ``n_regions``
+    region offsets.
+    """
+    reach = hi - lo + 2 * POS_MARGIN
+    flags = n_states + 1 if n_states else 0
     low = np.concatenate(
         [
             lo - POS_MARGIN,
             np.full(3, -VEL_LIMIT),
             -np.ones(4),
             np.full(3, -ANG_LIMIT),
-            np.zeros(n_atoms + len(VERDICTS)),
+            np.zeros(n_atoms + len(VERDICTS) + flags),
+            np.tile(-reach, n_regions),
         ]
     )
     high = np.concatenate(
@@ -39,16 +51,22 @@ def observation_space(lo: np.ndarray, hi: np.ndarray, n_atoms: int) -> spaces.Bo
             np.full(3, VEL_LIMIT),
             np.ones(4),
             np.full(3, ANG_LIMIT),
-            np.ones(n_atoms + len(VERDICTS)),
+            np.ones(n_atoms + len(VERDICTS) + flags),
+            np.tile(reach, n_regions),
         ]
     )
     return spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
 
 
-def action_space(action_type: str, vmax: float, lo: np.ndarray, hi: np.ndarray) -> spaces.Box:
+def action_space(
+    action_type: str, vmax: float, lo: np.ndarray, hi: np.ndarray, *, normalized: bool = False
+) -> spaces.Box:
     """The action ``Box``: velocity (3,) in [-vmax, vmax] m/s, waypoint (3,) inside the (3,)
-    bounds ``lo``/``hi`` in m, or rpm (4,) in [0, MAX_RPM].
+    bounds ``lo``/``hi`` in m, or rpm (4,) in [0, MAX_RPM]; [-1, 1] of the same shape when
+    ``normalized``.
     """
+    if normalized:
+        return spaces.Box(-1.0, 1.0, (4 if action_type == "rpm" else 3,), dtype=np.float32)
     if action_type == "velocity":
         return spaces.Box(-vmax, vmax, (3,), dtype=np.float32)
     if action_type == "waypoint":
@@ -56,12 +74,33 @@ def action_space(action_type: str, vmax: float, lo: np.ndarray, hi: np.ndarray) 
     return spaces.Box(0.0, MAX_RPM, (4,), dtype=np.float32)
 
 
-def observation(
-    state: DroneState, atom_values: Sequence[float], verdict: str, space: spaces.Box
+def to_command(
+    action_type: str, action: np.ndarray, *, vmax: float, lo: np.ndarray, hi: np.ndarray
 ) -> np.ndarray:
-    """One agent's observation vector (float32, clipped into ``space``)."""
+    """A normalised action in [-1, 1] in physical units: velocity ``vmax * a`` m/s per axis,
+    waypoint ``lo + (a + 1) / 2 * (hi - lo)`` m, rpm ``HOVER_RPM * (1 + 0.05 * a)``.
+    """
+    if action_type == "velocity":
+        return vmax * action
+    if action_type == "waypoint":
+        return lo + (action + 1.0) / 2.0 * (hi - lo)
+    return HOVER_RPM * (1.0 + RPM_SPAN * action)
+
+
+def observation(
+    state: DroneState,
+    atom_values: Sequence[float],
+    verdict: str,
+    space: spaces.Box,
+    extra: Sequence[float] = (),
+) -> np.ndarray:
+    """One agent's observation vector (float32, clipped into ``space``); ``extra`` holds the
+    optional parts (automaton one-hot and flag, region offsets) in that order.
+    """
     onehot = [1.0 if verdict == v else 0.0 for v in VERDICTS]
-    raw = np.concatenate([state.pos, state.vel, state.quat, state.ang_vel, atom_values, onehot])
+    raw = np.concatenate(
+        [state.pos, state.vel, state.quat, state.ang_vel, atom_values, onehot, extra]
+    )
     return np.clip(raw.astype(np.float32), space.low, space.high)
 
 

@@ -347,3 +347,27 @@ class Automaton(Expressions):
                 for v in (False, True):
                     stack.append((self._subst(e, {atom: v}, {}), {**assign, atom: v}))
         return False, []
+
+    # ---- the successor states, for enumerating the reachable automaton ---------------------
+    def successors(self, state: State, *, budget: int = 100_000) -> set[State] | None:
+        """Every state one observation can lead to from ``state`` (each atom True, False or
+        None), or None when the enumeration needs more than ``budget`` expression nodes.
+        """
+        found: set[State] = set()
+        seen: set[int] = set()
+        stack = [self.state_expr(state)]
+        while stack:
+            e = stack.pop()
+            if e in seen:
+                continue
+            seen.add(e)
+            if len(seen) > budget:
+                return None
+            lits = self.lits(e)
+            if not lits:
+                found.add(self._resolve(e, lambda a, p: False, {})[1])
+                continue
+            atom = min(a for a, _ in lits)
+            for v in (True, False, None):  # None makes both literals of the atom false
+                stack.append(self._subst(e, {atom: v}, {}))  # type: ignore[dict-item]
+        return found

@@ -117,6 +117,16 @@ class Monitor:
         return len(self._auto.bdd.nodes)
 
     @property
+    def automaton(self) -> Automaton:
+        """The progression automaton (shared by copies; see :mod:`planner.ltl.automaton`)."""
+        return self._auto
+
+    @property
+    def state(self) -> State:
+        """The automaton state: the obligation on the rest of the trace after the ticks read."""
+        return self._state
+
+    @property
     def atom_keys(self) -> tuple[str, ...]:
         """Canonical text of every atom the monitor reads."""
         return tuple(self._keys)

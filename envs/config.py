@@ -68,7 +68,7 @@ class EnvConfig:
     camera: str = "overview"
     seed: int | None = None
     reward: str = "sparse"
-    shaping_gamma: float = 0.99
+    shaping_gamma: float = 1.0
     collision_penalty: float = 0.0
     observe_automaton: bool = False
     observe_regions: bool = False

@@ -112,7 +112,7 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
     ``render_size=(320, 240)`` (W, H; ``human`` opens the PyBullet GUI, or runs DIRECT
     without a display, since PyBullet would end the process), ``camera="overview" | "chase"``
     (``rgb_array`` from TinyRenderer), ``seed=None`` (used by the first reset without a seed),
-    ``reward="sparse" | "automaton"``, ``shaping_gamma=0.99``, ``collision_penalty=0.0``,
+    ``reward="sparse" | "automaton"``, ``shaping_gamma=1.0``, ``collision_penalty=0.0``,
     ``observe_automaton=False``, ``observe_regions=False``, ``normalize_actions=False``.
 
     ## Hooks (for execution and tests)
@@ -185,7 +185,7 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
             raise InputError(
                 "the formula's automaton has too many reachable states (over 64) for a "
                 "one-hot observation",
-                file=self.scene.path or None,
+                file=self.scene.path,
                 field="observe_automaton",
             )
         return states
@@ -307,7 +307,7 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
             for name in self.target_regions:
                 extra.extend(self._centres[name] - state.pos)
         space = self._obs_spaces[agent]
-        return observation(state, vals, self.monitor.verdict.value, space, extra)
+        return observation(state, vals, self.monitor.verdict.value, space, extra=extra)
 
     def _info(self, agent: str) -> dict:
         return {

@@ -10,10 +10,11 @@ closed with ``Monitor.finish()``):
   VIOLATED only because the trace ended at the step limit (the run did not finish the task,
   it did not break it); paid at most once per episode;
 * ``automaton`` adds ``F_t = gamma * Phi_t - Phi_(t-1)`` with ``Phi = planner.ltl.progress
-  .potential`` (``1 / (1 + ticks still needed)``: 1 accepting, 0 rejecting sink) and
-  ``Phi_t = 0`` at the last step of an agent's episode, so the shaping sums to ``-Phi_0`` over
-  every episode and optimal policies are kept (Ng, Harada, Russell 1999) for an agent that
-  discounts by ``gamma``; an unknown potential (search budget spent) repeats the last one;
+  .potential`` (``-d / (1 + d)``, d the ticks still needed: 0 accepting, -1 rejecting sink)
+  and ``Phi_t = 0`` at the last step of an agent's episode, so the discounted shaping sums to
+  ``-Phi_0`` over every episode and optimal policies are kept (Ng, Harada, Russell 1999) for
+  an agent that discounts by ``gamma`` (the default 1: the episode's plain sum is ``-Phi_0``);
+  an unknown potential (search budget spent) repeats the last one;
 * ``collision_penalty`` is subtracted at the step where the agent collides.
 """
 

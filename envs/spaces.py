@@ -92,6 +92,7 @@ def observation(
     atom_values: Sequence[float],
     verdict: str,
     space: spaces.Box,
+    *,
     extra: Sequence[float] = (),
 ) -> np.ndarray:
     """One agent's observation vector (float32, clipped into ``space``); ``extra`` holds the

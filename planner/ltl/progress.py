@@ -8,7 +8,8 @@ Used by the reinforcement-learning reward and observation of :mod:`envs` (docs/r
   when no continuation can (a rejecting sink: the verdict is VIOLATED or the obligation is
   unsatisfiable), else the length of the shortest satisfying continuation
   (``Automaton.satisfiable`` searches breadth first, so its witness is a shortest one).
-* :func:`potential`: ``1 / (1 + distance)``: 1 when accepting, 0 in a rejecting sink.
+* :func:`potential`: ``-distance / (1 + distance)``: 0 when accepting, -1/2 one tick away,
+  -1 in a rejecting sink.
 * :func:`reachable_states`: the automaton states reachable from the initial one, in a fixed
   breadth-first order (an index for a one-hot encoding), when there are few enough.
 
@@ -18,9 +19,9 @@ Used by the reinforcement-learning reward and observation of :mod:`envs` (docs/r
 >>> _ = m.step({"in(x,A)": False}); acceptance_distance(m)
 2
 >>> _ = m.step({"in(x,A)": True}); acceptance_distance(m), potential(m)
-(1, 0.5)
+(1, -0.5)
 >>> _ = m.step({"in(x,B)": True}); acceptance_distance(m), potential(m)
-(0, 1.0)
+(0, 0.0)
 >>> len(reachable_states(m.automaton))
 3
 """
@@ -51,11 +52,15 @@ def acceptance_distance(monitor: Monitor) -> float | None:
 
 
 def potential(monitor: Monitor) -> float | None:
-    """``1 / (1 + acceptance_distance)`` in [0, 1], or None when the distance is unknown."""
+    """``-d / (1 + d)`` in [-1, 0] for ``d = acceptance_distance`` (-1 when d is infinite), or
+    None when the distance is unknown.
+    """
     d = acceptance_distance(monitor)
     if d is None:
         return None
-    return 0.0 if math.isinf(d) else 1.0 / (1.0 + d)
+    if math.isinf(d):
+        return -1.0
+    return -d / (1.0 + d) if d else 0.0
 
 
 def reachable_states(

@@ -85,7 +85,7 @@ def test_a_trace_that_ends_unsatisfied_pays_zero_and_reads_violated():
 
 def test_automaton_shaping_sums_to_minus_the_first_potential():
     # gamma = 1: the shaping telescopes to -Phi_0; G is unseen at the start, one tick seeing
-    # it would satisfy the formula so far: distance 1, Phi_0 = 1/2
+    # it would satisfy the formula so far: distance 1, Phi_0 = -1/2
     env = envs.parallel_env(
         load_scene(G01), reward="automaton", shaping_gamma=1.0, max_steps=200,
         collision_penalty=0.25,
@@ -94,14 +94,14 @@ def test_automaton_shaping_sums_to_minus_the_first_potential():
     total = 0.0
     while env.agents:
         total += env.step({"x": np.zeros(3, dtype=np.float32)})[1]["x"]
-    assert total == pytest.approx(-0.5)
+    assert total == pytest.approx(0.5)
     # a dive into the ground: the collision penalty, then the episode's shaping
     env.reset(seed=0)
     total = 0.0
     while env.agents:
         _, rew, _, _, infos = env.step({"x": np.array([0.0, 0.0, -2.0], dtype=np.float32)})
         total += rew["x"]
-    assert infos["x"]["collision"] == "bounds" and total == pytest.approx(-0.5 - 0.25)
+    assert infos["x"]["collision"] == "bounds" and total == pytest.approx(0.5 - 0.25)
     env.close()
 
 
@@ -110,15 +110,17 @@ def test_automaton_shaping_rewards_the_tick_that_sees_the_target():
     gamma = 0.9
     env = gymnasium.make(
         envs.GYM_ID, scene=scene, action_type="waypoint", reward="automaton",
-        shaping_gamma=gamma, max_steps=2000,
+        shaping_gamma=gamma, max_steps=700,
     )
     env.reset(seed=0)
     _, tracker = _plan_and_tracker(scene, env)
-    rewards, trace, _ = _fly(env, tracker, 2000)
+    rewards, trace, _ = _fly(env, tracker, 700)
     first = next(i for i, t in enumerate(trace) if t["visible(x,G)"] is True)
-    # Phi goes from 1/2 to 1 at the step producing tick `first` (its reward is rewards[first-1])
-    assert rewards[first - 1] == pytest.approx(gamma * 1.0 - 0.5)
-    assert all(r == pytest.approx(gamma * 0.5 - 0.5) for r in rewards[: first - 1])
+    # Phi goes from -1/2 to 0 at the step producing tick `first` (its reward is rewards[first-1])
+    assert rewards[first - 1] == pytest.approx(gamma * 0.0 + 0.5)
+    assert all(r == pytest.approx(-gamma * 0.5 + 0.5) for r in rewards[: first - 1])
+    # accepting from then on; the last step pays +1 (satisfied) and no shaping (Phi 0 -> 0)
+    assert set(rewards[first:-1]) == {0.0} and rewards[-1] == 1.0
     env.close()
 
 

@@ -28,7 +28,7 @@ demo: $(STAMP)
 	    --plot recordings/wildlife-count.png
 
 lint: $(TEST_STAMP)
-	$(BIN)/ruff check planner envs execution tests scenes docs
+	$(BIN)/ruff check planner envs execution tests scenes docs examples
 	$(BIN)/lint-imports
 	$(BIN)/mypy
 

@@ -3,7 +3,7 @@
 Needs the optional extra: ``pip install -e '.[rl]'`` (Stable-Baselines3 and PyTorch; install a
 CPU build of torch first if you do not want pip to choose one). Then, from the repository root::
 
-    python examples/train_ppo.py --timesteps 150000 --out recordings/ppo
+    python examples/train_ppo.py --timesteps 100000 --out recordings/ppo
 
 prints the learning curve (mean episode reward and success rate per block of episodes) and a
 deterministic evaluation, and writes ``curve.json`` and the policy under ``--out``.
@@ -61,6 +61,14 @@ def _blocks(episodes: list[dict], size: int) -> list[dict]:
     return out
 
 
+def _print_point(point: dict) -> None:
+    print(
+        f"timesteps {point['timesteps']:>7}  mean episode reward {point['mean_reward']:+.3f}"
+        f"  success {point['success_rate']:.0%}",
+        flush=True,
+    )
+
+
 def evaluate(model, scene: Path, episodes: int, seed: int) -> dict:
     """Mean reward and success rate of the deterministic policy over ``episodes`` episodes."""
     env = make_env(scene)
@@ -82,7 +90,7 @@ def main() -> None:
     """Train, print the curve, evaluate, save."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scene", type=Path, default=SCENE, help="scene file (default: %(default)s)")
-    ap.add_argument("--timesteps", type=int, default=150_000, help="default: %(default)s")
+    ap.add_argument("--timesteps", type=int, default=100_000, help="default: %(default)s")
     ap.add_argument("--seed", type=int, default=0, help="default: %(default)s")
     ap.add_argument("--block", type=int, default=50, help="episodes per curve point (default: %(default)s)")
     ap.add_argument("--out", type=Path, default=Path("recordings/ppo"), help="default: %(default)s")
@@ -107,6 +115,8 @@ def main() -> None:
                             "ok": info["verdict"] == "SATISFIED",
                         }
                     )
+                    if len(episodes) % args.block == 0:
+                        _print_point(_blocks(episodes[-args.block :], args.block)[0])
             return True
 
     env = Monitor(make_env(args.scene))
@@ -119,11 +129,6 @@ def main() -> None:
     model.learn(total_timesteps=args.timesteps, callback=Episodes())
     wall = time.perf_counter() - t0
     curve = _blocks(episodes, args.block)
-    for point in curve:
-        print(
-            f"timesteps {point['timesteps']:>7}  mean episode reward {point['mean_reward']:+.3f}"
-            f"  success {point['success_rate']:.0%}"
-        )
     final = evaluate(model, args.scene, 20, seed=10_000)
     print(
         f"trained {args.timesteps} timesteps ({len(episodes)} episodes) in {wall / 60:.1f} min;"

@@ -18,7 +18,7 @@ from planner.ltl import evaluate, parse
 from planner.scene import load_scene
 from planner.solve import solve_scene
 from tests.envs.scenes import wall_scene
-from tests.paths import REPO
+from tests.paths import HANG_S, REPO
 
 G01 = REPO / "tests" / "golden" / "g01_hide_and_see_2d.toml"  # G !visible(x,R) & F visible(x,G)
 
@@ -183,7 +183,7 @@ def test_make_from_a_fresh_interpreter_in_another_directory(tmp_path):
         "print(env.unwrapped.par.scene.name, obs.shape, env.spec.max_episode_steps)\n"
     )
     out = subprocess.run(
-        [sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=300
+        [sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=HANG_S
     )
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip().endswith("wildlife-count (18,) 2400")

@@ -121,9 +121,17 @@ def main() -> None:
 
     env = Monitor(make_env(args.scene))
     # gSDE: exploration noise that is a smooth function of the state, so a drone drifts over
-    # metres instead of jittering in place under per-tick white noise at 48 Hz
+    # metres instead of jittering in place under per-tick white noise at 48 Hz; its initial
+    # scale e^-2 keeps the first drifts from slamming every drone into the ground
     model = PPO(
-        "MlpPolicy", env, seed=args.seed, n_steps=2048, batch_size=256, use_sde=True, verbose=0
+        "MlpPolicy",
+        env,
+        seed=args.seed,
+        n_steps=2048,
+        batch_size=256,
+        use_sde=True,
+        policy_kwargs={"log_std_init": -2.0},
+        verbose=0,
     )
     t0 = time.perf_counter()
     model.learn(total_timesteps=args.timesteps, callback=Episodes())

@@ -10,7 +10,8 @@ without importing it first, ``gymnasium.make("envs:parkrangers/Drones-v0")`` imp
 
 Modules: :mod:`envs.config` (options), :mod:`envs.spaces` (observation / action layout),
 :mod:`envs.engine` (the PyBullet team: :mod:`envs.quadrotor`, :mod:`envs.control`,
-:mod:`envs.world_bodies`), :mod:`envs.monitoring` (atom values), :mod:`envs.parallel` (the env).
+:mod:`envs.world_bodies`), :mod:`envs.monitoring` (atom values), :mod:`envs.rewards` (the
+reward), :mod:`envs.parallel` (the env).
 """
 
 from __future__ import annotations

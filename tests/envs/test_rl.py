@@ -187,3 +187,28 @@ def test_make_from_a_fresh_interpreter_in_another_directory(tmp_path):
     )
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip().endswith("wildlife-count (18,) 2400")
+
+
+def test_every_reached_automaton_state_is_in_the_enumeration():
+    formula = "G !visible(x,R) & F (visible(x,G) & X F in(x,G))"
+    env = envs.parallel_env(wall_scene(formula), observe_automaton=True)
+    n = len(env.automaton_states)
+    k = len(env.atom_monitor.mentions("x"))
+    obs, _ = env.reset(seed=0)
+    seen = []
+
+    def state(o) -> int:
+        onehot = o["x"][13 + k + 3 : 13 + k + 3 + n]
+        assert onehot.sum() == 1.0  # the monitor's state is one of the enumerated ones
+        return int(np.argmax(onehot))
+
+    hold = {"x": np.zeros(3), "y": np.zeros(3)}
+    seen.append(state(obs))  # x sees G at the start: waiting for in(x,G)
+    env.set_position("x", (4.0, 16.0, 1.0))  # into G (west of the wall): accepting
+    seen.append(state(env.step(hold)[0]))
+    env.set_position("x", (16.0, 12.0, 5.0))  # east of the wall, in R's view: rejecting sink
+    obs = env.step(hold)[0]
+    seen.append(state(obs))
+    assert len(set(seen)) == 3 and n >= 3
+    assert obs["x"][13 + k + 3 + n] == 0.0 and env.monitor.verdict.value == "VIOLATED"
+    env.close()

@@ -120,7 +120,9 @@ class DronesGymEnv(gym.Env[np.ndarray, np.ndarray]):
         terminated = any(term.values())
         truncated = (not terminated) and (any(trunc.values()) or not self.par.agents)
         collided = any(i["collision"] for i in infos.values())
-        reward = self.par.rewards.reward(ended=terminated or truncated, collided=collided)
+        ended = terminated or truncated
+        # a step after the end (no live drone) pays nothing
+        reward = self.par.rewards.reward(ended=ended, collided=collided) if live else 0.0
         return self._stack(self._last), reward, terminated, truncated, self._info(infos)
 
     def _stack(self, obs: dict[str, np.ndarray]) -> np.ndarray:

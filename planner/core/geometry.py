@@ -171,6 +171,9 @@ class Solid:
             otherwise (meshes) it is empty or a subset.
         exact_pieces: see ``pieces``.
         lo, hi: (3,) float64 axis-aligned bounds.
+        surface: an open mesh (``closed = false``): the obstacle is the union of its closed
+            triangles, thin opaque surfaces with no inside; ``faces`` need not be closed or
+            oriented, ``pieces`` is empty.
     """
 
     index: int
@@ -181,6 +184,7 @@ class Solid:
     exact_pieces: bool = False
     lo: np.ndarray = field(default_factory=lambda: np.zeros(3))
     hi: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    surface: bool = False
 
     @property
     def name(self) -> str:

@@ -88,7 +88,11 @@ class HeightmapObstacle:
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class MeshObstacle:
-    """A closed triangle mesh read from a file, scaled then translated."""
+    """A triangle mesh read from a file, scaled then translated.
+
+    ``closed`` (the default): a watertight mesh, the solid it encloses. ``closed=False``: open
+    opaque surfaces, the triangles themselves (no inside); need not be watertight.
+    """
 
     kind: ClassVar[str] = "mesh"
     index: int
@@ -96,7 +100,8 @@ class MeshObstacle:
     translate: tuple[float, float, float] = (0.0, 0.0, 0.0)
     scale: float = 1.0
     vertices: np.ndarray = field(repr=False)  # (n, 3) float64, scaled then translated
-    faces: np.ndarray = field(repr=False)  # (m, 3) int64, closed and outward-oriented
+    faces: np.ndarray = field(repr=False)  # (m, 3) int64 (closed: outward-oriented)
+    closed: bool = True
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

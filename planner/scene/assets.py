@@ -1,4 +1,4 @@
-"""Readers for the asset files a scene names: grayscale PNG heightmaps and closed meshes.
+"""Readers for the asset files a scene names: grayscale PNG heightmaps and meshes.
 
 Both raise :class:`AssetError` with a short reason; the scene loader adds the file and field.
 """
@@ -73,14 +73,20 @@ def read_png_heights(path: Path) -> np.ndarray:
     return arr[::-1] / maxval
 
 
-def read_mesh(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    """A closed triangle mesh through trimesh, duplicate vertices merged, outward-oriented.
+def read_mesh(path: Path, *, closed: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """A triangle mesh through trimesh, duplicate vertices merged, degenerate faces dropped.
+
+    Args:
+        path: the mesh file.
+        closed: require a watertight mesh enclosing a volume (made outward-oriented); with
+            False, any non-empty set of triangles (open surfaces) is accepted as it is.
 
     Returns:
         vertices (n, 3) float64 and faces (m, 3) int64.
 
     Raises:
-        AssetError: unsupported suffix, unreadable, empty, not watertight, or no volume.
+        AssetError: unsupported suffix, unreadable, empty, or (closed) not watertight or no
+            volume.
     """
     import trimesh
 
@@ -101,15 +107,28 @@ def read_mesh(path: Path) -> tuple[np.ndarray, np.ndarray]:
         mesh.merge_vertices()
         mesh.update_faces(mesh.nondegenerate_faces())
         mesh.remove_unreferenced_vertices()
-        if len(mesh.faces) == 0 or not mesh.is_watertight:
-            raise AssetError(
-                f"mesh {str(path)!r} is not closed (watertight): every edge must be shared by "
-                "exactly two triangles"
-            )
-        if not mesh.is_winding_consistent:
-            trimesh.repair.fix_winding(mesh)
-        if mesh.volume < 0:
-            mesh.invert()
-        if not mesh.is_winding_consistent or not mesh.volume > 0:
-            raise AssetError(f"mesh {str(path)!r} does not enclose a volume")
+        if len(mesh.faces) == 0:
+            raise AssetError(f"no non-degenerate triangles in the mesh {str(path)!r}")
+        if closed:
+            _make_solid(mesh, path)
     return np.array(mesh.vertices, dtype=np.float64), np.array(mesh.faces, dtype=np.int64)
+
+
+def _make_solid(mesh, path: Path) -> None:
+    """Check that a closed mesh encloses a volume and orient it outward (in place)."""
+    import trimesh
+
+    if not mesh.is_watertight:
+        raise AssetError(
+            f"mesh {str(path)!r} is not closed (watertight): every edge must be shared by "
+            "exactly two triangles; set closed = false to use its triangles as open surfaces"
+        )
+    if not mesh.is_winding_consistent:
+        trimesh.repair.fix_winding(mesh)
+    if mesh.volume < 0:
+        mesh.invert()
+    if not mesh.is_winding_consistent or not mesh.volume > 0:
+        raise AssetError(
+            f"mesh {str(path)!r} does not enclose a volume; set closed = false to use its "
+            "triangles as open surfaces"
+        )

@@ -37,8 +37,9 @@ from planner.core.model import (
     TurbineObstacle,
 )
 from planner.ltl import check_names, parse
-from planner.scene.assets import AssetError, read_mesh, read_png_heights
+from planner.scene.assets import AssetError, read_png_heights
 from planner.scene.fields import FieldReader, toml_repr
+from planner.scene.meshes import mesh_obstacle
 from planner.world import Occupancy, World
 
 SCENE_NAME_RE = re.compile(r"[a-z0-9-]+")
@@ -315,26 +316,7 @@ class Loader(FieldReader):
             raise self.err(str(exc), where) from None
 
     def mesh(self, t: Mapping, index: int, where: str) -> MeshObstacle:
-        self.table(t, where, required=("type", "file"), optional=("translate", "scale"))
-        rel = self.string(t["file"], f"{where}.file")
-        tx, ty, tz = self.vector(t.get("translate", [0.0, 0.0, 0.0]), f"{where}.translate", 3)
-        translate = (tx, ty, tz)
-        scale = self.number(t.get("scale", 1.0), f"{where}.scale", positive=True)
-        try:
-            vertices, faces = read_mesh(self.asset(rel, f"{where}.file"))
-        except AssetError as exc:
-            raise self.err(str(exc), f"{where}.file") from None
-        vertices = vertices * scale + np.asarray(translate)
-        vertices.setflags(write=False)
-        faces.setflags(write=False)
-        return MeshObstacle(
-            index=index,
-            file=rel,
-            translate=translate,
-            scale=scale,
-            vertices=vertices,
-            faces=faces,
-        )
+        return mesh_obstacle(self, t, index, where)
 
     def turbine(self, t: Mapping, index: int, where: str) -> TurbineObstacle:
         sizes = ("hub_height", "rotor_radius", "tower_radius", "blade_width", "blade_thickness")

@@ -62,14 +62,20 @@ class Solids:
             if not s.exact_pieces and len(s.faces)
             for sh in _shells(s)
         ]
+        self.surfaces = [s.index for s in world.solids if s.surface]
         self._certified: dict[int, bool] = {}
         self._pieces: dict[int, np.ndarray] = {}
 
     # -- membership and isolation ---------------------------------------------------------
     def member(self, i: int, pts: np.ndarray) -> np.ndarray:
-        """(n,) bool: the points lie in solid i, by the predicate ``World.contains`` uses."""
+        """(n,) bool: the points lie in solid i, by the predicate ``World.contains`` uses;
+        always False for an open mesh (only points on its triangles are in it, and a
+        certificate needs a set that meets no triangle).
+        """
         s = self.world.solids[i]
         pts = np.asarray(pts, dtype=np.float64).reshape(-1, 3)
+        if s.surface:  # an open mesh has no inside: no convex set off its triangles is in it
+            return np.zeros(len(pts), dtype=bool)
         if i in self._hf:
             return self._hf[i].contains(pts)
         if s.exact_pieces:

@@ -35,8 +35,11 @@ class Context:
 
     def __init__(self, world: World) -> None:
         self.world = world
-        pieces = tuple(world.pieces) + tuple(
-            p for sol in world.solids if not sol.exact_pieces for p in convex_components(sol)
+        pieces = tuple(world.pieces) + tuple(  # open meshes (surfaces) bound no solid
+            p
+            for sol in world.solids
+            if not sol.exact_pieces and not sol.surface
+            for p in convex_components(sol)
         )
         self.pieces = pieces
         self.piece_planes = pad_planes([np.asarray(p.planes, dtype=np.float64) for p in pieces])

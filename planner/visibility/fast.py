@@ -3,7 +3,8 @@
 1. FULL iff ``World.hull_free`` (conv(A ∪ B) grown by δ misses every obstacle, containment too).
 2. OCCLUDED ("inside") if A or B lies inside obstacles: every segment starts in a closed solid.
 3. Witness search (corner pairs, 1024 random pairs, batched cast).
-4. Without a verified free segment: single convex occluder, shell crossing (a closed convex
+4. Without a verified free segment: single convex occluder, flat occluder (one triangle of an
+   open mesh that every segment crosses), shell crossing (a closed convex
    mesh shell whose polytope every segment meets, with A or B outside it), heightfield curtain,
    parity shield;
    without a proof, 3072 more random pairs. A verified free and a verified blocked segment give
@@ -22,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from planner.core.geometry import Box, lift_points
-from planner.visibility import mesh_pieces, occluders, witness
+from planner.visibility import mesh_pieces, occluders, surfaces, witness
 from planner.visibility.context import Context
 from planner.visibility.geom import Shaft, lift_box, pair_seed
 from planner.visibility.labels import Label, Segment, Status
@@ -49,6 +50,10 @@ def occlusion_proof(
     tests = t
     if ok:
         return "convex-occluder", tests
+    ok, t = surfaces.flat_occluder(ctx, sh)
+    tests += t
+    if ok:
+        return "flat-occluder", tests
     ok, t = mesh_pieces.shell_crossing(ctx, sh)
     tests += t
     if ok:

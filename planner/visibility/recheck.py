@@ -1,7 +1,8 @@
 """Independent re-proofs of FULL and OCCLUDED for ``check`` (``verify_label``).
 
 They share no assumption with the provers (``fast``, ``paper``): no FCL, no convex pieces of
-meshes, no parity or curtain argument. What they trust is the World's definition of the
+meshes, no parity or curtain argument in floating point (open meshes are re-proved by an
+exact parity argument of their own). What they trust is the World's definition of the
 obstacles: the triangles, the exact pieces of the primitive obstacles and each obstacle's
 membership predicate (``planner.visibility.certify``).
 
@@ -19,6 +20,8 @@ midpoint subdivision (sub-pairs cover every segment), one of:
   with K an exact piece of a primitive obstacle, or a mesh-shell polytope or terrain column
   certified to lie in an obstacle; or K a mesh-shell polytope that the shell's triangles
   separate from A or from B (``Solids.crossed``: different winding numbers);
+- surface: the triangles of an open mesh near the pair shield B' from A', by an exact parity
+  argument (:mod:`planner.visibility.surface_check`, rational arithmetic);
 - cross-section: a plane strictly between A' and B' whose section X of the shaft (grown by EPS)
   is certified to lie in an obstacle: every segment crosses the plane inside X. Planes tried:
   through the middle of the longest obstacle run of the central segment, normal to it and
@@ -39,6 +42,7 @@ from planner.core.geometry import Box
 from planner.visibility.certify import Solids
 from planner.visibility.geom import EPS, corners3, lift_box, segments_meet, tris_maybe_meet_hull
 from planner.visibility.occluders import terrain_columns
+from planner.visibility.surface_check import shield
 
 FULL_LEAVES = 64
 OCCLUDED_LEAVES = 1024
@@ -153,7 +157,7 @@ def occluded_again(world, a: Box, b: Box, *, budget: int = OCCLUDED_LEAVES) -> b
         if data.box_in_solid(alo, ahi) or data.box_in_solid(blo, bhi):
             return True
         sh = _Pair(alo, ahi, blo, bhi)
-        return _blocker(data, sh) or _cross_section(data, sh)
+        return _blocker(data, sh) or _cross_section(data, sh) or _surface(data, sh)
 
     def free_centre(pa: Box, pb: Box) -> bool:  # a verified free segment: not OCCLUDED
         return bool(world.verify_free(pa.center, pb.center))
@@ -187,6 +191,17 @@ def _blocker(data: Solids, sh: _Pair) -> bool:
         shrunk = pl.copy()
         shrunk[:, 3] -= EPS
         if _blocks(shrunk[None], sh)[0] and data.column_in_solid(pl):
+            return True
+    return False
+
+
+def _surface(data: Solids, sh: _Pair) -> bool:
+    """The triangles of one open mesh near the pair shield B from A (exact parity,
+    :func:`planner.visibility.surface_check.shield`).
+    """
+    for i in data.surfaces:
+        f = data.faces_near(i, sh.lo, sh.hi)
+        if len(f) and shield(data.world, f, sh.alo, sh.ahi, sh.blo, sh.bhi):
             return True
     return False
 

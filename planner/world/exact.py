@@ -3,7 +3,8 @@
 Cells are the convex pieces of the exact solids, the terrain prisms (found per segment by a
 grid walk, :func:`~planner.world.terrain.terrain_prisms`) and every triangle of the meshes as a
 zero-thickness slab (:func:`~planner.world.segments.triangle_slabs`); a segment that meets no
-cell is still blocked when it starts inside a mesh (generalized winding number). Many segments
+cell is still blocked when it starts inside a closed mesh (generalized winding number). Open
+meshes (surfaces, :mod:`planner.world.surface`) have triangles only: no winding number. Many segments
 at once (:meth:`ExactSegments.blocked`) are clipped against the cells whose bounds meet their
 own, all (segment, cell) pairs in one kernel call; a segment near very many cells (a long one
 low over terrain) takes the grid walk alone. Points are 3D here; :class:`~planner.world.World`
@@ -25,6 +26,7 @@ from planner.world.segments import (
     triangle_slabs,
     winding_numbers,
 )
+from planner.world.surface import robust_crossing
 from planner.world.terrain import Heightfield, terrain_prisms
 
 MESH_INSIDE = 0.05  # |winding number| above this counts as inside a mesh (faces give 0.5)
@@ -44,7 +46,8 @@ class ExactSegments:
         solid_cells, slabs: the exact non-terrain pieces, and the mesh triangles as slabs.
         terrain: (heightfield, its prisms) per heightmap solid.
         cells: every exact cell (pieces and terrain prisms), for batched clipping.
-        meshes: the solids without exact pieces.
+        meshes: the closed solids without exact pieces (winding-number membership).
+        surfaces: the open meshes (their triangles only).
     """
 
     def __init__(
@@ -55,9 +58,10 @@ class ExactSegments:
         self.solid_cells = solid_cells
         self.terrain = [(hf, PlaneSet.of_pieces(by_index[hf.solid].pieces)) for hf in heightfields]
         self.cells = PlaneSet.concat([solid_cells] + [c for _, c in self.terrain])
-        self.meshes = [s for s in solids if not s.exact_pieces]
+        self.meshes = [s for s in solids if not s.exact_pieces and not s.surface]
+        self.surfaces = [s for s in solids if s.surface]
         self.slabs = PlaneSet.concat(
-            [triangle_slabs(s.vertices, s.faces, s.index) for s in self.meshes]
+            [triangle_slabs(s.vertices, s.faces, s.index) for s in solids if not s.exact_pieces]
         )
 
     def candidates(
@@ -124,7 +128,9 @@ class ExactSegments:
         return out
 
     def deep_point(self, p3: np.ndarray, q3: np.ndarray, margin: float) -> bool:
-        """A point of p3->q3 ((3,) float64) whose ``margin``-ball lies inside one obstacle."""
+        """A point of p3->q3 ((3,) float64) whose ``margin``-ball lies inside one obstacle, or
+        a transversal crossing of a surface triangle with the margin (``robust_crossing``).
+        """
         lo, hi = np.minimum(p3, q3), np.maximum(p3, q3)
         for cells, idx in self.candidates(p3, q3, 0.0):
             if cells is self.slabs or len(idx) == 0:
@@ -138,6 +144,11 @@ class ExactSegments:
             if not (np.all(s.lo <= hi) and np.all(s.hi >= lo)):
                 continue
             if self._mesh_deep_point(s, p3, q3, float(margin)):
+                return True
+        if self.surfaces:  # a surface has no interior: a transversal crossing instead
+            idx = self.slabs.near(lo, hi)
+            idx = idx[np.isin(self.slabs.solid[idx], [s.index for s in self.surfaces])]
+            if robust_crossing(p3, q3, self.slabs.planes[idx], float(margin)):
                 return True
         return False
 

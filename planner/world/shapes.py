@@ -15,7 +15,8 @@ Conventions (see ``docs/internals.md``):
   ``a = rotor_deg + 120 k`` degrees and ``v = (-sin yaw, cos yaw, 0)`` (blade 0 up at 0 degrees).
   Each part is a closed component and an exact convex piece (parts overlap: the solid is their
   union).
-- mesh: the given closed mesh (duplicate vertices merged), no pieces, ``exact_pieces=False``.
+- mesh: the given closed mesh (duplicate vertices merged), no pieces, ``exact_pieces=False``;
+  an open mesh (``closed = false``) the same with ``surface=True`` (its triangles as they are).
 
 2D scenes allow only boxes, lifted with ``Box.lifted(obstacle=True)``.
 """
@@ -169,7 +170,7 @@ def turbine_solid(obs: TurbineObstacle) -> Solid:
 
 
 def mesh_solid(obs: MeshObstacle) -> Solid:
-    """The closed mesh with duplicate vertices merged (and made outward); no pieces."""
+    """The mesh with duplicate vertices merged (a closed one made outward); no pieces."""
     verts = np.asarray(obs.vertices, dtype=np.float64)
     faces = np.asarray(obs.faces, dtype=np.int64)
     uniq, inverse = np.unique(verts, axis=0, return_inverse=True)
@@ -179,7 +180,7 @@ def mesh_solid(obs: MeshObstacle) -> Solid:
     )
     faces = faces[keep]
     tri = uniq[faces]
-    if np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])).sum() < 0:
+    if obs.closed and np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])).sum() < 0:
         faces = faces[:, ::-1].copy()  # inward-oriented: flip so every solid is outward
     return Solid(
         index=obs.index,
@@ -190,6 +191,7 @@ def mesh_solid(obs: MeshObstacle) -> Solid:
         exact_pieces=False,
         lo=uniq.min(0),
         hi=uniq.max(0),
+        surface=not obs.closed,
     )
 
 
@@ -230,4 +232,5 @@ def _reindexed(s: Solid, k: int) -> Solid:
         exact_pieces=s.exact_pieces,
         lo=s.lo,
         hi=s.hi,
+        surface=s.surface,
     )

@@ -27,6 +27,7 @@ from planner.world.exact import MESH_INSIDE, ExactSegments
 from planner.world.raycast import RayCaster
 from planner.world.segments import PlaneSet, points_in_cells, winding_numbers
 from planner.world.shapes import build_solids
+from planner.world.surface import points_on_triangles
 from planner.world.terrain import Heightfield, build_heightfields
 
 _CORNER_SIGNS = np.array([[i >> 2 & 1, i >> 1 & 1, i & 1] for i in range(8)], dtype=bool)
@@ -51,6 +52,8 @@ class World:
         vertices, faces, face_solid: all triangles merged: (n, 3) float64, (m, 3) int64, (m,)
             int64 solid index per face.
         heightfields: the Heightfield of every heightmap obstacle.
+        surface_slabs: the triangles of the open meshes (surfaces) as 5-plane slabs
+            (:func:`~planner.world.segments.triangle_slabs`).
         bounds: the world bounds in 3D (2D bounds lifted like a cell).
         delta: growth (m) applied to FCL queries so that touching reads as contact.
         derived: per-world data of later stages, keyed by their module (built on first use).
@@ -90,6 +93,14 @@ class World:
         self._mask: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
         self._exact = ExactSegments(self.solids, self.heightfields, self._solid_cells)
         self._meshes = self._exact.meshes
+        surf = {s.index for s in self._exact.surfaces}
+        on = np.isin(self._exact.slabs.solid, list(surf))
+        self.surface_slabs = PlaneSet(
+            planes=self._exact.slabs.planes[on],
+            lo=self._exact.slabs.lo[on],
+            hi=self._exact.slabs.hi[on],
+            solid=self._exact.slabs.solid[on],
+        )
         self._fcl = [self._fcl_object(s) for s in self.solids]
         self._request = fcl.CollisionRequest(
             num_max_contacts=1, enable_contact=False, gjk_solver_type=fcl.GJKSolverType.GST_LIBCCD
@@ -149,9 +160,11 @@ class World:
     def contains(self, points, *, fast_meshes: bool = False) -> np.ndarray:
         """(n,) bool: each point lies in (the closure of) some obstacle.
 
-        Exact for convex pieces (planes) and terrain (surface height); meshes by the generalized
-        winding number (points on a face or an edge count as inside), or with ``fast_meshes`` by
-        a float32 embree guess (first triangle hit along +z faces away from the point).
+        Exact for convex pieces (planes) and terrain (surface height); closed meshes by the
+        generalized winding number (points on a face or an edge count as inside), or with
+        ``fast_meshes`` by a float32 embree guess (first triangle hit along +z faces away from
+        the point); open meshes (surfaces) only on a triangle (float64; skipped by
+        ``fast_meshes``, which is a guess: a point off a surface's triangles is not in it).
         """
         pts = self._lift(points).reshape(-1, 3)
         out = np.zeros(len(pts), dtype=bool)
@@ -181,6 +194,9 @@ class World:
             else:
                 w = winding_numbers(pts[rows], s.vertices, s.faces)
                 out[rows[np.abs(w) > MESH_INSIDE]] = True
+        if len(self.surface_slabs) and not fast_meshes and not out.all():
+            rest = np.flatnonzero(~out)
+            out[rest] = points_on_triangles(pts[rest], self.surface_slabs)
         return out
 
     @staticmethod

@@ -1,0 +1,231 @@
+"""Exact re-proof, for ``check``, that open surfaces block every segment between two boxes.
+
+The argument is the parity shield, decided in exact rational arithmetic (every float64 is a
+rational number; :class:`fractions.Fraction` computes with it without round-off), shared with
+no prover code. For boxes A, B and H = conv(A ∪ B), let S be the triangles of one open mesh
+whose bounds meet H's bounds, and ∂S the edges that an odd number of triangles of S use (the
+mod-2 boundary of S as a chain). If
+
+1. no triangle of S meets A or B (exact separating-axis tests),
+2. no edge of ∂S meets H (an exact separating plane per edge: edges of triangles left out of S
+   lie outside H's bounds already),
+3. one segment p→q (p in A, q in B) crosses S *generically* (through triangle interiors,
+   endpoints off every triangle plane it crosses) an odd number of times (exact orientation
+   predicates),
+
+then every segment from A to B meets S. Proof: any segment σ from A to B can be moved to p→q
+through segments from A to B (move each endpoint along a straight path in its box); they all lie
+in H. The mod-2 intersection number of a moving segment with the 2-chain S changes only when an
+endpoint crosses S (excluded by 1) or the segment crosses ∂S (excluded by 2, the segments lie
+in H). So every generic segment from A to B crosses S an odd number of times, and a segment
+missing S (zero crossings, generic) cannot exist. S is part of the obstacle: OCCLUDED.
+A single triangle and a flat patch are special cases (their boundary is their rim).
+"""
+
+from __future__ import annotations
+
+from fractions import Fraction
+
+import numpy as np
+from scipy.spatial import ConvexHull, QhullError
+
+ORIENT_ERR = 1e-14  # relative error bound of a float64 3x3 determinant (Shewchuk's is 7.8e-16)
+MAX_EXACT = 4096  # exact triangle or edge tests per shield attempt before giving up
+SEGMENT_TRIES = 4
+
+
+def _q(v) -> list[Fraction]:
+    return [Fraction(float(x)) for x in v]
+
+
+def _sub(a, b):
+    return [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+
+
+def _dot(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def _cross(a, b):
+    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+
+
+def _orient(a, b, c, d) -> int:
+    """Exact sign of det[b - a, c - a, d - a]."""
+    v = _dot(_cross(_sub(b, a), _sub(c, a)), _sub(d, a))
+    return (v > 0) - (v < 0)
+
+
+def _orient_float(a, b, c, d) -> tuple[np.ndarray, np.ndarray]:
+    """Float64 det[b - a, c - a, d - a] of broadcast (..., 3) points, and a bound on its error
+    (``ORIENT_ERR`` times the permanent: the sum of the absolute values of the six products).
+    """
+    u, v, w = b - a, c - a, d - a
+    det = np.einsum("...i,...i->...", np.cross(u, v), w)
+    au, av = np.abs(u), np.abs(v)
+    perm_uv = au[..., [1, 2, 0]] * av[..., [2, 0, 1]] + au[..., [2, 0, 1]] * av[..., [1, 2, 0]]
+    perm = np.einsum("...i,...i->...", perm_uv, np.abs(w))
+    return det, ORIENT_ERR * perm + 1e-300
+
+
+def _crossing(p, q, tri) -> int:
+    """Exact: 1 generic crossing of p->q with the triangle, 0 no contact, -1 not generic."""
+    a, b, c = (_q(v) for v in tri)
+    sp, sq = _orient(a, b, c, p), _orient(a, b, c, q)
+    if sp * sq > 0:
+        return 0
+    if sp == 0 and sq == 0:
+        return -1  # coplanar
+    if sp == 0 or sq == 0:
+        return 0  # touches the plane only at an endpoint, which is on no triangle (1.)
+    e = (_orient(p, q, a, b), _orient(p, q, b, c), _orient(p, q, c, a))
+    if min(e) < 0 < max(e):
+        return 0
+    if 0 in e:
+        return -1  # through an edge or a vertex
+    return 1
+
+
+def _parity(p: np.ndarray, q: np.ndarray, tris: np.ndarray) -> int | None:
+    """Generic crossings of p->q with the (m, 3, 3) triangles mod 2, or None if not generic."""
+    lo, hi = np.minimum(p, q), np.maximum(p, q)
+    near = np.all((tris.min(axis=1) <= hi) & (tris.max(axis=1) >= lo), axis=1)
+    t = tris[near]
+    if len(t) == 0:
+        return 0
+    a, b, c = t[:, 0], t[:, 1], t[:, 2]
+    sp, ep = _orient_float(a, b, c, p)
+    sq, eq = _orient_float(a, b, c, q)
+    apart = ((sp > ep) & (sq > eq)) | ((sp < -ep) & (sq < -eq))  # surely one side: no contact
+    todo = np.flatnonzero(~apart)
+    if len(todo) > MAX_EXACT:
+        return None
+    pq, qq = _q(p), _q(q)
+    count = 0
+    for k in todo:
+        r = _crossing(pq, qq, t[k])
+        if r < 0:
+            return None
+        count += r
+    return count % 2
+
+
+def _box_interval(u, lo, hi) -> tuple[Fraction, Fraction]:
+    mn = sum((min(u[k] * lo[k], u[k] * hi[k]) for k in range(3)), Fraction(0))
+    mx = sum((max(u[k] * lo[k], u[k] * hi[k]) for k in range(3)), Fraction(0))
+    return mn, mx
+
+
+def tri_misses_box(tri: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> bool:
+    """Exact: the closed triangle (3, 3) and the closed box [lo, hi] are disjoint (complete
+    separating-axis test: the box axes, the triangle normal, edge x axis cross products).
+    """
+    if np.any(tri.max(axis=0) < lo) or np.any(tri.min(axis=0) > hi):
+        return True
+    v = [_q(x) for x in tri]
+    lq, hq = _q(lo), _q(hi)
+    edges = [_sub(v[1], v[0]), _sub(v[2], v[1]), _sub(v[0], v[2])]
+    axes = [_cross(edges[0], edges[1])]
+    eye = [[Fraction(int(i == k)) for i in range(3)] for k in range(3)]
+    axes += [_cross(e, x) for e in edges for x in eye]
+    for u in axes:
+        if not any(u):
+            continue
+        proj = [_dot(u, x) for x in v]
+        mn, mx = _box_interval(u, lq, hq)
+        if max(proj) < mn or min(proj) > mx:
+            return True
+    return False
+
+
+def _hull_axes(pts: np.ndarray, e0: np.ndarray, e1: np.ndarray) -> np.ndarray:
+    """Float candidate normals of a plane separating conv(pts) from the segment e0-e1: the
+    hull's facet normals, the segment direction crossed with every direction between two
+    points, and the axes (chosen in float; only an exact verification counts).
+    """
+    d = e1 - e0
+    i, j = np.triu_indices(len(pts), 1)
+    dirs = np.concatenate([pts[j] - pts[i], np.eye(3)])
+    axes = [np.eye(3), np.cross(d, dirs)]
+    try:
+        axes.append(ConvexHull(pts).equations[:, :3])
+    except (QhullError, ValueError):  # flat hull (a point pair): the other axes
+        pass
+    out = np.concatenate(axes)
+    nn = np.linalg.norm(out, axis=1)
+    return out[nn > 1e-12 * (1.0 + nn.max())]
+
+
+def edge_misses_hull(pts: np.ndarray, e0: np.ndarray, e1: np.ndarray) -> bool:
+    """Exact: the closed segment e0-e1 misses conv(pts) ((k, 3) points): a float candidate
+    normal u with u·x < u·e for every hull point x and both ends (or >), verified exactly.
+    """
+    axes = _hull_axes(pts, e0, e1)
+    px = pts @ axes.T  # (k, c)
+    ex = np.stack([e0 @ axes.T, e1 @ axes.T])  # (2, c)
+    scale = 1.0 + np.abs(px).max(axis=0)
+    gap = np.maximum(ex.min(axis=0) - px.max(axis=0), px.min(axis=0) - ex.max(axis=0)) / scale
+    qp = [_q(x) for x in pts]
+    qe = [_q(e0), _q(e1)]
+    for k in np.argsort(-gap)[:3]:
+        if gap[k] <= 0:
+            break
+        u = _q(axes[k])
+        hp = [_dot(u, x) for x in qp]
+        he = [_dot(u, x) for x in qe]
+        if max(hp) < min(he) or min(hp) > max(he):
+            return True
+    return False
+
+
+def shield(world, face_idx: np.ndarray, alo, ahi, blo, bhi) -> bool:
+    """Exact parity shield (module docstring) for the triangles ``face_idx`` of one open mesh
+    (world face indices: the triangles whose bounds meet the bounds of A ∪ B).
+    """
+    if len(face_idx) == 0:
+        return False
+    tris = np.asarray(world.vertices, dtype=np.float64)[world.faces[face_idx]]
+    for lo, hi in ((alo, ahi), (blo, bhi)):  # 1. S misses A and B
+        near = np.flatnonzero(
+            np.all((tris.min(axis=1) <= hi) & (tris.max(axis=1) >= lo), axis=1)
+        )
+        if len(near) > MAX_EXACT or not all(tri_misses_box(tris[k], lo, hi) for k in near):
+            return False
+    hlo, hhi = np.minimum(alo, blo), np.maximum(ahi, bhi)
+    f = world.faces[face_idx]  # 2. the mod-2 boundary misses H
+    e = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
+    uniq, cnt = np.unique(e, axis=0, return_counts=True)
+    odd = uniq[cnt % 2 == 1]
+    ev = np.asarray(world.vertices, dtype=np.float64)[odd]  # (k, 2, 3)
+    meets = np.all((ev.min(axis=1) <= hhi) & (ev.max(axis=1) >= hlo), axis=1)
+    pts = np.concatenate([_corners(alo, ahi), _corners(blo, bhi)])
+    todo = np.flatnonzero(meets)
+    if len(todo) > MAX_EXACT:
+        return False
+    for k in todo:
+        if not edge_misses_hull(pts, ev[k, 0], ev[k, 1]):
+            return False
+    for k in range(SEGMENT_TRIES):  # 3. one generic segment crosses S an odd number of times
+        f_a, f_b = _fractions(k)
+        p = np.clip(alo + f_a * (ahi - alo), alo, ahi)
+        q = np.clip(blo + f_b * (bhi - blo), blo, bhi)
+        par = _parity(p, q, tris)
+        if par is not None:
+            return par == 1
+    return False
+
+
+def _corners(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    idx = np.array([[i >> 2 & 1, i >> 1 & 1, i & 1] for i in range(8)], dtype=bool)
+    return np.where(idx, hi, lo)
+
+
+def _fractions(k: int) -> tuple[np.ndarray, np.ndarray]:
+    """Deterministic interior points of the boxes (unit-cube coordinates) for try k."""
+    table = [
+        (0.5, 0.5, 0.5),
+        (0.3711, 0.6129, 0.4523),
+        (0.6917, 0.2843, 0.5531),
+        (0.4139, 0.7351, 0.2687),
+    ]
+    return np.array(table[k]), np.array(table[(k + 1) % len(table)])

@@ -33,11 +33,15 @@ def scene(obstacles, *, dims: int = 3, bounds=None) -> Scene:
             obs.append(
                 HeightmapObstacle(index=k, footprint=B(lo, hi), heights=np.asarray(h, float))
             )
-        elif isinstance(o, tuple) and o[0] == "mesh":
+        elif isinstance(o, tuple) and o[0] in ("mesh", "open"):
             _, v, f = o
             obs.append(
                 MeshObstacle(
-                    index=k, file="", vertices=np.asarray(v, float), faces=np.asarray(f, np.int64)
+                    index=k,
+                    file="",
+                    vertices=np.asarray(v, float),
+                    faces=np.asarray(f, np.int64),
+                    closed=o[0] == "mesh",
                 )
             )
         else:

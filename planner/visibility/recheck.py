@@ -196,14 +196,14 @@ def _blocker(data: Solids, sh: _Pair) -> bool:
 
 
 def _surface(data: Solids, sh: _Pair) -> bool:
-    """The triangles of one open mesh near the pair shield B from A (exact parity,
-    :func:`planner.visibility.surface_check.shield`).
+    """The triangles of the open meshes near the pair (all, else those of one mesh) shield B
+    from A (exact parity, :func:`planner.visibility.surface_check.shield`).
     """
-    for i in data.surfaces:
-        f = data.faces_near(i, sh.lo, sh.hi)
-        if len(f) and shield(data.world, f, sh.alo, sh.ahi, sh.blo, sh.bhi):
-            return True
-    return False
+    near = [data.faces_near(i, sh.lo, sh.hi) for i in data.surfaces]
+    near = [f for f in near if len(f)]
+    if len(near) > 1:  # all open meshes together first: they may block only jointly
+        near.insert(0, np.concatenate(near))
+    return any(shield(data.world, f, sh.alo, sh.ahi, sh.blo, sh.bhi) for f in near)
 
 
 def _cross_section(data: Solids, sh: _Pair) -> bool:

@@ -27,11 +27,16 @@ from __future__ import annotations
 from fractions import Fraction
 
 import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 from scipy.spatial import ConvexHull, QhullError
+
+from planner.visibility.geom import hull_planes, tris_maybe_meet_hull
 
 ORIENT_ERR = 1e-14  # relative error bound of a float64 3x3 determinant (Shewchuk's is 7.8e-16)
 MAX_EXACT = 4096  # exact triangle or edge tests per shield attempt before giving up
 SEGMENT_TRIES = 4
+MAX_PARTS = 8  # edge-connected components tried as S after the whole near set
 
 
 def _q(v) -> list[Fraction]:
@@ -179,11 +184,64 @@ def edge_misses_hull(pts: np.ndarray, e0: np.ndarray, e1: np.ndarray) -> bool:
 
 
 def shield(world, face_idx: np.ndarray, alo, ahi, blo, bhi) -> bool:
-    """Exact parity shield (module docstring) for the triangles ``face_idx`` of one open mesh
-    (world face indices: the triangles whose bounds meet the bounds of A ∪ B).
+    """Exact parity shield (module docstring) with S = the triangles ``face_idx`` of one open
+    mesh (world face indices: the triangles whose bounds meet the bounds of A ∪ B), else S =
+    those of them that may meet H, else one of the latter's edge-connected components (the
+    largest ``MAX_PARTS``), else one triangle crossed by the centre segment. Any set of triangles may serve as S (how it is chosen is no part of
+    the proof): the edges it shares with triangles left out belong to its boundary and are
+    tested like any other.
     """
     if len(face_idx) == 0:
         return False
+    if _shield(world, face_idx, alo, ahi, blo, bhi):
+        return True
+    near = face_idx[_near_hull(world, face_idx, alo, ahi, blo, bhi)]  # a choice, not a proof
+    if len(near) == 0:
+        return False
+    parts = [np.arange(len(near))] if len(near) < len(face_idx) else []
+    comps = _components(world.faces[near])
+    if len(comps) > 1:
+        parts += sorted(comps, key=len, reverse=True)[:MAX_PARTS]
+    tris = np.asarray(world.vertices, dtype=np.float64)[world.faces[near]]
+    parts += [np.array([k]) for k in _crossed(tris, (alo + ahi) / 2, (blo + bhi) / 2)]
+    return any(_shield(world, near[part], alo, ahi, blo, bhi) for part in parts)
+
+
+def _crossed(tris: np.ndarray, p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Indices of the (at most ``MAX_PARTS``) triangles that p->q crosses in float: single
+    triangles to try as S (a flat occluder). A choice only.
+    """
+    a, b, c = tris[:, 0], tris[:, 1], tris[:, 2]
+    sp, sq = _orient_float(a, b, c, p)[0], _orient_float(a, b, c, q)[0]
+    e = np.stack([_orient_float(p, q, x, y)[0] for x, y in ((a, b), (b, c), (c, a))])
+    hit = (sp * sq < 0) & (np.all(e > 0, axis=0) | np.all(e < 0, axis=0))
+    return np.flatnonzero(hit)[:MAX_PARTS]
+
+
+def _near_hull(world, face_idx: np.ndarray, alo, ahi, blo, bhi) -> np.ndarray:
+    """(n,) bool: the triangle may meet H grown by 2e-6 m (a float separating-axis test), to
+    choose S from; the choice is no part of the proof.
+    """
+    pts = np.concatenate([_corners(alo, ahi), _corners(blo, bhi)])
+    tris = np.asarray(world.vertices, dtype=np.float64)[world.faces[face_idx]]
+    dirs = np.concatenate([np.eye(3), np.repeat(pts[:8], 8, axis=0) - np.tile(pts[8:], (8, 1))])
+    return tris_maybe_meet_hull(tris, hull_planes(pts, grow=2e-6), pts, dirs, gap=2e-6)
+
+
+def _components(faces: np.ndarray) -> list[np.ndarray]:
+    """Positions of the edge-connected components of the (m, 3) triangles."""
+    nf = len(faces)
+    e = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
+    _, inv = np.unique(e, axis=0, return_inverse=True)
+    rows = np.tile(np.arange(nf), 3)
+    g = coo_matrix((np.ones(3 * nf), (rows, nf + inv.ravel())), shape=(nf + inv.max() + 1,) * 2)
+    _, comp = connected_components(g, directed=False)
+    comp = comp[:nf]
+    return [np.flatnonzero(comp == c) for c in np.unique(comp)]
+
+
+def _shield(world, face_idx: np.ndarray, alo, ahi, blo, bhi) -> bool:
+    """:func:`shield` for S = the triangles ``face_idx`` exactly."""
     tris = np.asarray(world.vertices, dtype=np.float64)[world.faces[face_idx]]
     for lo, hi in ((alo, ahi), (blo, bhi)):  # 1. S misses A and B
         near = np.flatnonzero(

@@ -66,7 +66,10 @@ CORPUS = [
     ("png_corrupt.toml", ": obstacles[1].file: cannot read the image"),
     ("png_no_height_max.toml", ": obstacles[1].height_max: missing"),
     ("mesh_missing.toml", ": obstacles[1].file: file not found"),
-    ("mesh_open.toml", ": obstacles[1].file: mesh"),
+    ("mesh_open.toml", "is not closed (watertight): every edge must be shared by exactly two "
+     "triangles; set closed = false to use its triangles as open surfaces"),
+    ("mesh_empty.toml", ": obstacles[1].file: no triangles in the mesh"),
+    ("mesh_closed_not_bool.toml", ': obstacles[1].closed: must be true or false, got a string "no"'),
     ("mesh_garbage.toml", ": obstacles[1].file: "),
     ("mesh_bad_scale.toml", ": obstacles[1].scale: must be > 0"),
     ("turbine_rotor_too_big.toml", ": obstacles[1].rotor_radius: must be below hub_height 5"),

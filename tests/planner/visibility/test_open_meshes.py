@@ -273,7 +273,6 @@ def random_open_world(rng):
     return open_world(*meshes)
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("method", ["fast", "paper"])
 def test_random_open_worlds_are_sound(method):
     rng = np.random.default_rng(7 if method == "fast" else 8)

@@ -203,7 +203,7 @@ def _surface(data: Solids, sh: _Pair) -> bool:
     near = [f for f in near if len(f)]
     if len(near) > 1:  # all open meshes together first: they may block only jointly
         near.insert(0, np.concatenate(near))
-    return any(shield(data.world, f, sh.alo, sh.ahi, sh.blo, sh.bhi) for f in near)
+    return any(shield(data.world, f, (sh.alo, sh.ahi, sh.blo, sh.bhi)) for f in near)
 
 
 def _cross_section(data: Solids, sh: _Pair) -> bool:

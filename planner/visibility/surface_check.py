@@ -24,6 +24,7 @@ A single triangle and a flat patch are special cases (their boundary is their ri
 
 from __future__ import annotations
 
+import contextlib
 from fractions import Fraction
 
 import numpy as np
@@ -152,10 +153,8 @@ def _hull_axes(pts: np.ndarray, e0: np.ndarray, e1: np.ndarray) -> np.ndarray:
     i, j = np.triu_indices(len(pts), 1)
     dirs = np.concatenate([pts[j] - pts[i], np.eye(3)])
     axes = [np.eye(3), np.cross(d, dirs)]
-    try:
+    with contextlib.suppress(QhullError, ValueError):  # a flat hull: the other axes do
         axes.append(ConvexHull(pts).equations[:, :3])
-    except (QhullError, ValueError):  # flat hull (a point pair): the other axes
-        pass
     out = np.concatenate(axes)
     nn = np.linalg.norm(out, axis=1)
     return out[nn > 1e-12 * (1.0 + nn.max())]
@@ -183,7 +182,7 @@ def edge_misses_hull(pts: np.ndarray, e0: np.ndarray, e1: np.ndarray) -> bool:
     return False
 
 
-def shield(world, face_idx: np.ndarray, alo, ahi, blo, bhi) -> bool:
+def shield(world, face_idx: np.ndarray, pair: tuple) -> bool:
     """Exact parity shield (module docstring) with S = the triangles ``face_idx`` of one open
     mesh (world face indices: the triangles whose bounds meet the bounds of A ∪ B), else S =
     those of them that may meet H, else one of the latter's edge-connected components (the
@@ -193,9 +192,10 @@ def shield(world, face_idx: np.ndarray, alo, ahi, blo, bhi) -> bool:
     """
     if len(face_idx) == 0:
         return False
-    if _shield(world, face_idx, alo, ahi, blo, bhi):
+    alo, ahi, blo, bhi = pair
+    if _shield(world, face_idx, pair):
         return True
-    near = face_idx[_near_hull(world, face_idx, alo, ahi, blo, bhi)]  # a choice, not a proof
+    near = face_idx[_near_hull(world, face_idx, pair)]  # a choice, not a proof
     if len(near) == 0:
         return False
     parts = [np.arange(len(near))] if len(near) < len(face_idx) else []
@@ -204,7 +204,7 @@ def shield(world, face_idx: np.ndarray, alo, ahi, blo, bhi) -> bool:
         parts += sorted(comps, key=len, reverse=True)[:MAX_PARTS]
     tris = np.asarray(world.vertices, dtype=np.float64)[world.faces[near]]
     parts += [np.array([k]) for k in _crossed(tris, (alo + ahi) / 2, (blo + bhi) / 2)]
-    return any(_shield(world, near[part], alo, ahi, blo, bhi) for part in parts)
+    return any(_shield(world, near[part], pair) for part in parts)
 
 
 def _crossed(tris: np.ndarray, p: np.ndarray, q: np.ndarray) -> np.ndarray:
@@ -218,10 +218,11 @@ def _crossed(tris: np.ndarray, p: np.ndarray, q: np.ndarray) -> np.ndarray:
     return np.flatnonzero(hit)[:MAX_PARTS]
 
 
-def _near_hull(world, face_idx: np.ndarray, alo, ahi, blo, bhi) -> np.ndarray:
+def _near_hull(world, face_idx: np.ndarray, pair: tuple) -> np.ndarray:
     """(n,) bool: the triangle may meet H grown by 2e-6 m (a float separating-axis test), to
     choose S from; the choice is no part of the proof.
     """
+    alo, ahi, blo, bhi = pair
     pts = np.concatenate([_corners(alo, ahi), _corners(blo, bhi)])
     tris = np.asarray(world.vertices, dtype=np.float64)[world.faces[face_idx]]
     dirs = np.concatenate([np.eye(3), np.repeat(pts[:8], 8, axis=0) - np.tile(pts[8:], (8, 1))])
@@ -240,13 +241,12 @@ def _components(faces: np.ndarray) -> list[np.ndarray]:
     return [np.flatnonzero(comp == c) for c in np.unique(comp)]
 
 
-def _shield(world, face_idx: np.ndarray, alo, ahi, blo, bhi) -> bool:
+def _shield(world, face_idx: np.ndarray, pair: tuple) -> bool:
     """:func:`shield` for S = the triangles ``face_idx`` exactly."""
+    alo, ahi, blo, bhi = pair
     tris = np.asarray(world.vertices, dtype=np.float64)[world.faces[face_idx]]
     for lo, hi in ((alo, ahi), (blo, bhi)):  # 1. S misses A and B
-        near = np.flatnonzero(
-            np.all((tris.min(axis=1) <= hi) & (tris.max(axis=1) >= lo), axis=1)
-        )
+        near = np.flatnonzero(np.all((tris.min(axis=1) <= hi) & (tris.max(axis=1) >= lo), axis=1))
         if len(near) > MAX_EXACT or not all(tri_misses_box(tris[k], lo, hi) for k in near):
             return False
     hlo, hhi = np.minimum(alo, blo), np.maximum(ahi, bhi)
@@ -260,9 +260,8 @@ def _shield(world, face_idx: np.ndarray, alo, ahi, blo, bhi) -> bool:
     todo = np.flatnonzero(meets)
     if len(todo) > MAX_EXACT:
         return False
-    for k in todo:
-        if not edge_misses_hull(pts, ev[k, 0], ev[k, 1]):
-            return False
+    if not all(edge_misses_hull(pts, ev[j, 0], ev[j, 1]) for j in todo):
+        return False
     for k in range(SEGMENT_TRIES):  # 3. one generic segment crosses S an odd number of times
         f_a, f_b = _fractions(k)
         p = np.clip(alo + f_a * (ahi - alo), alo, ahi)

@@ -31,15 +31,16 @@ MAX_FLAT = 20_000  # candidate triangles tested at once (bounded memory)
 ROUND = 1e-15  # relative round-off of a float64 dot product, generously
 
 
-def flat_blocks(slabs: PlaneSet, idx: np.ndarray, alo, ahi, blo, bhi) -> np.ndarray:
+def flat_blocks(slabs: PlaneSet, idx: np.ndarray, pair: tuple) -> np.ndarray:
     """(len(idx),) bool: triangle ``slabs[idx[k]]`` blocks every segment from box A to box B
     (module docstring), with margins.
 
     Args:
         slabs: triangles as 5-plane slabs (row 0 the unit plane, rows 2-4 the edge planes).
         idx: (c,) candidate indices.
-        alo, ahi, blo, bhi: (3,) float64 corners of the boxes.
+        pair: (alo, ahi, blo, bhi), the (3,) float64 corners of the boxes A and B.
     """
+    alo, ahi, blo, bhi = pair
     out = np.zeros(len(idx), dtype=bool)
     if len(idx) == 0:
         return out
@@ -89,4 +90,4 @@ def flat_occluder(ctx, sh) -> tuple[bool, int]:
     idx = slabs.near(sh.lo, sh.hi)
     if len(idx) == 0:
         return False, 0
-    return bool(flat_blocks(slabs, idx, sh.alo, sh.ahi, sh.blo, sh.bhi).any()), len(idx)
+    return bool(flat_blocks(slabs, idx, (sh.alo, sh.ahi, sh.blo, sh.bhi)).any()), len(idx)

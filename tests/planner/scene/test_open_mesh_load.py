@@ -16,7 +16,9 @@ def _scene(tmp_path, mesh_lines: str) -> str:
     src = src.replace('file = "assets/open_box.obj"', mesh_lines)
     (tmp_path / "assets").mkdir()
     for name in ("open_box.obj", "closed_box.obj"):
-        (tmp_path / "assets" / name).write_bytes((DATA / "bad_scenes" / "assets" / name).read_bytes())
+        (tmp_path / "assets" / name).write_bytes(
+            (DATA / "bad_scenes" / "assets" / name).read_bytes()
+        )
     path = tmp_path / "s.toml"
     path.write_text(src)
     return str(path)

@@ -62,7 +62,9 @@ def assert_sound(w, tris, a, b, lab: Label, rng) -> tuple[bool, bool]:
         fb, ff = tri_truth(*(np.asarray([x]) for x in lab.free_segment), tris)
         bb, _ = tri_truth(*(np.asarray([x]) for x in lab.blocked_segment), tris)
         assert ff[0] and bb[0]
-    if lab.status is not Status.UNKNOWN and (lab.status is not Status.OCCLUDED or plan_like(w, a, b)):
+    if lab.status is not Status.UNKNOWN and (
+        lab.status is not Status.OCCLUDED or plan_like(w, a, b)
+    ):
         assert verify_label(w, a, b, lab), lab  # check re-proves every label a plan can hold
     return bool(blocked.any()), bool(free.any())
 
@@ -107,7 +109,12 @@ def open_box(lo, hi, *, hole: float = 0.0):
     tri = v[f]
     keep = ~np.all(np.isclose(tri[:, :, 0], hi[0]), axis=1)
     c = (lo + hi) / 2
-    outer = [[hi[0], lo[1], lo[2]], [hi[0], hi[1], lo[2]], [hi[0], hi[1], hi[2]], [hi[0], lo[1], hi[2]]]
+    outer = [
+        [hi[0], lo[1], lo[2]],
+        [hi[0], hi[1], lo[2]],
+        [hi[0], hi[1], hi[2]],
+        [hi[0], lo[1], hi[2]],
+    ]
     h = hole / 2
     inner = [[hi[0], c[1] - h, c[2] - h], [hi[0], c[1] + h, c[2] - h],
              [hi[0], c[1] + h, c[2] + h], [hi[0], c[1] - h, c[2] + h]]  # fmt: skip
@@ -251,11 +258,11 @@ def test_exact_shield_needs_the_rim_outside_the_shaft():
     w = open_world(TRIANGLE)
     f = np.arange(len(w.faces))
     a, b = B([10, 19, 4], [11, 21, 6]), B([29, 19, 4], [30, 21, 6])
-    assert shield(w, f, a.lo_arr, a.hi_arr, b.lo_arr, b.hi_arr)
+    assert shield(w, f, (a.lo_arr, a.hi_arr, b.lo_arr, b.hi_arr))
     a, b = B([10, 19, 0], [11, 21, 6]), B([29, 19, 0], [30, 21, 6])  # the rim at z = 0 grazes
-    assert not shield(w, f, a.lo_arr, a.hi_arr, b.lo_arr, b.hi_arr)
+    assert not shield(w, f, (a.lo_arr, a.hi_arr, b.lo_arr, b.hi_arr))
     g = B([19, 19, 4], [21, 21, 6])  # a box through the triangle: S meets it
-    assert not shield(w, f, a.lo_arr, a.hi_arr, g.lo_arr, g.hi_arr)
+    assert not shield(w, f, (a.lo_arr, a.hi_arr, g.lo_arr, g.hi_arr))
 
 
 # ---------------------------------------------------------------- random worlds

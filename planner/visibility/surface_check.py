@@ -103,7 +103,13 @@ def _parity(p: np.ndarray, q: np.ndarray, tris: np.ndarray) -> int | None:
     sp, ep = _orient_float(a, b, c, p)
     sq, eq = _orient_float(a, b, c, q)
     apart = ((sp > ep) & (sq > eq)) | ((sp < -ep) & (sq < -eq))  # surely one side: no contact
-    todo = np.flatnonzero(~apart)
+    pos = np.zeros(len(t), dtype=bool)
+    neg = np.zeros(len(t), dtype=bool)
+    for x, y in ((a, b), (b, c), (c, a)):  # the line surely passes beside the triangle
+        e, err = _orient_float(p, q, x, y)
+        pos |= e > err
+        neg |= e < -err
+    todo = np.flatnonzero(~(apart | (pos & neg)))
     if len(todo) > MAX_EXACT:
         return None
     pq, qq = _q(p), _q(q)

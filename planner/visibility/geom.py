@@ -220,8 +220,8 @@ def tris_maybe_meet_hull(
         norm = np.linalg.norm(ax, axis=2)
         good = norm > 1e-12
         ax = ax / np.where(good, norm, 1.0)[..., None]
-        tp = np.einsum("nvj,naj->nav", t, ax)
-        hp = np.einsum("mj,naj->nam", hull_pts, ax)
+        tp = ax @ t.transpose(0, 2, 1)  # (n, a, 3): BLAS, not einsum
+        hp = ax @ hull_pts.T  # (n, a, m)
         sep = (tp.min(axis=2) > hp.max(axis=2) + tol) | (tp.max(axis=2) < hp.min(axis=2) - tol)
         out[idx] |= np.any(sep & good, axis=1)
     return ~out

@@ -7,8 +7,9 @@ r"""The ``paper`` method: Algorithm 1 as written (hull, decomposition graph, LP,
    lies inside the obstacle). Cells that touch at all (shared facet, edge or vertex; tested
    conservatively) are adjacent. No path from a cell meeting A to a cell meeting B => OCCLUDED
    ("bsp-graph"): every segment A→B lies in H, and the kept cells cover H minus the obstacles.
-   Obstacles without convex pieces (meshes), or pieces left out once the cell cap is reached,
-   are ignored: that only enlarges the free space, so the conclusion stays sound.
+   Obstacles without convex pieces (meshes, and open meshes: surfaces have no pieces at all),
+   or pieces left out once the cell cap is reached, are ignored: that only enlarges the free
+   space, so the conclusion stays sound (where surfaces are what blocks: UNKNOWN).
 3. Linear relaxation, eq. (2)-(3): along a path c0..ck, a generic segment p→q (p in A ∩ c0,
    q in B ∩ ck) crosses each separating plane n_i in its direction: n_i·(q - p) > 0. The LP
    maximises s with n_i·(q - p) >= s (the strict inequality as s > LP_EPS); paths are searched

@@ -63,6 +63,14 @@ def _flat_blocks(planes: np.ndarray, ca: np.ndarray, cb: np.ndarray, scale: floa
     out = np.zeros(len(planes), dtype=bool)
     if len(ok) == 0:
         return out
+    # necessary (the lemma): the centre segment's crossing lies in T; a cheap filter
+    pc, qc = ca.mean(axis=0), cb.mean(axis=0)
+    spc, sqc = pc @ n[ok].T - d[ok], qc @ n[ok].T - d[ok]
+    xc = pc + (spc / (spc - sqc))[:, None] * (qc - pc)
+    e = planes[ok, 2:5]
+    ok = ok[np.all(np.einsum("ckj,cj->ck", e[..., :3], xc) - e[..., 3] <= EPS, axis=1)]
+    if len(ok) == 0:
+        return out
     sp = np.repeat(sa[:, ok], 8, axis=0)  # (64, c'): corner pairs (i, j) as in Shaft
     sq = np.tile(sb[:, ok], (8, 1))
     p, q = np.repeat(ca, 8, axis=0), np.tile(cb, (8, 1))

@@ -44,6 +44,20 @@ class RayCaster:
         res = self._scene.run(o, d, dists=np.ones(n, dtype=np.float32), query="OCCLUDED")
         return np.asarray(res) != -1
 
+    def first_triangle(self, origins: np.ndarray, dirs: np.ndarray) -> np.ndarray:
+        """(n,) int64: the index of the first triangle the segment o + t d, t in [0, 1], hits
+        (float32 guess), or -1.
+        """
+        n = len(origins)
+        if self.empty or n == 0:
+            return np.full(n, -1, dtype=np.int64)
+        o = np.ascontiguousarray(origins, dtype=np.float32)
+        d = np.ascontiguousarray(dirs, dtype=np.float32)
+        out = self._scene.run(o, d, dists=np.ones(n, dtype=np.float32), output=True)
+        return np.where(np.asarray(out["geomID"]) != -1, np.asarray(out["primID"]), -1).astype(
+            np.int64
+        )
+
     def inside(self, origins: np.ndarray, dirs: np.ndarray) -> np.ndarray:
         """(n,) bool guess that each origin lies inside a solid: the first triangle hit along
         the (unbounded) ray o + t d is one the ray leaves through (outward normal along d).

@@ -25,7 +25,13 @@ from planner.core.geometry import Box, ConvexPiece, Solid, lift_points
 from planner.core.model import Scene
 from planner.world.exact import MESH_INSIDE, ExactSegments
 from planner.world.raycast import RayCaster
-from planner.world.segments import PlaneSet, points_in_cells, winding_numbers
+from planner.world.segments import (
+    PlaneSet,
+    points_in_cells,
+    segment_hits,
+    triangle_slabs,
+    winding_numbers,
+)
 from planner.world.shapes import build_solids
 from planner.world.surface import points_on_triangles
 from planner.world.terrain import Heightfield, build_heightfields
@@ -327,17 +333,36 @@ class World:
         """(n,) bool: ``segment_blocked`` for each row, batched (exact float64).
 
         Every segment is clipped (:func:`~planner.world.segments.segment_hits`) against the
-        cells whose bounds meet its own, all pairs at once (:mod:`planner.world.exact`).
+        cells whose bounds meet its own, all pairs at once (:mod:`planner.world.exact`); in
+        worlds of many triangles a segment is first clipped against the one triangle embree
+        reports it hits first, and is blocked if that exact clip confirms it.
 
         Args:
             P, Q: (n, dims) segment endpoints in scene dimensions.
         """
         P3, Q3 = self._lift(P).reshape(-1, 3), self._lift(Q).reshape(-1, 3)
+        out = self._confirmed_hits(P3, Q3)
+        rest = np.flatnonzero(~out)
+        for s in range(0, len(rest), SEGMENT_CHUNK):
+            r = rest[s : s + SEGMENT_CHUNK]
+            out[r] = self._exact.blocked(P3[r], Q3[r])
+        return out
+
+    def _confirmed_hits(self, P3: np.ndarray, Q3: np.ndarray) -> np.ndarray:
+        """(n,) bool: the triangle embree reports first for a segment is met by it in exact
+        float64 clipping (every triangle lies on its obstacle's closed boundary, so a confirmed
+        row is blocked); False rows are undecided. Spares big meshes the all-pairs kernel.
+        """
         out = np.zeros(len(P3), dtype=bool)
-        for s in range(0, len(P3), SEGMENT_CHUNK):
-            out[s : s + SEGMENT_CHUNK] = self._exact.blocked(
-                P3[s : s + SEGMENT_CHUNK], Q3[s : s + SEGMENT_CHUNK]
-            )
+        if len(self.faces) < 4096 or len(P3) == 0:
+            return out
+        tri = self._caster.first_triangle(P3, Q3 - P3)
+        rows = np.flatnonzero(tri >= 0)
+        if len(rows) == 0:
+            return out
+        slabs = triangle_slabs(self.vertices, self.faces[tri[rows]], 0)
+        if len(slabs) == len(rows):  # no degenerate triangle hit: rows and slabs align
+            out[rows] = segment_hits(P3[rows], Q3[rows], slabs.planes)
         return out
 
     def verify_free(self, p, q, *, margin: float = 1e-6) -> bool:

@@ -7,6 +7,7 @@ import dataclasses
 import json
 
 import numpy as np
+import pytest
 
 import envs
 from envs.monitoring import AtomMonitor
@@ -20,6 +21,7 @@ from tests.paths import DATA
 SCENE = str(DATA / "scenes" / "open_mesh.toml")
 
 
+@pytest.mark.slow  # ~11 s: plan, check and a 3 s flight (the acceptance's end-to-end case)
 def test_open_mesh_scene_validates_plans_checks_and_flies(tmp_path, capsys):
     assert main(["validate", SCENE]) == 0
     plan = tmp_path / "p.json"

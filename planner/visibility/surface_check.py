@@ -1,8 +1,9 @@
 """Exact re-proof, for ``check``, that open surfaces block every segment between two boxes.
 
 The argument is the parity shield, decided in exact rational arithmetic (every float64 is a
-rational number; :class:`fractions.Fraction` computes with it without round-off), shared with
-no prover code. For boxes A, B and H = conv(A ∪ B), let S be the triangles of one open mesh
+rational number; :class:`fractions.Fraction` computes with it without round-off): no prover
+code decides any of its conditions (a float separating-axis test shared with the provers only
+*chooses* the candidate sets S). For boxes A, B and H = conv(A ∪ B), let S be the triangles of one open mesh
 whose bounds meet H's bounds, and ∂S the edges that an odd number of triangles of S use (the
 mod-2 boundary of S as a chain). If
 

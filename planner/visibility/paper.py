@@ -7,8 +7,8 @@ r"""The ``paper`` method: Algorithm 1 as written (hull, decomposition graph, LP,
    lies inside the obstacle). Cells that touch at all (shared facet, edge or vertex; tested
    conservatively) are adjacent. No path from a cell meeting A to a cell meeting B => OCCLUDED
    ("bsp-graph"): every segment A→B lies in H, and the kept cells cover H minus the obstacles.
-   Obstacles without convex pieces (meshes), or pieces left out once the cell cap is reached,
-   are ignored: that only enlarges the free space, so the conclusion stays sound.
+   Obstacles without convex pieces (meshes; open meshes have none at all), or pieces left out
+   at the cell cap, are ignored: that only enlarges the free space, so it stays sound.
 3. Linear relaxation, eq. (2)-(3): along a path c0..ck, a generic segment p→q (p in A ∩ c0,
    q in B ∩ ck) crosses each separating plane n_i in its direction: n_i·(q - p) > 0. The LP
    maximises s with n_i·(q - p) >= s (the strict inequality as s > LP_EPS); paths are searched

@@ -24,9 +24,17 @@ from scipy.spatial import ConvexHull
 from planner.core.geometry import Box, ConvexPiece, Solid, lift_points
 from planner.core.model import Scene
 from planner.world.exact import MESH_INSIDE, ExactSegments
+from planner.world.inside import box_inside
 from planner.world.raycast import RayCaster
-from planner.world.segments import PlaneSet, points_in_cells, winding_numbers
+from planner.world.segments import (
+    PlaneSet,
+    points_in_cells,
+    segment_hits,
+    triangle_slabs,
+    winding_numbers,
+)
 from planner.world.shapes import build_solids
+from planner.world.surface import points_on_triangles
 from planner.world.terrain import Heightfield, build_heightfields
 
 _CORNER_SIGNS = np.array([[i >> 2 & 1, i >> 1 & 1, i & 1] for i in range(8)], dtype=bool)
@@ -41,9 +49,6 @@ class Occupancy(enum.Enum):
     MIXED = "mixed"
 
 
-INSIDE_PARTS = 16  # parts a box is cut into while proving it inside a union of pieces
-
-
 class World:
     """Geometry queries over a scene's obstacles.
 
@@ -54,6 +59,8 @@ class World:
         vertices, faces, face_solid: all triangles merged: (n, 3) float64, (m, 3) int64, (m,)
             int64 solid index per face.
         heightfields: the Heightfield of every heightmap obstacle.
+        surface_slabs: the triangles of the open meshes (surfaces) as 5-plane slabs
+            (:func:`~planner.world.segments.triangle_slabs`).
         bounds: the world bounds in 3D (2D bounds lifted like a cell).
         delta: growth (m) applied to FCL queries so that touching reads as contact.
         derived: per-world data of later stages, keyed by their module (built on first use).
@@ -93,6 +100,14 @@ class World:
         self._mask: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
         self._exact = ExactSegments(self.solids, self.heightfields, self._solid_cells)
         self._meshes = self._exact.meshes
+        surf = {s.index for s in self._exact.surfaces}
+        on = np.isin(self._exact.slabs.solid, list(surf))
+        self.surface_slabs = PlaneSet(
+            planes=self._exact.slabs.planes[on],
+            lo=self._exact.slabs.lo[on],
+            hi=self._exact.slabs.hi[on],
+            solid=self._exact.slabs.solid[on],
+        )
         self._fcl = [self._fcl_object(s) for s in self.solids]
         self._request = fcl.CollisionRequest(
             num_max_contacts=1, enable_contact=False, gjk_solver_type=fcl.GJKSolverType.GST_LIBCCD
@@ -152,9 +167,11 @@ class World:
     def contains(self, points, *, fast_meshes: bool = False) -> np.ndarray:
         """(n,) bool: each point lies in (the closure of) some obstacle.
 
-        Exact for convex pieces (planes) and terrain (surface height); meshes by the generalized
-        winding number (points on a face or an edge count as inside), or with ``fast_meshes`` by
-        a float32 embree guess (first triangle hit along +z faces away from the point).
+        Exact for convex pieces (planes) and terrain (surface height); closed meshes by the
+        generalized winding number (points on a face or an edge count as inside), or with
+        ``fast_meshes`` by a float32 embree guess (first triangle hit along +z faces away from
+        the point); open meshes (surfaces) only on a triangle (float64; skipped by
+        ``fast_meshes``, which is a guess: a point off a surface's triangles is not in it).
         """
         pts = self._lift(points).reshape(-1, 3)
         out = np.zeros(len(pts), dtype=bool)
@@ -184,6 +201,9 @@ class World:
             else:
                 w = winding_numbers(pts[rows], s.vertices, s.faces)
                 out[rows[np.abs(w) > MESH_INSIDE]] = True
+        if len(self.surface_slabs) and not fast_meshes and not out.all():
+            rest = np.flatnonzero(~out)
+            out[rest] = points_on_triangles(pts[rest], self.surface_slabs)
         return out
 
     @staticmethod
@@ -258,49 +278,8 @@ class World:
         return self._touches(fcl.Box(*size), fcl.Transform(g.center), lo=g.lo_arr, hi=g.hi_arr)
 
     def _box_inside(self, b: Box) -> bool:
-        """Sufficient: the box, cut along the bounds of the pieces that meet it (at most
-        ``INSIDE_PARTS`` parts), has every part inside one convex piece or under the terrain's
-        minimum. So a box inside a union of boxes (a wall built of several) is proven inside.
-        """
-        todo, parts = [(b.lo_arr, b.hi_arr)], 0
-        while todo:
-            lo, hi = todo.pop()
-            if self._part_inside(lo, hi):
-                continue
-            parts += 1
-            cut = self._cut(lo, hi)
-            if cut is None or parts > INSIDE_PARTS:
-                return False
-            ax, c = cut
-            left, right = hi.copy(), lo.copy()
-            left[ax] = right[ax] = c
-            todo += [(lo, left), (right, hi)]
-        return True
-
-    def _part_inside(self, lo: np.ndarray, hi: np.ndarray) -> bool:
-        """All corners of [lo, hi] in one convex piece, or the box under the terrain."""
-        cells = self._solid_cells
-        idx = np.flatnonzero(np.all(cells.lo <= lo, axis=1) & np.all(cells.hi >= hi, axis=1))
-        if (
-            len(idx)
-            and points_in_cells(Box.of(lo, hi).corners(), cells.planes[idx]).all(axis=0).any()
-        ):
-            return True
-        return any(lo[2] >= hf.zbot and hi[2] <= hf.min_under(lo, hi) for hf in self.heightfields)
-
-    def _cut(self, lo: np.ndarray, hi: np.ndarray) -> tuple[int, float] | None:
-        """A bound of a piece meeting [lo, hi] strictly inside it (the widest axis first)."""
-        cells = self._solid_cells
-        idx = cells.near(lo, hi)
-        if not len(idx):
-            return None
-        for ax in np.argsort(lo - hi, kind="stable"):
-            ends = np.concatenate([cells.lo[idx, ax], cells.hi[idx, ax]])
-            inner = ends[(ends > lo[ax] + 1e-9) & (ends < hi[ax] - 1e-9)]
-            if len(inner):
-                mid = (lo[ax] + hi[ax]) / 2.0
-                return int(ax), float(inner[np.argmin(np.abs(inner - mid))])
-        return None
+        """Sufficient: ``planner.world.inside.box_inside`` over the convex pieces and terrain."""
+        return box_inside(self._solid_cells, self.heightfields, lo=b.lo_arr, hi=b.hi_arr)
 
     def hull_points(self, a: Box, b: Box) -> np.ndarray:
         """(16, 3) corners of a and b (lifted) grown by ``delta``: their hull is the FULL test's
@@ -350,17 +329,36 @@ class World:
         """(n,) bool: ``segment_blocked`` for each row, batched (exact float64).
 
         Every segment is clipped (:func:`~planner.world.segments.segment_hits`) against the
-        cells whose bounds meet its own, all pairs at once (:mod:`planner.world.exact`).
+        cells whose bounds meet its own, all pairs at once (:mod:`planner.world.exact`); in
+        worlds of many triangles a segment is first clipped against the one triangle embree
+        reports it hits first, and is blocked if that exact clip confirms it.
 
         Args:
             P, Q: (n, dims) segment endpoints in scene dimensions.
         """
         P3, Q3 = self._lift(P).reshape(-1, 3), self._lift(Q).reshape(-1, 3)
+        out = self._confirmed_hits(P3, Q3)
+        rest = np.flatnonzero(~out)
+        for s in range(0, len(rest), SEGMENT_CHUNK):
+            r = rest[s : s + SEGMENT_CHUNK]
+            out[r] = self._exact.blocked(P3[r], Q3[r])
+        return out
+
+    def _confirmed_hits(self, P3: np.ndarray, Q3: np.ndarray) -> np.ndarray:
+        """(n,) bool: the triangle embree reports first for a segment is met by it in exact
+        float64 clipping (every triangle lies on its obstacle's closed boundary, so a confirmed
+        row is blocked); False rows are undecided. Spares big meshes the all-pairs kernel.
+        """
         out = np.zeros(len(P3), dtype=bool)
-        for s in range(0, len(P3), SEGMENT_CHUNK):
-            out[s : s + SEGMENT_CHUNK] = self._exact.blocked(
-                P3[s : s + SEGMENT_CHUNK], Q3[s : s + SEGMENT_CHUNK]
-            )
+        if len(self.faces) < 4096 or len(P3) == 0:
+            return out
+        tri = self._caster.first_triangle(P3, Q3 - P3)
+        rows = np.flatnonzero(tri >= 0)
+        if len(rows) == 0:
+            return out
+        slabs = triangle_slabs(self.vertices, self.faces[tri[rows]], 0)
+        if len(slabs) == len(rows):  # no degenerate triangle hit: rows and slabs align
+            out[rows] = segment_hits(P3[rows], Q3[rows], slabs.planes)
         return out
 
     def verify_free(self, p, q, *, margin: float = 1e-6) -> bool:

@@ -87,6 +87,9 @@ ABLATION = {
     "fast / first optimistic plan": Pipeline(
         method="fast", encoding="linear", ingredients=Ingredients(fewest_open=False)
     ),
+    "fast / no pruning": Pipeline(
+        method="fast", encoding="linear", ingredients=Ingredients(prune=False)
+    ),
     "fast / fixed N = 10": Pipeline(method="fast", encoding="linear", fixed_n=PAPER_N),
 }
 # (turbines, drones, team): team adds "G visible(buddy, buddy)" for consecutive drone pairs

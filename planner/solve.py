@@ -91,12 +91,16 @@ class Ingredients:
         fewest_open: each optimistic plan assumes as few undetermined one-robot literals as
             a shortest plan can (``linear`` encoding), so refinement goes where a plan is
             closest to real; False takes the solver's first plan.
+        prune: the optimistic problem drops moves across sealed faces and treats a positive
+            region literal as final where no sub-cell can be FULL (docs/refinement.md);
+            False keeps both open until max depth.
         slack: the pessimistic solve tries K..K+slack steps (K: the optimistic length).
     """
 
     hull_first: bool = True
     lazy_mixed: bool = True
     fewest_open: bool = True
+    prune: bool = True
     slack: int = 2
 
 
@@ -153,6 +157,7 @@ class _Planner:
             self.store,
             formula=formula,
             hull_first=ing.hull_first and method == "fast",
+            prune=ing.prune,
         )
         self.stats = _Stats()
 

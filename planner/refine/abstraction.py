@@ -69,6 +69,8 @@ class Abstraction:
         store: labels over ``lattice``.
         formula: the NNF formula.
         hull_first: atoms that occur only positively get the hull test alone first.
+        prune: sealed faces and the vertex lemma (``planner.refine.cellgraph``,
+            ``planner.visibility.never``) in the optimistic problem.
     """
 
     def __init__(
@@ -79,6 +81,7 @@ class Abstraction:
         *,
         formula: Formula,
         hull_first: bool,
+        prune: bool = True,
     ) -> None:
         self.lattice = lattice
         self.store = store
@@ -92,6 +95,7 @@ class Abstraction:
             a: set() for a in self.atoms if self.is_pair(a)
         }
         self.positive_only = positive_only(formula) if hull_first else frozenset()
+        self.prune = prune
         self.graph = CellGraph(lattice, tuple(self.radius.values()))
         self.ctx = context(lattice.world)
         self._never: dict[tuple[int, str], bool] = {}
@@ -126,7 +130,7 @@ class Abstraction:
         def fixed(atom: Atom, positive: bool, cells: Mapping[str, int]) -> bool:
             ids = [cells[r] for r in ((atom.a, atom.b) if self.is_pair(atom) else (atom.a,))]
             if any(self.splittable(c) for c in ids):
-                return positive and atom.pred == "visible" and self.never_full(atom, ids)
+                return self.prune and positive and self.never_full(atom, ids)
             if atom.pred == "in":
                 return True
             label = self.store.get(ids[0], self.target(atom, cells))
@@ -140,7 +144,7 @@ class Abstraction:
 
     def never_full(self, atom: Atom, ids: list[int]) -> bool:
         """No sub-cell of the robot's cell can be FULL for the region (``never_full``)."""
-        if len(ids) != 1 or atom.b not in self.regions:
+        if atom.pred != "visible" or len(ids) != 1 or atom.b not in self.regions:
             return False
         key = (ids[0], atom.b)
         if key not in self._never:
@@ -182,7 +186,8 @@ class Abstraction:
         def neighbors(c: int) -> list[int]:
             base = lat.neighbors(c) if lat.is_leaf(c) else frozenset()
             near = (n for n in base | extra.get(c, set()) if n in allowed)
-            return sorted(n for n in near if not optimistic or self.graph.crossable(c, n))
+            prune = optimistic and self.prune
+            return sorted(n for n in near if not prune or self.graph.crossable(c, n))
 
         def overlaps(c: int) -> list[int]:
             return sorted(n for n in over.get(c, ()) if n in allowed)

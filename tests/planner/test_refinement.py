@@ -8,6 +8,7 @@ and every infeasible verdict names its bounds. The known answers are in answers.
 from __future__ import annotations
 
 import dataclasses
+import math
 import tomllib
 from pathlib import Path
 
@@ -16,6 +17,7 @@ import pytest
 from planner.scene import load_scene
 from planner.solve import Ingredients, solve_scene
 from planner.validate import validate_plan
+from tests.paths import SCENES
 
 GOLDEN = Path(__file__).resolve().parent.parent / "golden"
 ANSWERS = tomllib.loads((GOLDEN / "answers.toml").read_text())
@@ -101,8 +103,55 @@ def test_sealed_room_is_infeasible_for_any_horizon_from_the_root():
     assert "any number of steps" in res.reason
 
 
-@pytest.mark.parametrize("flag", ["hull_first", "lazy_mixed", "fewest_open"])
+@pytest.mark.parametrize("flag", ["hull_first", "lazy_mixed", "fewest_open", "prune"])
 def test_ablation_switches_keep_the_verdict(flag: str):
     scene, _ = _at_depth("m04_hide_from_robot_2d", 0)
     res = solve_scene(scene, workers=1, ingredients=Ingredients(**{flag: False}))
     assert res.found and validate_plan(scene, res.to_json()) == []
+
+
+def _refine_scene(name: str):
+    return load_scene(SCENES / "refine" / f"{name}.toml")
+
+
+def test_gap_narrower_than_every_coarse_cell_is_found_from_the_root():
+    """A 0.6 m robot through a 1 m gap: only depth-7 cells fit, and the horizon grows past
+    any guess (no spec.horizon); with pruning off, the verdict is the same."""
+    scene = _refine_scene("gap_2d")
+    assert scene.spec.horizon is None and scene.planner.base_depth == 0
+    res = solve_scene(scene, workers=1)
+    assert res.found and validate_plan(scene, res.to_json()) == []
+    assert res.stats is not None and res.stats.refinements > 0
+    doc = res.to_json()
+    cells = [step["x"] for step in doc["cells"]]
+    assert scene.planner.max_depth in _depths(scene, cells)  # the gap's cells
+    slow = solve_scene(scene, workers=1, ingredients=Ingredients(prune=False))
+    assert slow.found and validate_plan(scene, slow.to_json()) == []
+
+
+def _depths(scene, cells) -> list[int]:
+    """Depth of each plan cell from its size (the world is square, cells are 16 / 2**d)."""
+    size = scene.bounds.hi[0] - scene.bounds.lo[0]
+    return [round(math.log2(size / (c["max"][0] - c["min"][0]))) for c in cells]
+
+
+def test_gap_too_narrow_for_the_robot_is_infeasible_at_max_depth():
+    """The same yard with a 0.55 m gap: no cell of any depth <= 7 grown by 0.3 m fits."""
+    scene = _refine_scene("gap_2d")
+    narrow = dataclasses.replace(
+        scene,
+        obstacles=tuple(dataclasses.replace(o, box=_narrowed(o.box)) for o in scene.obstacles),
+    )
+    res = solve_scene(narrow, workers=1)
+    assert res.status == "infeasible"
+    assert res.to_json()["bounds"]["max_depth"] == 7
+
+
+def _narrowed(box):
+    """Close the 1 m gap (y in [7.5, 8.5]) to 0.55 m (y in [7.725, 8.275])."""
+    lo, hi = list(box.lo), list(box.hi)
+    if hi[1] == 7.5:
+        hi[1] = 7.725
+    if lo[1] == 8.5:
+        lo[1] = 8.275
+    return type(box).of(lo, hi)

@@ -32,10 +32,11 @@ def lattice() -> Lattice:
             hi=(32, 32, 32),
         )
     )
-    lat = Lattice(world, radii=[0.2], base_depth=0, max_depth=MAX_DEPTH)
-    for _ in range(2):  # two uniform levels: 4 m cells, then some of them split further
+    lat = Lattice(world, radii=[0.2], base_depth=0, max_depth=MAX_DEPTH, mixed_depth=0)
+    for _ in range(3):  # three uniform levels: 4 m cells
         for c in list(lat.leaves()):
-            lat.subdivide(c)
+            if lat.depth(c) < 3:
+                lat.subdivide(c)
     return lat
 
 

@@ -52,7 +52,7 @@ def _some_blocked_segment(world: World, p: np.ndarray, target: Box, grid: int = 
 @pytest.mark.parametrize(
     "cell",
     [
-        B((0, 0, 0), (64, 28, 64)),  # the whole south side
+        B((0, 0, 0), (28, 28, 64)),  # the south-west side (the west wall blocks all of it)
         B((30, 20, 8), (34, 29, 14)),  # right in front of the slot
         B((0, 0, 0), (16, 16, 16)),
     ],

@@ -26,7 +26,6 @@ from planner.core.model import (
     HORIZON_CAP,
     METHODS,
     BoxObstacle,
-    HeightmapObstacle,
     MeshObstacle,
     Obstacle,
     PlannerOptions,
@@ -37,8 +36,9 @@ from planner.core.model import (
     TurbineObstacle,
 )
 from planner.ltl import check_names, parse
-from planner.scene.assets import AssetError, read_mesh, read_png_heights
-from planner.scene.fields import FieldReader, toml_repr
+from planner.scene.assets import AssetError, read_mesh
+from planner.scene.fields import toml_repr
+from planner.scene.heightmaps import HeightmapFields
 from planner.world import Occupancy, World
 
 SCENE_NAME_RE = re.compile(r"[a-z0-9-]+")
@@ -92,7 +92,7 @@ def scene_from_dict(
     return Loader(path, base).scene(data)
 
 
-class Loader(FieldReader):
+class Loader(HeightmapFields):
     """Validation state for one document: the file name, asset folder and dimensions."""
 
     def __init__(self, file: str, base_dir: Path) -> None:
@@ -247,72 +247,6 @@ class Loader(FieldReader):
         if kind == "mesh":
             return self.mesh(t, index, where)
         return self.turbine(t, index, where)
-
-    def heightmap(self, t: Mapping, index: int, where: str, bounds: Box) -> HeightmapObstacle:
-        self.table(
-            t, where, required=("type", "min", "max"), optional=("heights", "file", "height_max")
-        )
-        footprint = self.box(t, where, 2)
-        if ("heights" in t) == ("file" in t):
-            raise self.err(
-                "give either heights (inline grid) or file (PNG), not "
-                + ("both" if "file" in t else "neither"),
-                f"{where}.heights",
-            )
-        source = ""
-        if "heights" in t:
-            if "height_max" in t:
-                raise self.err("only used with file (a PNG heightmap)", f"{where}.height_max")
-            heights = self.height_grid(t["heights"], f"{where}.heights")
-        else:
-            if "height_max" not in t:
-                raise self.err("missing (required with file)", f"{where}.height_max")
-            hmax = self.number(t["height_max"], f"{where}.height_max", positive=True)
-            source = self.string(t["file"], f"{where}.file")
-            heights = self.png_heights(source, f"{where}.file") * hmax
-        zmin = bounds.lo[2]
-        low = float(heights.min())
-        if low < zmin:
-            raise self.err(
-                f"heights must not go below the world's min z {toml_repr(zmin)}, got {toml_repr(low)}",
-                f"{where}.{'heights' if not source else 'file'}",
-            )
-        heights.setflags(write=False)
-        return HeightmapObstacle(index=index, footprint=footprint, heights=heights, source=source)
-
-    def height_grid(self, v: Any, where: str) -> np.ndarray:
-        rows = self.array(v, where)
-        if len(rows) < 2:
-            raise self.err(f"needs at least 2 rows (a 2x2 grid), got {len(rows)}", where)
-        out: list[list[float]] = []
-        for j, row in enumerate(rows):
-            row = self.array(row, f"{where}[{j}]")
-            if len(row) < 2:
-                raise self.err(
-                    f"needs at least 2 columns (a 2x2 grid), got {len(row)}", f"{where}[{j}]"
-                )
-            if out and len(row) != len(out[0]):
-                raise self.err(
-                    f"ragged grid: row {j} has {len(row)} values, row 0 has {len(out[0])}",
-                    f"{where}[{j}]",
-                )
-            out.append([self.number(h, f"{where}[{j}][{i}]") for i, h in enumerate(row)])
-        return np.array(out, dtype=np.float64)
-
-    def asset(self, rel: str, where: str) -> Path:
-        if not rel:
-            raise self.err("must not be empty", where)
-        p = self.base_dir / rel
-        if not p.is_file():
-            raise self.err(f"file not found: {str(p)!r}", where)
-        return p
-
-    def png_heights(self, rel: str, where: str) -> np.ndarray:
-        """(ny, nx) float64 in [0, 1], row 0 at min y (the image's bottom row)."""
-        try:
-            return read_png_heights(self.asset(rel, where))
-        except AssetError as exc:
-            raise self.err(str(exc), where) from None
 
     def mesh(self, t: Mapping, index: int, where: str) -> MeshObstacle:
         self.table(t, where, required=("type", "file"), optional=("translate", "scale"))

@@ -61,6 +61,14 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--push", action="append", default=[], metavar="STEP:DX,DY,DZ",
                    help="displace the drones by (DX,DY,DZ) m at control tick STEP")
 
+    s = sub.add_parser("survey", help="write a survey scene from a DEM and a turbines CSV")
+    s.add_argument("dem", help="GeoTIFF (.tif/.tiff) or .npy heights")
+    s.add_argument("turbines", help="CSV: x, y, hub_height, rotor_radius, yaw_deg")
+    s.add_argument("--out", required=True, help="scene file to write (.toml)")
+    s.add_argument("--drones", type=int, default=2)
+    s.add_argument("--name", default="survey")
+    s.add_argument("--footprint", metavar="X0,Y0,X1,Y1", help="DEM footprint in scene metres")
+
     s = sub.add_parser("bench", help="Table-1 style benchmark, fast vs paper side by side")
     s.add_argument("--json", dest="json_out")
     s.add_argument("--scenes", nargs="*")
@@ -82,6 +90,8 @@ def _dispatch(ns: argparse.Namespace) -> int:
         from execution.cmd_plan import run_check as run
     elif ns.command == "run":
         from execution.cmd_run import run
+    elif ns.command == "survey":
+        from execution.cmd_survey import run
     else:
         from execution.bench import run
     return int(run(ns))

@@ -18,6 +18,30 @@ from planner.core.geometry import Box
 from planner.world import Occupancy, World
 
 DRONE_NAMES = ("x", "y", "z", "w", "v", "u", "s", "t")
+# drones' start spots as fractions of the world's x and y extent, in the order drones get them
+DRONE_SPOTS = (
+    (0.25, 0.05),
+    (0.75, 0.05),
+    (0.25, 0.95),
+    (0.75, 0.95),
+    (0.05, 0.5),
+    (0.95, 0.5),
+    (0.5, 0.05),
+    (0.5, 0.95),
+)
+
+
+def survey_formula(drones: list[str] | tuple[str, ...], regions: list[str]) -> str:
+    """Paper eq. 10: at one step every region is fully seen by some drone,
+    ``F (AND_r (OR_d visible(d, r)))``.
+    """
+    terms = ["(" + " | ".join(f"visible({d}, {r})" for d in drones) + ")" for r in regions]
+    return "F (" + " & ".join(terms) + ")"
+
+
+def survey_depth(side: float) -> int:
+    """``max_depth`` of a generated survey: two levels below 8 m cells over ``side`` m."""
+    return max(1, int(math.ceil(math.log2(side / 8.0)))) + 2
 
 
 def grid_shape(n_turbines: int) -> tuple[int, int]:
@@ -51,7 +75,8 @@ def _terrain_min(
     return float(heights[j0 : j1 + 1, i0 : i1 + 1].min())
 
 
-def _region_box(centre: np.ndarray, half: float) -> tuple[list[float], list[float]]:
+def region_box(centre: np.ndarray, half: float) -> tuple[list[float], list[float]]:
+    """(min, max) of the cube of half side ``half`` m around ``centre``, rounded to mm."""
     lo = [round(float(c) - half, 3) for c in centre]
     hi = [round(float(c) + half, 3) for c in centre]
     return lo, hi
@@ -138,25 +163,13 @@ def windfarm(
         )
         hub_pt = np.array(pos) + np.array([0.0, 0.0, round(hub, 2)])
         for label, offset in (("front", 8.0), ("back", -4.5)):
-            lo, hi = _region_box(hub_pt + offset * u, 1.5)
+            lo, hi = region_box(hub_pt + offset * u, 1.5)
             regions.append({"name": f"t{k + 1:02d}_{label}", "min": lo, "max": hi})
     drones = DRONE_NAMES[:n_drones]
-    spots = [
-        (0.25, 0.05),
-        (0.75, 0.05),
-        (0.25, 0.95),
-        (0.75, 0.95),
-        (0.05, 0.5),
-        (0.95, 0.5),
-        (0.5, 0.05),
-        (0.5, 0.95),
-    ]
     robots = [
         {"name": d, "start": [round(fx * side, 2), round(fy * side, 2), start_z], "radius": 0.2}
-        for d, (fx, fy) in zip(drones, spots)
+        for d, (fx, fy) in zip(drones, DRONE_SPOTS)
     ]
-    terms = ["(" + " | ".join(f"visible({d}, {r['name']})" for d in drones) + ")" for r in regions]
-    depth = max(1, int(math.ceil(math.log2(side / 8.0))))
     return {
         "version": 1,
         "name": "industrial-survey"
@@ -166,13 +179,13 @@ def windfarm(
         "at one step every region around every turbine must be fully seen by some drone",
         "world": {"dimensions": 3, "bounds": [[0, 0, 0], [side, side, height]]},
         "spec": {
-            "formula": "F (" + " & ".join(terms) + ")",
+            "formula": survey_formula(drones, [r["name"] for r in regions]),
             **({"horizon": horizon} if horizon is not None else {}),
         },
         "planner": {
             "method": "fast",
             "encoding": "linear",
-            "max_depth": depth + 2,
+            "max_depth": survey_depth(side),
             "time_limit_s": 600,
             "workers": 0,
         },
@@ -190,6 +203,8 @@ def windfarm(
 
 
 def _value(v: Any) -> str:
+    if isinstance(v, np.generic):  # numpy scalars (np.float64 is a float, repr differs)
+        v = v.item()
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, int):

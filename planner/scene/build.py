@@ -123,13 +123,19 @@ class SceneBuilder:
         """Validate and return the :class:`Scene` (raises ``SceneError`` like a file would)."""
         return scene_from_dict(self.document(), path=path, base_dir=self.base_dir)
 
+    def save(self, path: str | Path, *, header: str = "") -> Scene:
+        """Validate, write the scene to ``path`` (see :func:`save_scene`) and return it."""
+        scene = self.build()
+        save_scene(scene, path, header=header, base_dir=self.base_dir)
+        return scene
+
     def to_toml(self, *, header: str = "") -> str:
         """The document as TOML text (validated first)."""
         self.build()
         return to_toml(self.document(), header=header)
 
 
-def _obstacle(obs: Obstacle, rebase: Path | None) -> dict[str, Any]:
+def _obstacle(obs: Obstacle, rebase: tuple[Path, Path] | None) -> dict[str, Any]:
     if isinstance(obs, BoxObstacle):
         return {"type": "box", "min": list(obs.box.lo), "max": list(obs.box.hi)}
     if isinstance(obs, HeightmapObstacle):
@@ -153,14 +159,17 @@ def _obstacle(obs: Obstacle, rebase: Path | None) -> dict[str, Any]:
     return t
 
 
-def _asset(rel: str, rebase: Path | None) -> str:
-    """An asset path relative to the new scene's folder (``rebase``: old folder -> new)."""
-    if rebase is None:
+def _asset(rel: str, rebase: tuple[Path, Path] | None) -> str:
+    """An asset path relative to the new scene's folder (``rebase``: old and new folders)."""
+    if rebase is None or Path(rel).is_absolute():
         return rel
-    return os.path.relpath(rebase / rel)
+    src, out = rebase
+    return Path(os.path.relpath(src / rel, out)).as_posix()
 
 
-def scene_to_dict(scene: Scene, *, out_dir: str | Path | None = None) -> dict[str, Any]:
+def scene_to_dict(
+    scene: Scene, *, out_dir: str | Path | None = None, base_dir: str | Path | None = None
+) -> dict[str, Any]:
     """The scene document of a :class:`Scene` (what ``tomllib`` would read from its file).
 
     Args:
@@ -168,11 +177,13 @@ def scene_to_dict(scene: Scene, *, out_dir: str | Path | None = None) -> dict[st
         out_dir: folder the document will be saved in: asset paths are rewritten from the
             scene's own folder (``Path(scene.path).parent``) to be relative to it. None keeps
             them as written.
+        base_dir: folder the scene's asset paths are relative to (default: the scene file's
+            folder, or the current directory for a scene built in code).
     """
     rebase = None
     if out_dir is not None:
-        src = Path(scene.path).parent if scene.path else Path(".")
-        rebase = Path(os.path.relpath(src.resolve(), Path(out_dir).resolve()))
+        src = Path(base_dir) if base_dir is not None else Path(scene.path or "x").parent
+        rebase = (src.resolve(), Path(out_dir).resolve())
     p, d = scene.planner, PlannerOptions()
     planner = {
         k: getattr(p, k)
@@ -204,14 +215,17 @@ def scene_to_dict(scene: Scene, *, out_dir: str | Path | None = None) -> dict[st
     return doc
 
 
-def save_scene(scene: Scene, path: str | Path, *, header: str = "") -> None:
+def save_scene(
+    scene: Scene, path: str | Path, *, header: str = "", base_dir: str | Path | None = None
+) -> None:
     """Write ``scene`` as a TOML scene file (atomically: temporary file, then rename).
 
     ``load_scene(path)`` returns an equal scene (same values; ``path`` is the new file). Asset
-    paths are rewritten relative to the new file's folder.
+    paths are rewritten relative to the new file's folder (from ``base_dir``, as for
+    :func:`scene_to_dict`).
     """
     path = Path(path)
-    text = to_toml(scene_to_dict(scene, out_dir=path.parent), header=header)
+    text = to_toml(scene_to_dict(scene, out_dir=path.parent, base_dir=base_dir), header=header)
     tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
     tmp.write_text(text, encoding="utf-8")
     os.replace(tmp, path)

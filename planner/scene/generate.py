@@ -179,7 +179,7 @@ def windfarm(
         "at one step every region around every turbine must be fully seen by some drone",
         "world": {"dimensions": 3, "bounds": [[0, 0, 0], [side, side, height]]},
         "spec": {
-            "formula": survey_formula(drones, [r["name"] for r in regions]),
+            "formula": survey_formula(drones, [str(r["name"]) for r in regions]),
             **({"horizon": horizon} if horizon is not None else {}),
         },
         "planner": {

@@ -86,6 +86,7 @@ class HeightmapFields(FieldReader):
                 f"{where}.{'heights' if not source else 'file'}",
             )
         heights.setflags(write=False)
+        assert footprint is not None
         return HeightmapObstacle(index=index, footprint=footprint, heights=heights, source=source)
 
     def height_grid(self, v: Any, where: str) -> np.ndarray:

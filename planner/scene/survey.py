@@ -172,7 +172,9 @@ def survey_document(
     rows = read_turbines(turbines)
     h = raster.heights
     hf = heightfield_of(HeightmapObstacle(index=0, footprint=fp, heights=h), float(h.min()))
-    tops, parts, regions = [], [], []
+    tops: list[float] = []
+    parts: list[dict[str, Any]] = []
+    regions: list[dict[str, Any]] = []
     for k, t in enumerate(rows):
         reach = t.rotor_radius + 3.5 * t.tower_radius + GAP + 2 * HALF + 0.5
         inner = Box.of(np.array([t.x, t.y]) - reach, np.array([t.x, t.y]) + reach)

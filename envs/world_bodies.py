@@ -5,7 +5,9 @@ Obstacles are static collision bodies (mass 0) built from the planner's solids.
 Boxes become ``GEOM_BOX`` shapes; every other solid (terrain, meshes, turbines) becomes one
 static concave triangle mesh (``GEOM_MESH`` with ``vertices=``/``indices=`` and
 ``GEOM_FORCE_CONCAVE_TRIMESH``) with the solid's exact triangles, so the simulator collides with
-the same surfaces the planner reasons about.
+the same surfaces the planner reasons about. PyBullet refuses a mesh shape of more than about
+130k vertices, so a larger surface (a 1024 x 1024 terrain, a big scanned mesh) becomes several
+static bodies of at most ``MESH_CHUNK`` consecutive triangles each: the same triangles.
 """
 
 from __future__ import annotations
@@ -21,6 +23,8 @@ import pybullet as p
 from planner.core.geometry import Solid
 
 _log = logging.getLogger(__name__)
+
+MESH_CHUNK = 32768  # triangles per PyBullet mesh body (<= 98,304 vertices: PyBullet takes 131,072)
 
 COLORS = {
     "box": (0.62, 0.62, 0.66, 1.0),
@@ -43,8 +47,16 @@ def build_bodies(client: int, solids: Sequence[Solid], *, visual: bool = True) -
     """
     out: dict[int, str] = {}
     for solid in solids:
-        body = _body(client, solid, visual=visual)
-        out[body] = solid.name
+        if _is_axis_box(solid):
+            out[_body(client, solid, visual=visual)] = solid.name
+            continue
+        faces = np.asarray(solid.faces, dtype=np.int64)
+        for s in range(0, len(faces), MESH_CHUNK):
+            chunk = faces[s : s + MESH_CHUNK]
+            used, local = np.unique(chunk, return_inverse=True)  # this chunk's vertices only
+            verts = np.asarray(solid.vertices, dtype=np.float64)[used]
+            body = _mesh_body(client, verts, local.reshape(-1, 3), solid.kind, visual=visual)
+            out[body] = solid.name
     return out
 
 
@@ -81,6 +93,14 @@ def _body(client: int, solid: Solid, *, visual: bool) -> int:
         )
     verts = np.asarray(solid.vertices, dtype=np.float64)
     faces = np.asarray(solid.faces, dtype=np.int64)
+    return _mesh_body(client, verts, faces, solid.kind, visual=visual)
+
+
+def _mesh_body(
+    client: int, verts: np.ndarray, faces: np.ndarray, kind: str, *, visual: bool
+) -> int:
+    """One static concave triangle-mesh body: (n, 3) float64 vertices, (m, 3) int64 faces."""
+    color = COLORS.get(kind, (0.6, 0.6, 0.6, 1.0))
     centre = (verts.min(axis=0) + verts.max(axis=0)) / 2.0
     local = (verts - centre).tolist()
     indices = faces.reshape(-1).tolist()

@@ -8,6 +8,7 @@ boxes meets a lifted obstacle iff its 2D projection meets the 2D obstacle.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from itertools import product
 
@@ -177,7 +178,7 @@ class Solid:
     kind: str
     vertices: np.ndarray
     faces: np.ndarray
-    pieces: tuple[ConvexPiece, ...] = ()
+    pieces: Sequence[ConvexPiece] = ()  # a tuple, or a PieceArray (terrain prisms)
     exact_pieces: bool = False
     lo: np.ndarray = field(default_factory=lambda: np.zeros(3))
     hi: np.ndarray = field(default_factory=lambda: np.zeros(3))

@@ -54,7 +54,7 @@ class Solids:
         self.face_solid = np.asarray(world.face_solid, dtype=np.int64)
         self.solid_lo = np.array([s.lo for s in world.solids]).reshape(-1, 3)
         self.solid_hi = np.array([s.hi for s in world.solids]).reshape(-1, 3)
-        self.exact = PlaneSet.of_pieces(list(world.pieces))
+        self.exact = PlaneSet.of_pieces(world.pieces)
         first = {int(i): int(np.argmax(self.face_solid == i)) for i in np.unique(self.face_solid)}
         self.shells = [  # (planes, lo, hi, centroid, world face indices)
             (*sh[:4], sh[4] + first[s.index])
@@ -74,7 +74,7 @@ class Solids:
             return self._hf[i].contains(pts)
         if s.exact_pieces:
             if i not in self._pieces:
-                self._pieces[i] = PlaneSet.of_pieces(list(s.pieces)).planes
+                self._pieces[i] = PlaneSet.of_pieces(s.pieces).planes
             return np.asarray(points_in_cells(pts, self._pieces[i]).any(axis=1), dtype=bool)
         return np.asarray(np.abs(winding_numbers(pts, s.vertices, s.faces)) > MESH_INSIDE)
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from planner.core.pieces import PieceChain, stack_pieces
 from planner.visibility.geom import pad_planes
 from planner.visibility.mesh_pieces import convex_components, surface_shells
 from planner.world import World
@@ -35,13 +36,19 @@ class Context:
 
     def __init__(self, world: World) -> None:
         self.world = world
-        pieces = tuple(world.pieces) + tuple(
-            p for sol in world.solids if not sol.exact_pieces for p in convex_components(sol)
+        pieces = PieceChain(
+            [
+                world.pieces,
+                tuple(
+                    p
+                    for sol in world.solids
+                    if not sol.exact_pieces
+                    for p in convex_components(sol)
+                ),
+            ]
         )
         self.pieces = pieces
-        self.piece_planes = pad_planes([np.asarray(p.planes, dtype=np.float64) for p in pieces])
-        self.piece_lo = np.array([p.vertices.min(0) for p in pieces]).reshape(-1, 3)
-        self.piece_hi = np.array([p.vertices.max(0) for p in pieces]).reshape(-1, 3)
+        self.piece_planes, self.piece_lo, self.piece_hi, _ = stack_pieces(pieces)
         surf = [s for sol in world.solids if not sol.exact_pieces for s in surface_shells(sol)]
         self.shells = (  # closed positive convex mesh shells, for the shell-crossing proof
             pad_planes([s[0] for s in surf]),

@@ -4,13 +4,13 @@ generalized winding numbers. Pure numpy; shapes are documented per function.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from planner.core.geometry import ConvexPiece
-
-PAD_D = 1e300  # a padding plane 0·x <= PAD_D is always satisfied
+from planner.core.pieces import PAD_D, stack_pieces
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -42,24 +42,11 @@ class PlaneSet:
         )
 
     @classmethod
-    def of_pieces(cls, pieces: tuple[ConvexPiece, ...] | list[ConvexPiece]) -> PlaneSet:
-        if not pieces:
+    def of_pieces(cls, pieces: Sequence[ConvexPiece]) -> PlaneSet:
+        """The pieces' planes and bounds (vectorised for ``PieceArray`` parts)."""
+        if not len(pieces):
             return cls.empty()
-        counts = {len(p.planes) for p in pieces}
-        nverts = {len(p.vertices) for p in pieces}
-        if len(counts) == 1 and len(nverts) == 1:  # uniform pieces (terrain prisms): stack
-            planes = np.stack([p.planes for p in pieces])
-            verts = np.stack([p.vertices for p in pieces])
-            lo, hi = verts.min(axis=1), verts.max(axis=1)
-        else:
-            k = max(counts)
-            planes = np.zeros((len(pieces), k, 4))
-            planes[:, :, 3] = PAD_D
-            for i, p in enumerate(pieces):
-                planes[i, : len(p.planes)] = p.planes
-            lo = np.array([p.vertices.min(0) for p in pieces])
-            hi = np.array([p.vertices.max(0) for p in pieces])
-        solid = np.array([p.solid for p in pieces], dtype=np.int64)
+        planes, lo, hi, solid = stack_pieces(pieces)
         return cls(planes=planes, lo=lo, hi=hi, solid=solid)
 
     @classmethod

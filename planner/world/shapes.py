@@ -22,6 +22,8 @@ Conventions (see ``docs/internals.md``):
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 from scipy.spatial import ConvexHull
 
@@ -33,6 +35,7 @@ from planner.core.model import (
     Scene,
     TurbineObstacle,
 )
+from planner.core.pieces import PieceArray
 from planner.world.terrain import build_heightfields, heightmap_solid
 
 # Outward triangles of the 8 corners of a box ordered as Box.corners() (index = 4x + 2y + z).
@@ -220,7 +223,11 @@ def build_solids(scene: Scene) -> tuple[Solid, ...]:
 
 
 def _reindexed(s: Solid, k: int) -> Solid:
-    pieces = tuple(ConvexPiece(vertices=p.vertices, planes=p.planes, solid=k) for p in s.pieces)
+    pieces: Sequence[ConvexPiece] = (
+        s.pieces.with_solid(k)
+        if isinstance(s.pieces, PieceArray)
+        else tuple(ConvexPiece(vertices=p.vertices, planes=p.planes, solid=k) for p in s.pieces)
+    )
     return Solid(
         index=k,
         kind=s.kind,

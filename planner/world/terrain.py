@@ -15,8 +15,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from planner.core.geometry import Box, ConvexPiece, Solid
+from planner.core.geometry import Box, Solid
 from planner.core.model import HeightmapObstacle, Scene
+from planner.core.pieces import PieceArray
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -219,7 +220,7 @@ def heightmap_solid(obs: HeightmapObstacle, hf: Heightfield) -> Solid:
     )
 
 
-def _prisms(tris: np.ndarray, zb: float, solid: int) -> tuple[ConvexPiece, ...]:
+def _prisms(tris: np.ndarray, zb: float, solid: int) -> PieceArray:
     """One prism per (m, 3, 3) counter-clockwise (from above) top triangle, down to ``zb``."""
     a, b, c = tris[:, 0], tris[:, 1], tris[:, 2]
     n_top = np.cross(b - a, c - a)
@@ -233,9 +234,7 @@ def _prisms(tris: np.ndarray, zb: float, solid: int) -> tuple[ConvexPiece, ...]:
     low = tris.copy()
     low[:, :, 2] = zb
     verts = np.concatenate([tris, low], axis=1)  # (m, 6, 3)
-    return tuple(
-        ConvexPiece(vertices=verts[t], planes=planes[t], solid=solid) for t in range(len(tris))
-    )
+    return PieceArray(verts, planes, solid)
 
 
 def build_heightfields(scene: Scene) -> dict[int, Heightfield]:

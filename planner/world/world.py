@@ -16,6 +16,7 @@ inside a solid).
 from __future__ import annotations
 
 import enum
+from collections.abc import Sequence
 
 import fcl
 import numpy as np
@@ -23,11 +24,13 @@ from scipy.spatial import ConvexHull
 
 from planner.core.geometry import Box, ConvexPiece, Solid, lift_points
 from planner.core.model import Scene
+from planner.core.pieces import PieceChain
 from planner.world.exact import MESH_INSIDE, ExactSegments
 from planner.world.raycast import RayCaster
 from planner.world.segments import PlaneSet, points_in_cells, winding_numbers
 from planner.world.shapes import build_solids
 from planner.world.terrain import Heightfield, build_heightfields
+from planner.world.terrain_fcl import TerrainFCL, bvh_object
 
 _CORNER_SIGNS = np.array([[i >> 2 & 1, i >> 1 & 1, i & 1] for i in range(8)], dtype=bool)
 SEGMENT_CHUNK = 512  # segments per batch of segments_blocked_exact
@@ -64,8 +67,8 @@ class World:
         self.bounds: Box = scene.bounds.lifted()
         diag = float(np.linalg.norm(self.bounds.size))
         self.delta = 1e-6 * max(diag, 10.0)
-        self.pieces: tuple[ConvexPiece, ...] = tuple(
-            p for s in self.solids if s.exact_pieces for p in s.pieces
+        self.pieces: Sequence[ConvexPiece] = PieceChain(
+            [s.pieces for s in self.solids if s.exact_pieces]
         )
         offs = np.cumsum([0] + [len(s.vertices) for s in self.solids])
         if self.solids:
@@ -84,13 +87,18 @@ class World:
         self._solid_hi = np.array([s.hi for s in self.solids]).reshape(-1, 3)
         # exact non-terrain pieces (containment, box inside); the segment engine adds the
         # terrain prisms and the mesh triangles (planner.world.exact)
-        hm = {s.index for s in self.solids if s.kind == "heightmap"}
-        self._solid_cells = PlaneSet.of_pieces([p for p in self.pieces if p.solid not in hm])
+        self._solid_cells = PlaneSet.of_pieces(
+            PieceChain([s.pieces for s in self.solids if s.exact_pieces and s.kind != "heightmap"])
+        )
         # voxel prefilter of _solid_cells, built on first bulk contains()
         self._mask: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
         self._exact = ExactSegments(self.solids, self.heightfields, self._solid_cells)
         self._meshes = self._exact.meshes
-        self._fcl = [self._fcl_object(s) for s in self.solids]
+        hfs = {hf.solid: hf for hf in self.heightfields}
+        self._fcl = [  # terrain: tiles built on first use (planner.world.terrain_fcl)
+            TerrainFCL(s, hfs[s.index]) if s.index in hfs else bvh_object(s.vertices, s.faces)
+            for s in self.solids
+        ]
         self._request = fcl.CollisionRequest(
             num_max_contacts=1, enable_contact=False, gjk_solver_type=fcl.GJKSolverType.GST_LIBCCD
         )
@@ -107,14 +115,6 @@ class World:
         return (World, (self.scene,))
 
     # ------------------------------------------------------------------ building blocks
-
-    @staticmethod
-    def _fcl_object(s: Solid) -> fcl.CollisionObject:
-        m = fcl.BVHModel()
-        m.beginModel(len(s.vertices), len(s.faces))
-        m.addSubModel(np.asarray(s.vertices, np.float64), np.asarray(s.faces, np.int64))
-        m.endModel()
-        return fcl.CollisionObject(m, fcl.Transform())
 
     def _lift(self, points) -> np.ndarray:
         pts = np.asarray(points, dtype=np.float64)
@@ -138,8 +138,13 @@ class World:
             return False
         obj = fcl.CollisionObject(geom, tf)
         for k in near:
+            target = self._fcl[k]
+            if isinstance(target, TerrainFCL):
+                if target.touches(obj, self._request, lo, hi):
+                    return True
+                continue
             res = fcl.CollisionResult()
-            fcl.collide(obj, self._fcl[k], self._request, res)
+            fcl.collide(obj, target, self._request, res)
             if res.is_collision:
                 return True
         return False

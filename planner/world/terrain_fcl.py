@@ -27,6 +27,12 @@ def bvh_object(vertices: np.ndarray, faces: np.ndarray) -> fcl.CollisionObject:
     return fcl.CollisionObject(m, fcl.Transform())
 
 
+def _compact_bvh(vertices: np.ndarray, faces: np.ndarray) -> fcl.CollisionObject:
+    """``bvh_object`` of the faces with only the vertices they use."""
+    used, local = np.unique(faces, return_inverse=True)
+    return bvh_object(vertices[used], local.reshape(-1, 3))
+
+
 class TerrainFCL:
     """Lazily tiled FCL objects of a heightmap solid (``planner.world.terrain`` face layout:
     two top triangles per grid square, row-major, then the skirts and the bottom fan).
@@ -48,8 +54,7 @@ class TerrainFCL:
             )
         self.lo, self.hi = np.array(lo), np.array(hi)
         self.built: dict[int, fcl.CollisionObject] = {}
-        rest = solid.faces[2 * nx * ny :]
-        self.sides = bvh_object(solid.vertices, rest)
+        self.sides = _compact_bvh(solid.vertices, solid.faces[2 * nx * ny :])
 
     def _tile(self, t: int) -> fcl.CollisionObject:
         if t not in self.built:
@@ -58,8 +63,7 @@ class TerrainFCL:
             jj, ii = np.mgrid[j : min(j + TILE, ny), i : min(i + TILE, nx)]
             sq = (jj * nx + ii).ravel()
             faces = self.solid.faces[np.stack([2 * sq, 2 * sq + 1], axis=1).ravel()]
-            used, local = np.unique(faces, return_inverse=True)
-            self.built[t] = bvh_object(self.solid.vertices[used], local.reshape(-1, 3))
+            self.built[t] = _compact_bvh(self.solid.vertices, faces)
         return self.built[t]
 
     def touches(self, obj: fcl.CollisionObject, request, lo: np.ndarray, hi: np.ndarray) -> bool:

@@ -64,7 +64,11 @@ class Context:
         e = np.sort(
             np.stack([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]], axis=1), axis=2
         )
-        uniq, inv = np.unique(e.reshape(-1, 2), axis=0, return_inverse=True)
+        # one int64 key per edge (a * n + b sorts like (a, b)): 1D unique is far faster than
+        # unique over rows on the millions of edges of a large terrain
+        n = max(len(verts), 1)
+        keys, inv = np.unique(e.reshape(-1, 2) @ np.array([n, 1]), return_inverse=True)
+        uniq = np.stack([keys // n, keys % n], axis=1)
         self.edges = uniq  # (E, 2) vertex ids
         self.face_edges = inv.reshape(-1, 3)  # (m, 3) edge ids
         self.verts = verts

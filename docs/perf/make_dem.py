@@ -1,6 +1,7 @@
 """Write a synthetic n x n GeoTIFF DEM and a one-drone scene on it (the "Large terrain" figures).
 
     .venv/bin/python docs/perf/make_dem.py /tmp/dem --size 1024      # dem.tif + dem.toml
+    .venv/bin/python docs/perf/make_dem.py /tmp/dem --wall           # plus a wall to fly round
 
 The DEM: 256 m square in UTM zone 33N (EPSG:32633), pixel centres from (0, 0) to (256, 256),
 1..13 m of smooth random relief (seeded); the scene's footprint comes from the file's transform.
@@ -39,7 +40,9 @@ max = [210, 210, 30]
 [[obstacles]]
 type = "heightmap"
 file = "dem.tif"
+"""
 
+WALL = """
 [[obstacles]]                      # a wall between the start and R: the drone must fly round it
 type = "box"
 min = [100, 0, 0]
@@ -51,6 +54,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("out", type=Path)
     ap.add_argument("--size", type=int, default=1024)
+    ap.add_argument("--wall", action="store_true", help="add a wall the drone must fly round")
     ns = ap.parse_args()
     n, side = ns.size, 256.0
     rng = np.random.default_rng(0)
@@ -67,7 +71,7 @@ def main() -> None:
         crs="EPSG:32633", transform=Affine(d, 0, -d / 2, 0, -d, side + d / 2),
     ) as dst:
         dst.write(h[::-1].astype(np.float32), 1)  # file row 0 = north
-    (ns.out / "dem.toml").write_text(SCENE.format(n=n))
+    (ns.out / "dem.toml").write_text(SCENE.format(n=n) + (WALL if ns.wall else ""))
     print(f"wrote {ns.out / 'dem.tif'} and {ns.out / 'dem.toml'}")
 
 

@@ -275,7 +275,7 @@ def test_survey_writes_a_scene_with_five_regions_per_turbine_on_the_terrain(tmp_
     u = np.array([np.cos(np.radians(10)), np.sin(np.radians(10)), 0])
     v = np.array([-u[1], u[0], 0])
     centre = {g.name: (np.array(g.box.lo) + g.box.hi) / 2 for g in scene.regions}
-    assert (centre["t01_front"] - hub) @ u > t1.rotor_radius * 0 + 4 and (
+    assert (centre["t01_front"] - hub) @ u > 4 and (
         centre["t01_back"] - hub
     ) @ u < -3
     assert (centre["t01_left"] - hub) @ v > 3 and (centre["t01_right"] - hub) @ v < -3

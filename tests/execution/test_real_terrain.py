@@ -142,6 +142,7 @@ def _plan_check_fly(tmp: Path, scene: Path) -> None:
     assert json.loads((tmp / "r.json").read_text())["verdict"] == "SATISFIED"
 
 
+@pytest.mark.slow  # four CLI processes, one flight (~15 s idle): the acceptance path
 def test_geotiff_terrain_footprint_from_its_transform_validates_plans_checks_and_flies(tmp_path):
     h = _ridge()
     d = 0.5  # 33 pixel centres 0.5 m apart span 16 m; the world sits at a UTM-like origin
@@ -165,6 +166,7 @@ def test_geotiff_terrain_footprint_from_its_transform_validates_plans_checks_and
     _plan_check_fly(tmp_path, scene)
 
 
+@pytest.mark.slow  # four CLI processes, one flight (~15 s idle): the acceptance path
 def test_npy_terrain_validates_plans_checks_and_flies(tmp_path):
     h = _ridge()
     np.save(tmp_path / "ridge.npy", h)

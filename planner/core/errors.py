@@ -63,3 +63,13 @@ class SpecSyntaxError(InputError):
     def caret(self) -> str:
         """The formula and a caret under the offending column, two lines."""
         return f"    {self.formula}\n    {' ' * self.column}^"
+
+
+class AtomKeyError(InputError):
+    """An observation (atom values keyed by atom text) names an atom the formula does not have,
+    or lacks one it has; ``key`` is the offending text as given.
+    """
+
+    def __init__(self, what: str, *, key: str) -> None:
+        self.key = key
+        super().__init__(what)

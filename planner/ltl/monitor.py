@@ -23,8 +23,9 @@ import enum
 from collections.abc import Mapping
 from itertools import repeat
 
-from planner.ltl.ast import Formula
+from planner.ltl.ast import Formula, atoms
 from planner.ltl.automaton import Automaton, State
+from planner.ltl.keys import normalise_observation
 from planner.ltl.nnf import nnf
 
 __all__ = ["Monitor", "Verdict"]
@@ -72,7 +73,7 @@ class Monitor:
     >>> m = Monitor(parse("G !visible(x,R) & F visible(x,G)"))
     >>> m.step({"visible(x,R)": False, "visible(x,G)": None})
     <Verdict.INCONCLUSIVE: 'INCONCLUSIVE'>
-    >>> m.step({"visible(x,R)": None}), m.decided_at
+    >>> m.step({"visible(x, R)": None, "visible(x, G)": None}), m.decided_at
     (<Verdict.VIOLATED: 'VIOLATED'>, 1)
     """
 
@@ -81,6 +82,7 @@ class Monitor:
         self.nnf = nnf(f)
         self._auto = Automaton(self.nnf, budget=budget)
         self._keys = self._auto.atom_keys
+        self._keyset = frozenset(str(a) for a in atoms(f))  # f's own: NNF may drop some
         self._state: State = self._auto.initial
         self._cache: dict[tuple[State, tuple[bool | None, ...]], tuple] = {}
         self._cache_size = cache_size
@@ -96,7 +98,7 @@ class Monitor:
         """An independent monitor in the same position (shares the automaton and its caches,
         which never change meaning); ``copy.deepcopy`` does the same, cheaply.
         """
-        other = Monitor.__new__(Monitor)
+        other = type(self).__new__(type(self))
         other.__dict__.update(self.__dict__)
         return other
 
@@ -137,11 +139,17 @@ class Monitor:
         return Verdict.INCONCLUSIVE
 
     def step(self, obs: Observation) -> Verdict:
-        """Read one tick's observation ``{atom text: True | False | None}`` (missing = False)."""
+        """Read one tick's observation ``{atom text: True | False | None}``.
+
+        Every atom of the formula needs a key and every key must name one (whitespace does not
+        matter); otherwise :class:`~planner.core.errors.AtomKeyError` (a ``ValueError``).
+        """
         if self._finished:
             raise RuntimeError("Monitor.step() after finish()")
         if not isinstance(obs, Mapping):
             raise TypeError(f"observation must be a mapping, got {type(obs).__name__}")
+        if obs.keys() != self._keyset:
+            obs = normalise_observation(obs, self._keyset, where=f"tick {self.ticks}")
         tick = self.ticks
         self.ticks += 1
         if self.verdict is not Verdict.INCONCLUSIVE:

@@ -1,7 +1,8 @@
 """Finite-trace (LTLf) semantics with three-valued atoms, by dynamic programming over the trace.
 
 A trace is a non-empty sequence of observations ``{atom text: True | False | None}`` keyed by
-canonical atom text (``visible(x,R)``); a missing key means False. The formula is first put in
+atom text (``visible(x, R)``; whitespace does not matter, see :mod:`planner.ltl.keys`); every
+atom of the formula needs a key and every key must name one. The formula is first put in
 negation normal form; a positive literal holds where the atom is True, a negative literal where
 it is False (None satisfies neither). Every subformula then gets one boolean numpy array over
 the positions, computed from its children's arrays with suffix scans, so the cost is
@@ -29,8 +30,10 @@ from planner.ltl.ast import (
     Release,
     Until,
     WeakNext,
+    atoms,
     subformulas,
 )
+from planner.ltl.keys import normalise_observation
 from planner.ltl.nnf import nnf
 
 __all__ = ["atom_columns", "evaluate", "evaluate_all"]
@@ -41,7 +44,9 @@ Observation = Mapping[str, bool | None]
 def atom_columns(
     keys: Sequence[str], trace: Sequence[Observation]
 ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """Per atom text: ((n,) bool "is True", (n,) bool "is False"); a missing key is False.
+    """Per atom text: ((n,) bool "is True", (n,) bool "is False").
+
+    ``trace`` must be keyed by exactly ``keys`` (canonical text; see :func:`evaluate_all`).
 
     Values are read with ``==``, so numpy booleans and 1/0 work too; None (or anything equal
     to neither True nor False) is "neither".
@@ -49,10 +54,7 @@ def atom_columns(
     if not keys:
         return {}
     get = itemgetter(*keys) if len(keys) > 1 else (lambda obs: (obs[keys[0]],))
-    try:
-        rows = [get(obs) for obs in trace]
-    except KeyError:  # some observation misses a key: read them one by one
-        rows = [tuple(obs.get(k, False) for k in keys) for obs in trace]
+    rows = [get(obs) for obs in trace]
     # Observations repeat a lot (atoms change rarely): classify each distinct row once.
     index: dict[tuple, int] = {}
     codes = [index.setdefault(row, len(index)) for row in rows]
@@ -95,7 +97,10 @@ def evaluate_all(f: Formula, trace: Sequence[Observation]) -> np.ndarray:
             raise TypeError(f"trace[{i}] must be a mapping of atom text to bool/None")
     g = nnf(f)
     nodes = subformulas(g)
-    columns = atom_columns(sorted({str(a) for a in nodes if isinstance(a, Atom)}), trace)
+    keys = sorted({str(a) for a in nodes if isinstance(a, Atom)})
+    keyset = {str(a) for a in atoms(f)}  # those of f itself: NNF may simplify some away
+    trace = [normalise_observation(obs, keyset, where=f"trace[{i}]") for i, obs in enumerate(trace)]
+    columns = atom_columns(keys, trace)
     val: dict[Formula, np.ndarray] = {}
     for node in nodes:
         if isinstance(node, Const):
@@ -131,15 +136,19 @@ def evaluate(f: Formula, trace: Sequence[Observation]) -> bool:
 
     Args:
         f: any formula (put in NNF internally).
-        trace: non-empty sequence of observations ``{atom text: True | False | None}``.
+        trace: non-empty sequence of observations ``{atom text: True | False | None}``, one
+            key per atom of ``f`` (whitespace in the keys does not matter).
 
     Raises:
-        ValueError: empty trace. TypeError: not a sequence of mappings.
+        ValueError: empty trace. AtomKeyError (a ValueError): a key names no atom of ``f``,
+            or an atom of ``f`` has no key. TypeError: not a sequence of mappings.
 
     >>> from planner.ltl.parser import parse
     >>> evaluate(parse("X visible(x,R)"), [{"visible(x,R)": True}])
     False
     >>> evaluate(parse("WX visible(x,R)"), [{"visible(x,R)": True}])
     True
+    >>> evaluate(parse("G !visible(x, R)"), [{"visible(x, R)": True}])
+    False
     """
     return bool(evaluate_all(f, trace)[0])

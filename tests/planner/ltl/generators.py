@@ -30,6 +30,7 @@ from planner.ltl import (
     Until,
     WeakNext,
     WeakUntil,
+    atoms,
 )
 
 ATOMS = (Atom("visible", "x", "R"), Atom("visible", "x", "G"), Atom("in", "y", "R"))
@@ -207,3 +208,11 @@ def flloat_text(f: Formula, name: Mapping[Formula, str]) -> str:
         return f"(({a} U {b}) | (G {a}))"
     op = {And: "&", Or: "|", Implies: "->", Iff: "<->", Until: "U", Release: "R"}[type(f)]
     return f"({a} {op} {b})"
+
+
+def fit(f: Formula, trace: Sequence[Mapping[str, bool | None]]) -> list[dict[str, bool | None]]:
+    """The trace keyed by exactly ``f``'s atoms, as ``evaluate`` and ``Monitor`` require: keys
+    of other atoms dropped, a missing atom written out as False (how these traces are drawn).
+    """
+    keys = sorted({str(a) for a in atoms(f)})
+    return [{k: obs.get(k, False) for k in keys} for obs in trace]

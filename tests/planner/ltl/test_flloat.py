@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from planner.ltl import Atom, Not, evaluate, nnf, subformulas
-from tests.planner.ltl.generators import ATOMS, KEYS, flloat_text, random_formula, random_trace
+from tests.planner.ltl.generators import ATOMS, KEYS, fit, flloat_text, random_formula, random_trace
 
 flloat_ltlf = pytest.importorskip("flloat.parser.ltlf")
 
@@ -46,7 +46,7 @@ def test_two_valued_traces_agree_with_flloat(flloat_parse) -> None:
             two = [{key: obs.get(key) is True for key in KEYS} for obs in tr]
             theirs = ff.truth([{ATOM_NAME[a]: o[str(a)] for a in ATOMS} for o in two], 0)
             checked += 1
-            if evaluate(f, two) != theirs:
+            if evaluate(f, fit(f, two)) != theirs:
                 disagreements.append((k, str(f), two, theirs))
     assert checked >= 4000
     assert disagreements == []
@@ -72,13 +72,13 @@ def test_three_valued_traces_agree_with_flloat_on_literals(flloat_parse) -> None
                     row[name] = v is True if isinstance(lit, Atom) else v is False
                 flat.append(row)
             theirs = ff.truth(flat, 0)
-            ours = evaluate(f, tr)
+            ours = evaluate(f, fit(f, tr))
             checked += 1
             if ours != theirs:
                 disagreements.append((k, str(f), tr, theirs))
             # The three-valued reading must matter somewhere (a test that cannot fail is void):
             two = [{key: bool(obs.get(key)) for key in KEYS} for obs in tr]
-            saw_none_matter |= evaluate(f, two) != ours
+            saw_none_matter |= evaluate(f, fit(f, two)) != ours
     assert checked >= 4000
     assert disagreements == []
     assert saw_none_matter

@@ -10,8 +10,11 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from planner.ltl import Monitor, Verdict, evaluate, parse
+from planner.ltl import Monitor as _Monitor
+from planner.ltl import Verdict, parse
+from planner.ltl import evaluate as _evaluate
 from tests.planner.ltl.generators import (
+    fit,
     ATOMS,
     KEYS,
     VALUES,
@@ -23,6 +26,17 @@ from tests.planner.ltl.generators import (
 
 VR, VG = "visible(x,R)", "visible(x,G)"
 S, V, INC = Verdict.SATISFIED, Verdict.VIOLATED, Verdict.INCONCLUSIVE
+
+
+def evaluate(f, trace):  # the traces below leave out atoms that are False
+    return _evaluate(f, fit(f, trace))
+
+
+class Monitor(_Monitor):
+    """The monitor fed the same completed observations as ``evaluate`` above."""
+
+    def step(self, obs):
+        return super().step(fit(self.formula, [obs])[0] if isinstance(obs, dict) else obs)
 
 
 def run(f, trace) -> list[tuple[Verdict, bool]]:

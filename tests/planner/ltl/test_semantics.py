@@ -18,15 +18,23 @@ from planner.ltl import (
     Release,
     Until,
     WeakNext,
-    evaluate,
-    evaluate_all,
     is_nnf,
     nnf,
     parse,
     semantics,
     subformulas,
 )
-from tests.planner.ltl.generators import KEYS, formulas, random_trace, ref_holds, traces
+from planner.ltl import evaluate as _evaluate
+from planner.ltl import evaluate_all as _evaluate_all
+from tests.planner.ltl.generators import KEYS, fit, formulas, random_trace, ref_holds, traces
+
+
+def evaluate(f, trace):  # the traces below leave out atoms that are False
+    return _evaluate(f, fit(f, trace))
+
+
+def evaluate_all(f, trace):
+    return _evaluate_all(f, fit(f, trace))
 
 VR, VG = "visible(x,R)", "visible(x,G)"
 p, q = Atom("visible", "x", "R"), Atom("visible", "x", "G")
@@ -97,11 +105,11 @@ def test_hand_cases(text: str, trace, expected: bool) -> None:
 def test_trace_errors() -> None:
     f = parse("F visible(x,R)")
     with pytest.raises(ValueError, match="non-empty"):
-        evaluate(f, [])
+        _evaluate(f, [])
     with pytest.raises(TypeError):
-        evaluate(f, {VR: True})
+        _evaluate(f, {VR: True})
     with pytest.raises(TypeError):
-        evaluate(f, [[VR]])
+        _evaluate(f, [[VR]])
 
 
 def test_numpy_and_integer_values_read_like_bools() -> None:

@@ -33,7 +33,7 @@ from typing import Any
 from planner.core.geometry import Box
 from planner.lattice.octree import Lattice
 from planner.visibility import Label, Status, label_pair
-from planner.visibility.pool import LabelPool, resolve_workers
+from planner.visibility.pool import LabelPool, pool_usable, resolve_workers
 
 DECIDED = (Status.FULL, Status.OCCLUDED)
 DEFERRED = "deferred"  # proof of a label that only knows it is not FULL
@@ -271,7 +271,7 @@ class LabelStore:
     def _compute(self, pairs: list[tuple[Box, Box]]) -> list[Label]:
         if not pairs:
             return []
-        if self.workers == 1 or len(pairs) < MIN_POOL_BATCH:
+        if self.workers == 1 or len(pairs) < MIN_POOL_BATCH or not pool_usable():
             return [
                 label_pair(self.world, a, b, method=self.method, seed=self.seed, budget=self.budget)
                 for a, b in pairs

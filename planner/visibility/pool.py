@@ -9,10 +9,13 @@ do not depend on ``workers`` or on chunking.
 
 from __future__ import annotations
 
+import ast
 import multiprocessing as mp
 import os
+import sys
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
+from functools import cache
 
 from planner.core.geometry import Box
 from planner.core.model import Scene
@@ -37,6 +40,54 @@ def _context() -> mp.context.BaseContext:
         )
         return ctx
     return mp.get_context("spawn")
+
+
+def pool_usable() -> bool:
+    """Whether worker processes can start here: they re-run the parent's ``__main__``.
+
+    A ``forkserver``/``spawn`` worker first imports the parent's main module as
+    ``__mp_main__``. That is harmless after ``python -c``, in a notebook or an interactive
+    session (no main file), under ``python -m`` of a ``__main__`` module, and for a script
+    whose top level only defines things and keeps its work under
+    ``if __name__ == "__main__":``. It is not for a script that does its work at the top level
+    (each worker would plan again and fail: ``BrokenProcessPool``) or for ``python -`` (the
+    main file ``<stdin>`` does not exist). There labelling runs in this process instead:
+    the same labels, one core.
+    """
+    main = sys.modules.get("__main__")
+    spec = getattr(main, "__spec__", None)
+    name = getattr(spec, "name", None)
+    if name is not None:
+        if name == "__main__" or name.endswith(".__main__"):
+            return True  # multiprocessing does not re-run such a module
+        path = getattr(spec, "origin", None)
+    else:
+        path = getattr(main, "__file__", None)
+    if path is None:
+        return True
+    return _guarded(os.path.abspath(path))
+
+
+@cache
+def _guarded(path: str) -> bool:
+    """Whether the script at ``path`` exists and runs nothing at import (see ``pool_usable``)."""
+    try:
+        with open(path, "rb") as fh:
+            tree = ast.parse(fh.read())
+    except (OSError, SyntaxError, ValueError):
+        return False
+    quiet = (ast.Import, ast.ImportFrom, ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)
+    for node in tree.body:
+        if isinstance(node, ast.If) and "__name__" in ast.unparse(node.test):
+            continue  # the ``if __name__ == "__main__":`` block
+        if isinstance(node, quiet) and not any(
+            isinstance(d, ast.Call) for d in getattr(node, "decorator_list", [])
+        ):
+            continue
+        if not any(isinstance(n, ast.Call) for n in ast.walk(node)):
+            continue  # docstrings, constants, plain assignments
+        return False
+    return True
 
 
 def _init(scene: Scene) -> None:
@@ -107,13 +158,14 @@ def label_pairs(
     """Label many pairs over a process pool (``workers`` processes, 0 = one per core).
 
     Results are identical for any number of workers: each pair's randomness derives from the
-    pair itself. In this process when one worker suffices or the job is small (fewer than
-    ``MIN_POOL_PAIRS`` pairs), else over a :class:`LabelPool`, whose workers rebuild the World
-    from ``world.scene`` once per process.
+    pair itself. In this process when one worker suffices, the job is small (fewer than
+    ``MIN_POOL_PAIRS`` pairs) or worker processes cannot start here (:func:`pool_usable`),
+    else over a :class:`LabelPool`, whose workers rebuild the World from ``world.scene`` once
+    per process.
     """
     pairs = list(pairs)
     n = min(resolve_workers(workers), len(pairs))
-    if n <= 1 or len(pairs) < MIN_POOL_PAIRS:
+    if n <= 1 or len(pairs) < MIN_POOL_PAIRS or not pool_usable():
         return [label_pair(world, a, b, method=method, seed=seed, budget=budget) for a, b in pairs]
     with LabelPool(world.scene, workers=n, method=method, seed=seed, budget=budget) as pool:
         return pool.map(pairs)

@@ -75,7 +75,7 @@ def test_blame_names_the_atom_that_broke():
     assert blame(f, trace, 1) == ["in(x,A)"]
     # violated only at the end of the trace: F never met; the last tick could have met it
     g = parse("G !visible(x,R) & F visible(x,G)")
-    trace = [ok, ok, ok]
+    trace = [{"visible(x,R)": False, "visible(x,G)": None}] * 3  # g's atoms only
     assert not evaluate(g, trace)
     assert blame(g, trace, 2, final=True) == ["visible(x,G)"]
 

@@ -14,10 +14,10 @@ from planner.ltl import Monitor as _Monitor
 from planner.ltl import Verdict, parse
 from planner.ltl import evaluate as _evaluate
 from tests.planner.ltl.generators import (
-    fit,
     ATOMS,
     KEYS,
     VALUES,
+    fit,
     formulas,
     random_formula,
     random_trace,

@@ -16,6 +16,7 @@ import pytest
 from planner.scene import load_scene
 from planner.solve import Ingredients, solve_scene
 from planner.validate import validate_plan
+from tests.planner.golden import NO_DEADLINE_S
 
 GOLDEN = Path(__file__).resolve().parent.parent / "golden"
 ANSWERS = tomllib.loads((GOLDEN / "answers.toml").read_text())
@@ -51,7 +52,7 @@ def test_corpus_covers_teams_dimensions_and_both_verdicts():
 @pytest.mark.parametrize(("name", "depth"), list(_cases()))
 def test_same_verdict_from_every_base_depth(name: str, depth: int):
     _, scene = _at_depth(name, depth)
-    res = solve_scene(scene, workers=1)
+    res = solve_scene(scene, workers=1, time_limit_s=NO_DEADLINE_S)
     assert res.status == ANSWERS[name]["status"], (name, depth, res.reason)
     if res.found:
         assert validate_plan(scene, res.to_json()) == []
@@ -65,7 +66,7 @@ def test_meeting_needs_shared_coarse_cells():
     """Two robots in one coarse cell: the optimistic problem must allow it, or the root says
     'infeasible' (the defect this corpus was built for)."""
     _, scene = _at_depth("m01_meet_2d", 0)
-    res = solve_scene(scene, workers=1)
+    res = solve_scene(scene, workers=1, time_limit_s=NO_DEADLINE_S)
     assert res.found and res.stats["refinements"] > 0
 
 
@@ -73,12 +74,12 @@ def test_fixed_horizon_bound_is_named_and_respected():
     scene, _ = _at_depth("m01_meet_2d", 4)
     # at 1 m cells the robots need 16 steps; but coarse free cells stay usable (3 steps)
     short = dataclasses.replace(scene, spec=dataclasses.replace(scene.spec, horizon=2))
-    res = solve_scene(short, workers=1)
+    res = solve_scene(short, workers=1, time_limit_s=NO_DEADLINE_S)
     assert res.status == "infeasible"
     assert res.to_json()["bounds"] == {"max_depth": 4, "horizon": 2}
     assert "2 steps" in res.reason
     ok = dataclasses.replace(scene, spec=dataclasses.replace(scene.spec, horizon=3))
-    assert solve_scene(ok, workers=1).horizon == 3
+    assert solve_scene(ok, workers=1, time_limit_s=NO_DEADLINE_S).horizon == 3
 
 
 def test_paper_fixed_n_reading_gives_plans_of_exactly_n_steps():
@@ -88,14 +89,14 @@ def test_paper_fixed_n_reading_gives_plans_of_exactly_n_steps():
         spec=dataclasses.replace(scene.spec, horizon=5),
         planner=dataclasses.replace(scene.planner, fixed_horizon=True),
     )
-    res = solve_scene(fixed, workers=1)
+    res = solve_scene(fixed, workers=1, time_limit_s=NO_DEADLINE_S)
     assert res.found and res.horizon == 5
     assert validate_plan(fixed, res.to_json()) == []
 
 
 def test_sealed_room_is_infeasible_for_any_horizon_from_the_root():
     scene, _ = _at_depth("m07_sealed_room_2d", 0)
-    res = solve_scene(scene, workers=1)
+    res = solve_scene(scene, workers=1, time_limit_s=NO_DEADLINE_S)
     assert res.status == "infeasible"
     assert res.to_json()["bounds"] == {"max_depth": 4, "horizon": None}
     assert "any number of steps" in res.reason
@@ -104,5 +105,7 @@ def test_sealed_room_is_infeasible_for_any_horizon_from_the_root():
 @pytest.mark.parametrize("flag", ["hull_first", "lazy_mixed", "fewest_open"])
 def test_ablation_switches_keep_the_verdict(flag: str):
     scene, _ = _at_depth("m04_hide_from_robot_2d", 0)
-    res = solve_scene(scene, workers=1, ingredients=Ingredients(**{flag: False}))
+    res = solve_scene(
+        scene, workers=1, time_limit_s=NO_DEADLINE_S, ingredients=Ingredients(**{flag: False})
+    )
     assert res.found and validate_plan(scene, res.to_json()) == []

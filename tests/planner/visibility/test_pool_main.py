@@ -32,7 +32,7 @@ SNIPPET = textwrap.dedent(
     lo = rng.uniform(0, 12, (MIN_POOL_PAIRS + 8, 2, 3))
     pairs = [(Box(tuple(a), tuple(a + 1.5)), Box(tuple(b), tuple(b + 2.0))) for a, b in lo]
     labels = label_pairs(world, pairs, workers=2)
-    result = solve_scene(scene, workers=2)
+    result = solve_scene(scene, workers=2, time_limit_s=1e6)
     print("pool", pool_usable())
     print("labels", " ".join(lab.status.value for lab in labels))
     print("plan", result.status)

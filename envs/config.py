@@ -109,11 +109,14 @@ def _bad(field: str, what: str) -> None:
 
 
 def default_scene_path() -> Path | None:
-    """The shipped wildlife scene (``scenes/wildlife_count.toml`` next to the package or in
-    the current directory), if any; looked up at call time.
+    """The shipped wildlife scene (package data of ``scenes``, installed with the package; else
+    ``scenes/wildlife_count.toml`` in the current directory), if any; looked up at call time.
     """
-    here = Path(__file__).resolve().parent
-    for base in (here.parent / "scenes", Path.cwd() / "scenes"):
+    from scenes import shipped
+
+    if shipped(DEFAULT_SCENE).is_file():
+        return shipped(DEFAULT_SCENE)
+    for base in (Path.cwd() / "scenes",):
         candidate = base / DEFAULT_SCENE
         if candidate.is_file():
             return candidate

@@ -23,11 +23,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from execution.cliutil import info, write_json
+from execution.cliutil import check_output, info, write_json
 from planner.scene import load_scene, scene_from_dict
 from planner.scene.generate import windfarm
 from planner.solve import Ingredients, solve_scene
 from planner.validate import validate_plan
+from scenes import SURVEY, WILDLIFE, shipped
 
 # The paper's Table 1 (24-thread Ryzen 9, CGAL + Z3, 14 labelling threads); plans of 10 steps.
 PAPER_TABLE_1 = {
@@ -46,7 +47,7 @@ PAPER_TABLE_1 = {
         "plan_steps": 10,
     },
 }
-DEFAULT_SCENES = ("scenes/wildlife_count.toml", "scenes/industrial_survey.toml")
+DEFAULT_SCENES = (str(shipped(WILDLIFE)), str(shipped(SURVEY)))  # package data: any directory
 PAPER_N = 10  # the paper's fixed plan length
 
 
@@ -280,6 +281,8 @@ def machine() -> dict[str, Any]:
 
 
 def run(ns: Any) -> int:
+    if ns.json_out:
+        check_output(ns.json_out, field="--json")  # before hours of benchmarks
     jobs: list[Job] = []
     if ns.scale:
         for turbines, drones, team in SCALE_FAMILY:

@@ -7,6 +7,7 @@ printed here as one line ``parkrangers: error: <file>: <field>: <what>`` with ex
 from __future__ import annotations
 
 import argparse
+import importlib.metadata
 import sys
 from collections.abc import Sequence
 from typing import NoReturn
@@ -16,58 +17,167 @@ from planner.core.errors import InputError, SpecSyntaxError
 PROG = "parkrangers"
 
 
+EXIT_CODES = """exit codes:
+  0  success (validate: valid; plan: plan found; check: plan valid; run: formula satisfied)
+  1  no success (plan: infeasible or budget exhausted; check: plan invalid;
+     run: violated, inconclusive, collision or no plan)
+  2  bad input: one line 'parkrangers: error: <file>: <where>: <what>' on stderr, before any
+     work, and no output file; also a bare 'parkrangers' (prints this usage)
+  130  interrupted (Ctrl-C)"""
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> NoReturn:  # argparse usage errors: one line, exit 2
         print(f"{PROG}: error: {message}", file=sys.stderr)
         raise SystemExit(2)
 
 
+class _Help(argparse.RawDescriptionHelpFormatter):
+    """Every option's default after its help (unless the help states it); the epilog (exit
+    codes) kept as written.
+    """
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        if "default" in text or not action.option_strings or action.default is argparse.SUPPRESS:
+            return text
+        d = action.default
+        shown = "off" if d is False else "none" if d is None or d == [] else d
+        return f"{text} (default: {shown})"
+
+
+def _version() -> str:
+    try:
+        return importlib.metadata.version("parkrangers")
+    except importlib.metadata.PackageNotFoundError:  # run from a source tree, not installed
+        return "unknown (not installed)"
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``parkrangers`` argument parser with every subcommand (see ``docs/running.md``)."""
-    p = _Parser(prog=PROG, description="Plan and fly drone teams under visibility requirements.")
-    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    p = _Parser(
+        prog=PROG,
+        description="Plan and fly drone teams under visibility requirements.",
+        epilog=EXIT_CODES,
+        formatter_class=_Help,
+    )
+    p.add_argument("--version", action="version", version=f"{PROG} {_version()}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
 
-    s = sub.add_parser("validate", help="load and check a scene, print a summary")
-    s.add_argument("scene")
+    def command(name: str, text: str) -> argparse.ArgumentParser:
+        return sub.add_parser(
+            name, help=text, description=text, epilog=EXIT_CODES, formatter_class=_Help
+        )
 
-    s = sub.add_parser("plan", help="abstraction + planning; writes a plan JSON")
-    s.add_argument("scene")
-    s.add_argument("--out", help="plan file (default: print to stdout)")
-    s.add_argument("--method", choices=["fast", "paper"])
-    s.add_argument("--encoding", choices=["linear", "paper"])
-    s.add_argument("--workers", type=int)
-    s.add_argument("--time-limit", type=float, dest="time_limit")
+    scene_help = "scene file (TOML, docs/formats.md); required"
+    method = {
+        "choices": ["fast", "paper"],
+        "help": "visibility tests (default: the scene's [planner] method)",
+    }
+    workers = {
+        "type": int,
+        "help": "labelling processes, 0 = one per core (default: the scene's [planner] workers)",
+    }
 
-    s = sub.add_parser("label", help="label given box pairs")
-    s.add_argument("scene")
-    s.add_argument("--pairs", required=True)
-    s.add_argument("--out")
-    s.add_argument("--method", choices=["fast", "paper"])
-    s.add_argument("--workers", type=int)
+    s = command("validate", "load and check a scene, print a summary")
+    s.add_argument("scene", help=scene_help)
+    s.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    s.add_argument("--plot", metavar="PNG", help="also write a preview picture of the scene")
 
-    s = sub.add_parser("check", help="independent plan validation")
-    s.add_argument("scene")
-    s.add_argument("plan")
+    s = command("plan", "abstraction + planning; writes a plan JSON")
+    s.add_argument("scene", help=scene_help)
+    s.add_argument(
+        "--out",
+        metavar="PLAN.json",
+        help="plan file; its path is printed (default: the plan on stdout)",
+    )
+    s.add_argument(
+        "--plot", metavar="PNG", help="also write a picture of the scene and the plan's cells"
+    )
+    s.add_argument("--method", **method)
+    s.add_argument(
+        "--encoding",
+        choices=["linear", "paper"],
+        help="SMT encoding (default: the scene's [planner] encoding)",
+    )
+    s.add_argument("--workers", **workers)
+    s.add_argument(
+        "--time-limit",
+        type=float,
+        dest="time_limit",
+        metavar="S",
+        help="planning budget in seconds (default: the scene's [planner] time_limit_s)",
+    )
 
-    s = sub.add_parser("run", help="plan (unless given) and fly in PyBullet with monitoring")
-    s.add_argument("scene")
-    s.add_argument("--plan")
-    s.add_argument("--record", help="rerun recording (.rrd)")
-    s.add_argument("--report", help="run report (.json)")
-    s.add_argument("--plot", help="top-down and side picture (.png)")
-    s.add_argument("--seed", type=int, default=0)
-    s.add_argument("--gui", action="store_true")
+    s = command("label", "label given box pairs")
+    s.add_argument("scene", help=scene_help)
+    s.add_argument(
+        "--pairs", required=True, metavar="PAIRS.json", help="box pairs to label (required)"
+    )
+    s.add_argument(
+        "--out", metavar="LABELS.json", help="labels file (default: the labels on stdout)"
+    )
+    s.add_argument("--method", **method)
+    s.add_argument("--workers", **workers)
+
+    s = command("check", "independent plan validation")
+    s.add_argument("scene", help=scene_help)
+    s.add_argument("plan", help="plan file (parkrangers-plan/1) for this scene; required")
+    s.add_argument("--json", action="store_true", help="print the verdict and reasons as JSON")
+
+    s = command("run", "plan (unless given) and fly in PyBullet with monitoring")
+    s.add_argument("scene", help=scene_help)
+    s.add_argument(
+        "--plan",
+        metavar="PLAN.json",
+        help="fly this plan (default: plan first, keep it as recordings/<scene>.plan.json)",
+    )
+    s.add_argument(
+        "--record", metavar="OUT.rrd", help="rerun recording (default: recordings/<scene>.rrd)"
+    )
+    s.add_argument(
+        "--report",
+        metavar="REPORT.json",
+        help="run report (default: recordings/<scene>.report.json)",
+    )
+    s.add_argument(
+        "--plot",
+        metavar="OUT.png",
+        help="top-down and side picture (default: recordings/<scene>.png)",
+    )
+    s.add_argument("--seed", type=int, default=0, help="seed of wind and sensor sampling")
+    s.add_argument("--gui", action="store_true", help="show the PyBullet window (needs a display)")
     s.add_argument("--wind", type=float, default=0.0, help="gust strength in m/s^2 (seeded)")
-    s.add_argument("--push", action="append", default=[], metavar="STEP:DX,DY,DZ",
-                   help="displace the drones by (DX,DY,DZ) m at control tick STEP")
+    s.add_argument(
+        "--push",
+        action="append",
+        default=[],
+        metavar="STEP:DX,DY,DZ",
+        help="displace the drones by (DX,DY,DZ) m at control tick STEP (repeatable)",
+    )
+    s.add_argument("--json", action="store_true", help="print the summary as one JSON object")
 
-    s = sub.add_parser("bench", help="Table-1 style benchmark, fast vs paper side by side")
-    s.add_argument("--json", dest="json_out")
-    s.add_argument("--scenes", nargs="*")
-    s.add_argument("--paper-time-limit", type=float, default=300.0, dest="paper_time_limit")
-    s.add_argument("--scale", action="store_true")
-    s.add_argument("--ablation", action="store_true",
-                   help="also run the fast pipeline with one ingredient switched back per row")
+    s = command("bench", "Table-1 style benchmark, fast vs paper side by side")
+    s.add_argument(
+        "--json", dest="json_out", metavar="OUT", help="also write the rows as JSON (default: none)"
+    )
+    s.add_argument(
+        "--scenes", nargs="*", metavar="SCENE", help="scene files (default: the two shipped scenes)"
+    )
+    s.add_argument(
+        "--paper-time-limit",
+        type=float,
+        default=300.0,
+        dest="paper_time_limit",
+        metavar="S",
+        help="budget of each paper-faithful run in seconds",
+    )
+    s.add_argument("--scale", action="store_true", help="generated wind farms instead of --scenes")
+    s.add_argument(
+        "--ablation",
+        action="store_true",
+        help="also run the fast pipeline with one ingredient switched back per row",
+    )
     return p
 
 
@@ -89,7 +199,11 @@ def _dispatch(ns: argparse.Namespace) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line on ``argv`` (default: ``sys.argv[1:]``); returns the exit code."""
-    ns = build_parser().parse_args(argv)
+    parser = build_parser()
+    ns = parser.parse_args(argv)
+    if ns.command is None:  # bare ``parkrangers``: the usage, exit 2
+        parser.print_help(sys.stderr)
+        return 2
     try:
         return _dispatch(ns)
     except SpecSyntaxError as exc:
@@ -99,6 +213,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     except InputError as exc:
         print(f"{PROG}: error: {exc.one_line()}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # an output that failed while being written (nothing was published)
+        where = exc.filename or "output"
+        print(f"{PROG}: error: {where}: write: {exc.strerror or exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=sys.stderr)

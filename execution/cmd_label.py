@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from execution.cliutil import info, read_json, write_json
+from execution.cliutil import check_output, info, read_json, write_json
 from planner.core.errors import InputError, PlanFileError
 from planner.core.geometry import Box
 from planner.scene import load_scene
@@ -93,6 +93,8 @@ def read_pairs(path: str | Path, dims: int) -> tuple[list[dict], list[tuple[Box,
 
 def run(ns: argparse.Namespace) -> int:
     """Label the pairs; 0 on success (bad input raises an InputError: exit 2 in the CLI)."""
+    if ns.out:
+        check_output(ns.out, field="--out")
     scene = load_scene(ns.scene)
     entries, pairs = read_pairs(ns.pairs, scene.dimensions)
     method = ns.method or scene.planner.method

@@ -2,8 +2,10 @@
 
 ``plan SCENE [--out PLAN.json] [--method] [--encoding] [--workers] [--time-limit]``: exit 0 when
 a plan is found, 1 when none (infeasible or budget exhausted; the file is still written, with
-that status and no cells), 2 on bad input. Without ``--out`` the JSON goes to stdout. One
-progress line per refinement round on stderr.
+that status and no cells), 2 on bad input. Without ``--out`` the JSON goes to stdout; with it,
+stdout gets the path written. ``--plot PNG`` adds a picture of the scene and the planned cells.
+Output paths are checked before planning, and the files are published together at the end.
+One progress line per refinement round on stderr.
 
 ``check SCENE PLAN.json``: independent validation (planner.validate); prints ``valid`` or
 ``invalid`` and one reason per line on stdout; exit 0 valid, 1 invalid, 2 bad input (unreadable
@@ -16,8 +18,10 @@ import argparse
 import json
 import sys
 
-from execution.cliutil import info, read_json, write_json
-from planner.core.errors import InputError
+from execution.cliutil import OutputSet, check_output, info, read_json
+from execution.preview import check_png, save_scene_plot
+from planner.core.errors import InputError, PlanFileError
+from planner.core.model import Scene
 from planner.plan import PlanResult
 from planner.scene import load_scene
 from planner.solve import solve_scene
@@ -33,6 +37,12 @@ def run_plan(ns: argparse.Namespace) -> int:
     if limit is not None and not limit > 0:
         raise InputError(f"must be > 0 seconds, got {limit}", field="--time-limit")
     scene = load_scene(ns.scene)
+    out = getattr(ns, "out", None)
+    plot = getattr(ns, "plot", None)
+    if out:
+        check_output(out, field="--out")
+    if plot:
+        check_png(plot, field="--plot")
     result = solve_scene(
         scene,
         method=getattr(ns, "method", None),
@@ -42,11 +52,19 @@ def run_plan(ns: argparse.Namespace) -> int:
         progress=info,
     )
     doc = result.to_json()
-    out = getattr(ns, "out", None)
+    text = json.dumps(doc, indent=2) + "\n"
+    with OutputSet() as outs:
+        if out:
+            outs.write(out, text)
+        if plot:
+            save_scene_plot(outs.temp(plot), scene, doc if result.found else None)
+        outs.commit()
     if out:
-        write_json(out, doc)
+        print(out)
     else:
-        sys.stdout.write(json.dumps(doc, indent=2) + "\n")
+        sys.stdout.write(text)
+    if plot:
+        info(f"picture: {plot}")
     s = result.stats
     if result.found:
         info(
@@ -58,18 +76,32 @@ def run_plan(ns: argparse.Namespace) -> int:
     return 1
 
 
-def read_plan_file(path: str) -> dict:
-    """The JSON object of a plan file; PlanFileError (one line) if unreadable or malformed."""
+def read_plan_file(path: str, scene: Scene | None = None) -> dict:
+    """The JSON object of a plan file; PlanFileError (one line) if unreadable or malformed, or
+    (with ``scene``) when the plan records another scene's name: bad input, not a bad plan.
+    """
     obj = read_json(path)
     PlanResult.from_json(obj, file=path)
+    if scene is not None and obj["scene"] != scene.name:
+        raise PlanFileError(
+            f"the plan is for scene {obj['scene']!r}, not {scene.name!r} ({scene.path or scene.name})",
+            file=path,
+            field="scene",
+        )
     return obj
 
 
 def run_check(ns: argparse.Namespace) -> int:
-    """``parkrangers check``: 0 valid, 1 invalid (the reasons on stderr)."""
+    """``parkrangers check``: 0 valid, 1 invalid (the reasons on stdout; ``--json``: one object
+    ``{"valid": bool, "scene": name, "plan": path, "reasons": [str]}``).
+    """
     scene = load_scene(ns.scene)
-    obj = read_plan_file(ns.plan)
+    obj = read_plan_file(ns.plan, scene)
     reasons = validate_plan(scene, obj)
+    if getattr(ns, "json", False):
+        doc = {"valid": not reasons, "scene": scene.name, "plan": ns.plan, "reasons": reasons}
+        print(json.dumps(doc, indent=2))
+        return 1 if reasons else 0
     if not reasons:
         print("valid")
         return 0

@@ -7,12 +7,17 @@ file is written atomically. stdout gets a short summary; progress goes to stderr
 
 Exit codes: 0 when the spec is SATISFIED without collision; 1 when VIOLATED or INCONCLUSIVE,
 after a collision, when no plan exists, or when the ``--plan`` file fails validation (reasons
-on stderr); 2 on bad input (scene, malformed plan file, ``--push``/``--wind`` syntax).
+on stderr); 2 on bad input (scene, malformed plan file or a plan for another scene,
+``--push``/``--wind`` syntax, an output path that cannot be written, ``--gui`` without a
+display), checked before any planning or flying. The outputs are published together at the
+end: when writing one fails, none is left behind. ``--json``: stdout gets one JSON object
+(:func:`summary_json`) instead of the summary lines.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import os
 import sys
@@ -21,11 +26,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from execution.analysis import region_roles
-from execution.cliutil import info, stderr_is_tty, write_atomic, write_json
+from execution.cliutil import OutputSet, check_output, info, stderr_is_tty
 from execution.cmd_plan import read_plan_file
 from execution.faults import Push, parse_push
 from execution.plot import plot_run, save_plot
-from execution.recording import record_run
+from execution.recording import record_run, recording_enabled
 from execution.report import dumps_report, summary_lines
 from execution.rollout import RolloutResult, rollout
 from planner.core.errors import InputError
@@ -49,6 +54,7 @@ class RunRequest:
     gui: bool
     given_plan: str | None
     paths: dict[str, Path] = field(default_factory=dict)
+    json: bool = False
 
 
 def run(ns: argparse.Namespace) -> int:
@@ -56,33 +62,51 @@ def run(ns: argparse.Namespace) -> int:
     scene = load_scene(ns.scene)
     req = _request(ns, scene)
     t0 = time.perf_counter()
-    plan, plan_path = _get_plan(ns, scene)
+    plan, plan_path = _get_plan(ns, scene, req)
     if plan is None:
         return 1
     plan_s = time.perf_counter() - t0
-    if plan_path is None:  # planned here: keep the plan next to the report
-        plan_path = req.paths["report"].parent / f"{scene.name}.plan.json"
-        write_json(plan_path, plan)
     res = _fly(scene, plan, req)
-    written = _write_outputs(scene, plan, res, req)
+    with OutputSet() as outs:
+        if plan_path is None:  # planned here: keep the plan next to the report
+            plan_path = req.paths["plan"]
+            outs.write(plan_path, json.dumps(plan, indent=2) + "\n")
+        written = _write_outputs(scene, plan, res, req, outs=outs)
+        outs.commit()
     written = {"plan": str(plan_path), **written}
     for key in ("report", "recording", "plot"):
         _publish(req.paths[key])
     if not req.given_plan:
         _publish(plan_path)
     rep = res.report
+    ok = rep["verdict"] == "SATISFIED" and not rep["collisions"]
+    if req.json:
+        print(json.dumps(summary_json(scene, rep, written, exit_code=0 if ok else 1), indent=2))
+        return 0 if ok else 1
     print(f"scene: {scene.name}  ({ns.scene})")
     for line in summary_lines(rep, files=written):
         print(line)
     what = "plan validation" if req.given_plan else "planning"
     print(f"{what}: {plan_s:.2f} s   total wall time: {time.perf_counter() - t0:.2f} s")
-    ok = rep["verdict"] == "SATISFIED" and not rep["collisions"]
     return 0 if ok else 1
+
+
+def summary_json(scene: Scene, rep: dict, files: dict[str, str], *, exit_code: int) -> dict:
+    """``run --json``: the verdict, its tick and atoms, collisions, times and the files."""
+    keys = ("verdict", "violation_tick", "violation_atoms", "collisions", "sim_time_s")
+    doc = {"scene": scene.name, **{k: rep.get(k) for k in keys}}
+    doc["max_cell_excursion_m"] = rep.get("max_cell_excursion_m")
+    doc["files"] = {k: v.split("  (")[0] for k, v in files.items()}
+    doc["exit_code"] = exit_code
+    return doc
 
 
 def _request(ns: argparse.Namespace, scene: Scene) -> RunRequest:
     """The run's options, checked before any planning or flying (InputError: exit 2)."""
     robots = [r.name for r in scene.robots]
+    if getattr(ns, "gui", False) and sys.platform.startswith("linux"):
+        if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+            raise InputError("no display (DISPLAY is not set): run without --gui", field="--gui")
     pushes = [parse_push(t, dims=scene.dimensions, robots=robots) for t in (ns.push or [])]
     wind = float(getattr(ns, "wind", 0.0) or 0.0)
     if not math.isfinite(wind) or wind < 0:
@@ -94,8 +118,11 @@ def _request(ns: argparse.Namespace, scene: Scene) -> RunRequest:
         gui=bool(getattr(ns, "gui", False)),
         given_plan=getattr(ns, "plan", None),
         paths=_outputs(ns, scene.name),
+        json=bool(getattr(ns, "json", False)),
     )
-    _check_outputs(req.paths)
+    _check_outputs(req.paths, ns)
+    if req.given_plan:
+        read_plan_file(req.given_plan, scene)  # malformed or another scene's: exit 2 now
     return req
 
 
@@ -103,24 +130,30 @@ def _outputs(ns: argparse.Namespace, name: str) -> dict[str, Path]:
     def pick(value: str | None, suffix: str) -> Path:
         return Path(value) if value else DEFAULT_DIR / f"{name}{suffix}"
 
+    report = pick(getattr(ns, "report", None), ".report.json")
     return {
         "recording": pick(getattr(ns, "record", None), ".rrd"),
-        "report": pick(getattr(ns, "report", None), ".report.json"),
+        "report": report,
         "plot": pick(getattr(ns, "plot", None), ".png"),
+        "plan": report.parent / f"{name}.plan.json",
     }
 
 
-def _check_outputs(paths: dict[str, Path]) -> None:
+def _check_outputs(paths: dict[str, Path], ns: argparse.Namespace) -> None:
+    """Every output path writable, before any work (InputError: exit 2)."""
     for opt, key, suffix in (
         ("--record", "recording", ".rrd"),
         ("--report", "report", ""),
         ("--plot", "plot", ".png"),
+        ("--report", "plan", ""),  # the plan computed here goes next to the report
     ):
         p = paths[key]
-        if p.exists() and p.is_dir():
-            raise InputError(f"is a directory, got {str(p)!r}", field=opt)
+        if key == "plan" and getattr(ns, "plan", None):
+            continue
         if suffix and p.suffix.lower() != suffix:
             raise InputError(f"must end in {suffix}, got {str(p)!r}", field=opt)
+        given = getattr(ns, {"recording": "record"}.get(key, key), None) and key != "plan"
+        check_output(p, field=opt, make_parent=not given)
 
 
 def _fly(scene: Scene, plan: dict, req: RunRequest) -> RolloutResult:
@@ -144,15 +177,17 @@ def _fly(scene: Scene, plan: dict, req: RunRequest) -> RolloutResult:
     return res
 
 
-def _write_outputs(scene: Scene, plan: dict, res: RolloutResult, req: RunRequest) -> dict[str, str]:
-    """Write the report, the recording and the picture; returns what was written where."""
+def _write_outputs(
+    scene: Scene, plan: dict, res: RolloutResult, req: RunRequest, *, outs: OutputSet
+) -> dict[str, str]:
+    """Stage the report, the recording and the picture in ``outs``; returns what goes where."""
     rep, paths = res.report, req.paths
-    write_atomic(paths["report"], dumps_report(rep))
+    outs.write(paths["report"], dumps_report(rep))
     written = {"report": str(paths["report"])}
     solids = build_solids(scene)
     roles = region_roles(parse(scene.spec.formula), [r.name for r in scene.regions])
-    if record_run(
-        paths["recording"],
+    if recording_enabled() and record_run(
+        outs.temp(paths["recording"]),
         scene,
         plan,
         rep,
@@ -166,7 +201,7 @@ def _write_outputs(scene: Scene, plan: dict, res: RolloutResult, req: RunRequest
         written["recording"] = f"{paths['recording']}  (view: rerun {paths['recording']})"
     else:
         info("recording: skipped (RERUN=off in the environment)")
-    save_plot(paths["plot"], plot_run(scene, plan, rep, roles=roles, solids=solids))
+    save_plot(outs.temp(paths["plot"]), plot_run(scene, plan, rep, roles=roles, solids=solids))
     written["plot"] = str(paths["plot"])
     return written
 
@@ -179,11 +214,13 @@ def _publish(path: Path) -> None:
         os.chmod(path, 0o666 & ~umask)
 
 
-def _get_plan(ns: argparse.Namespace, scene: Scene) -> tuple[dict | None, Path | None]:
+def _get_plan(
+    ns: argparse.Namespace, scene: Scene, req: RunRequest
+) -> tuple[dict | None, Path | None]:
     """The plan dict (validated) and the file it came from; (None, None) when there is none."""
-    given = getattr(ns, "plan", None)
+    given = req.given_plan
     if given:
-        plan = read_plan_file(given)  # PlanFileError (exit 2) when malformed
+        plan = read_plan_file(given, scene)  # PlanFileError (exit 2) when malformed
         reasons = validate_plan(scene, plan)
         if reasons:
             info(f"parkrangers: {given}: invalid plan for {scene.path or scene.name}:")
@@ -195,8 +232,12 @@ def _get_plan(ns: argparse.Namespace, scene: Scene) -> tuple[dict | None, Path |
     result = solve_scene(scene, progress=info)
     if not result.found:
         info(f"no plan: {result.status} ({result.reason})")
-        print(f"scene: {scene.name}  ({ns.scene})")
-        print(f"verdict: no plan ({result.status})")
+        if req.json:
+            doc = {"scene": scene.name, "verdict": "NO_PLAN", "status": str(result.status)}
+            print(json.dumps({**doc, "exit_code": 1}, indent=2))
+        else:
+            print(f"scene: {scene.name}  ({ns.scene})")
+            print(f"verdict: no plan ({result.status})")
         return None, None
     s = result.stats
     info(

@@ -1,9 +1,16 @@
-"""``parkrangers validate SCENE``: load and check a scene, print a summary on stdout."""
+"""``parkrangers validate SCENE [--json] [--plot PNG]``: load and check a scene, print a summary.
+
+The summary is ``key: value`` lines, or with ``--json`` one JSON object (:func:`summary_json`);
+``--plot`` writes a preview picture of the scene (checked before loading finishes its work).
+"""
 
 from __future__ import annotations
 
 import argparse
+import json
 
+from execution.cliutil import info
+from execution.preview import check_png, save_scene_plot
 from planner.scene import Scene, load_scene
 from planner.world.shapes import build_solids
 
@@ -52,8 +59,46 @@ def summary(scene: Scene) -> list[str]:
     return lines
 
 
+def summary_json(scene: Scene) -> dict:
+    """The summary as a JSON object (``validate --json``): the same facts as :func:`summary`."""
+    p = scene.planner
+    return {
+        "valid": True,
+        "scene": scene.name,
+        "file": str(scene.path),
+        "dimensions": scene.dimensions,
+        "bounds": [list(scene.bounds.lo), list(scene.bounds.hi)],
+        "robots": [{"name": r.name, "start": list(r.start), "radius": r.radius} for r in scene.robots],
+        "regions": [
+            {"name": g.name, "min": list(g.box.lo), "max": list(g.box.hi)} for g in scene.regions
+        ],
+        "obstacles": dict(scene.obstacle_counts()),
+        "triangles": triangle_count(scene),
+        "formula": scene.spec.formula,
+        "horizon": scene.spec.horizon,
+        "horizon_bound": scene.spec.horizon_bound,
+        "planner": {
+            "method": p.method,
+            "encoding": p.encoding,
+            "base_depth": p.base_depth,
+            "max_depth": p.max_depth,
+            "time_limit_s": p.time_limit_s,
+            "workers": p.workers,
+        },
+    }
+
+
 def run(ns: argparse.Namespace) -> int:
     """Load ``ns.scene`` (raises SceneError / SpecSyntaxError on bad input), print, return 0."""
+    plot = getattr(ns, "plot", None)
+    if plot:
+        check_png(plot, field="--plot")
     scene = load_scene(ns.scene)
-    print("\n".join(summary(scene)))
+    if getattr(ns, "json", False):
+        print(json.dumps(summary_json(scene), indent=2))
+    else:
+        print("\n".join(summary(scene)))
+    if plot:
+        save_scene_plot(plot, scene)
+        info(f"picture: {plot}")
     return 0

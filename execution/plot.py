@@ -202,6 +202,7 @@ def plot_run(
     roles: Mapping[str, str] | None = None,
     solids=None,
     dpi: int = 130,
+    title: str | None = None,
 ):
     """The figure (matplotlib ``Figure``) of one run; see the module docstring.
 
@@ -211,6 +212,7 @@ def plot_run(
         report: the run report (trajectory, verdict, violation tick, collisions).
         roles: region name -> avoid / target / mixed / other.
         solids: ``planner.world.shapes.build_solids(scene)`` for mesh and turbine outlines.
+        title: replaces the verdict line (scene previews, which have no flight).
     """
     roles = roles or {}
     robots = [r.name for r in scene.robots]
@@ -276,7 +278,8 @@ def plot_run(
     if report.get("violation_tick") is not None:
         extra = f" at tick {report['violation_tick']} ({', '.join(report.get('violation_atoms') or [])})"
     fig.suptitle(
-        f"{scene.name}: {verdict}{extra}   sim {report.get('sim_time_s', 0):.1f} s, "
+        title
+        or f"{scene.name}: {verdict}{extra}   sim {report.get('sim_time_s', 0):.1f} s, "
         f"excursion {report.get('max_cell_excursion_m', 0):.3f} m",
         fontsize=11,
     )

@@ -8,10 +8,12 @@ from __future__ import annotations
 
 import argparse
 import importlib.metadata
+import os
 import sys
 from collections.abc import Sequence
 from typing import NoReturn
 
+from execution.cliutil import stderr_is_tty
 from planner.core.errors import InputError, SpecSyntaxError
 
 PROG = "parkrangers"
@@ -181,7 +183,28 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _import_pybullet_quietly() -> None:
+    """Import pybullet with stderr closed for the moment: its banner line ("pybullet build
+    time: ...") would otherwise come before an error line, which must be the first line.
+    """
+    if "pybullet" in sys.modules:
+        return
+    sys.stderr.flush()
+    saved = os.dup(2)
+    try:
+        with open(os.devnull, "wb") as null:
+            os.dup2(null.fileno(), 2)
+            import pybullet  # noqa: F401
+    except ImportError:
+        pass  # reported where it is used
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+
+
 def _dispatch(ns: argparse.Namespace) -> int:
+    if ns.command == "run":
+        _import_pybullet_quietly()
     if ns.command == "validate":
         from execution.cmd_validate import run
     elif ns.command == "label":
@@ -208,7 +231,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _dispatch(ns)
     except SpecSyntaxError as exc:
         print(f"{PROG}: error: {exc.one_line()}", file=sys.stderr)
-        if exc.formula:
+        if exc.formula and stderr_is_tty():  # the caret display is for people, not for logs
             print(exc.caret(), file=sys.stderr)
         return 2
     except InputError as exc:

@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from planner.core.errors import InputError, PlanFileError
+from planner.core.files import read_text
 
 
 def check_output(path: str | Path, *, field: str, make_parent: bool = False) -> Path:
@@ -20,8 +21,9 @@ def check_output(path: str | Path, *, field: str, make_parent: bool = False) -> 
     Args:
         path: the output file.
         field: the option that named it (``--out``), for the message.
-        make_parent: create a missing parent folder (for default locations such as
-            ``recordings/``); otherwise a missing folder is an error.
+        make_parent: a missing parent folder will be created when writing (default
+            locations such as ``recordings/``): check its nearest existing ancestor instead;
+            otherwise a missing folder is an error.
 
     Raises:
         InputError: ``<path>: <field>: <what>`` when the path is a directory, its folder is
@@ -37,12 +39,8 @@ def check_output(path: str | Path, *, field: str, make_parent: bool = False) -> 
     if not parent.exists():
         if not make_parent:
             raise InputError(f"folder {str(parent)!r} does not exist", file=file, field=field)
-        try:
-            parent.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise InputError(
-                f"cannot create folder {str(parent)!r}: {exc.strerror or exc}", file=file, field=field
-            ) from None
+        while not parent.exists():  # created when the outputs are written; test its ancestor
+            parent = parent.parent
     if not parent.is_dir():
         raise InputError(f"{str(parent)!r} is not a folder", file=file, field=field)
     if p.exists() and not os.access(p, os.W_OK):
@@ -52,7 +50,9 @@ def check_output(path: str | Path, *, field: str, make_parent: bool = False) -> 
         os.close(fd)
         os.unlink(tmp)
     except OSError as exc:
-        raise InputError(f"cannot write here: {exc.strerror or exc}", file=file, field=field) from None
+        raise InputError(
+            f"cannot write here: {exc.strerror or exc}", file=file, field=field
+        ) from None
     return p
 
 
@@ -73,6 +73,7 @@ class OutputSet:
     def temp(self, path: str | Path) -> Path:
         """A fresh temporary file next to ``path`` (same suffix), renamed to it on commit."""
         path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)  # a default folder such as recordings/
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent)
         os.close(fd)
         os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; outputs are ordinary files
@@ -133,12 +134,7 @@ def read_json(path: str | Path) -> Any:
     unreadable, not UTF-8 or not JSON.
     """
     file = str(path)
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except OSError as exc:
-        raise PlanFileError(f"cannot read the file: {exc.strerror or exc}", file=file) from None
-    except UnicodeDecodeError as exc:
-        raise PlanFileError(f"not UTF-8 text (byte {exc.start})", file=file) from None
+    text = read_text(path, error=PlanFileError)  # a directory, unreadable, not UTF-8; BOM ok
     try:
         return json.loads(text)
     except json.JSONDecodeError as exc:

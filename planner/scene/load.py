@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from planner.core.errors import InputError, SceneError, SpecSyntaxError
+from planner.core.files import read_text
 from planner.core.geometry import Box
 from planner.core.model import (
     ENCODINGS,
@@ -56,14 +57,9 @@ def load_scene(path: str | Path) -> Scene:
             (``field == "spec.formula"``, with the column).
     """
     file = str(path)
+    text = read_text(path, error=SceneError)  # a directory, unreadable, not UTF-8; BOM ok
     try:
-        raw = Path(path).read_bytes()
-    except OSError as exc:
-        raise SceneError(f"cannot read the file: {exc.strerror or exc}", file=file) from None
-    try:
-        data = tomllib.loads(raw.decode("utf-8"))
-    except UnicodeDecodeError as exc:
-        raise SceneError(f"not UTF-8 text (byte {exc.start})", file=file) from None
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         msg = str(exc)
         m = re.search(r"\(at line (\d+), column (\d+)\)", msg)
@@ -303,6 +299,8 @@ class Loader(FieldReader):
         if not rel:
             raise self.err("must not be empty", where)
         p = self.base_dir / rel
+        if p.is_dir():
+            raise self.err(f"is a directory, expected a file: {str(p)!r}", where)
         if not p.is_file():
             raise self.err(f"file not found: {str(p)!r}", where)
         return p

@@ -57,6 +57,7 @@ def files(tmp_path):
 
 @pytest.mark.parametrize("method", ["fast", "paper"])
 def test_label_writes_the_labels(files, method):
+    (files / "out").mkdir()  # an output's folder must exist (a missing one is bad input)
     r = cli(
         "label",
         "s.toml",

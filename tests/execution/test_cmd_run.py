@@ -85,10 +85,11 @@ def test_malformed_plan_file_exits_2(tmp_path, capsys):
     bad = tmp_path / "bad.json"
     bad.write_text('{"format": "parkrangers-plan/1", "cells": ')
     out = tmp_path / "out"
+    out.mkdir()
     rc = main(["run", SCENE, "--plan", str(bad), *_outs(out)])
     err = capsys.readouterr().err
     assert rc == 2 and "parkrangers: error:" in err and str(bad) in err
-    assert not out.exists()
+    assert list(out.iterdir()) == []
 
 
 def test_invalid_plan_exits_1_with_reasons(tmp_path, capsys):

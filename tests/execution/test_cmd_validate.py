@@ -88,8 +88,12 @@ def run_cli(capsys, *argv: str) -> tuple[int, str, str]:
     return code, out, err
 
 
+@pytest.mark.parametrize("tty", [False, True], ids=["pipe", "terminal"])
 @pytest.mark.parametrize(("name", "expected"), CORPUS, ids=[n for n, _ in CORPUS])
-def test_malformed_scene_gives_one_error_line_and_exit_2(capsys, name: str, expected: str):
+def test_malformed_scene_gives_one_error_line_and_exit_2(
+    capsys, monkeypatch, name: str, expected: str, tty: bool
+):
+    monkeypatch.setattr("execution.cli.stderr_is_tty", lambda: tty)
     path = f"tests/data/bad_scenes/{name}"
     code, out, err = run_cli(capsys, "validate", str(REPO / path))
     assert code == 2
@@ -98,7 +102,7 @@ def test_malformed_scene_gives_one_error_line_and_exit_2(capsys, name: str, expe
     assert "Traceback" not in err
     assert lines[0].startswith(PREFIX + str(REPO / path) + ": ")
     assert expected in lines[0], lines[0]
-    if ": spec.formula: " in lines[0]:  # LTL errors add the formula and a caret under it
+    if tty and ": spec.formula: " in lines[0]:  # on a terminal: the formula, a caret under it
         assert len(lines) == 3 and lines[2].strip() == "^"
         column = int(lines[0].rsplit("(column ", 1)[1].rstrip(")")) - 1
         assert lines[2].index("^") == lines[1].index(lines[1].strip()) + column

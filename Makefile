@@ -22,6 +22,7 @@ $(TEST_STAMP): pyproject.toml | $(BIN)/python
 install: $(STAMP)
 
 demo: $(STAMP)
+	mkdir -p recordings
 	$(BIN)/parkrangers run scenes/wildlife_count.toml \
 	    --record recordings/wildlife-count.rrd \
 	    --report recordings/wildlife-count.report.json \

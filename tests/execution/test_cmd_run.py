@@ -99,11 +99,12 @@ def test_invalid_plan_exits_1_with_reasons(tmp_path, capsys):
     path = tmp_path / "flipped.json"
     path.write_text(json.dumps(plan))
     out = tmp_path / "out"
+    out.mkdir()
     rc = main(["run", SCENE, "--plan", str(path), *_outs(out)])
     err = capsys.readouterr().err
     assert rc == 1 and "invalid plan" in err
     assert len([ln for ln in err.splitlines() if ln.startswith("  ")]) >= 1
-    assert not out.exists()
+    assert list(out.iterdir()) == []
 
 
 def test_default_outputs_under_recordings(tmp_path, monkeypatch, capsys):

@@ -11,7 +11,7 @@ import importlib.metadata
 import os
 import sys
 from collections.abc import Sequence
-from typing import NoReturn
+from typing import Any, NoReturn
 
 from execution.cliutil import stderr_is_tty
 from planner.core.errors import InputError, SpecSyntaxError
@@ -72,11 +72,11 @@ def build_parser() -> argparse.ArgumentParser:
         )
 
     scene_help = "scene file (TOML, docs/formats.md); required"
-    method = {
+    method: dict[str, Any] = {
         "choices": ["fast", "paper"],
         "help": "visibility tests (default: the scene's [planner] method)",
     }
-    workers = {
+    workers: dict[str, Any] = {
         "type": int,
         "help": "labelling processes, 0 = one per core (default: the scene's [planner] workers)",
     }

@@ -3,7 +3,11 @@
 For people without the rerun viewer. Matplotlib with the Agg backend (no display needed);
 2D scenes get the top-down view only. Colours: regions red when the formula only avoids
 them, green when it only targets them, orange when both, blue otherwise; one colour per robot
-for its planned cells (dashed outlines, numbered by plan step) and its flown path.
+for its planned cells (dashed outlines, numbered by plan step) and its flown path. Where a
+robot first saw each target (the first tick its ``visible`` atom was true) a star marks its
+position, with a dotted line of sight to the target. The side view projects every obstacle
+along y, so it draws them faded and behind the regions: a target behind a building (in y)
+stays visible rather than looking buried in it.
 """
 
 from __future__ import annotations
@@ -30,6 +34,48 @@ from planner.scene import BoxObstacle, HeightmapObstacle, Scene  # noqa: E402
 ROLE_COLOURS = {"avoid": "#d62728", "target": "#2ca02c", "mixed": "#ff7f0e", "other": "#1f77b4"}
 ROBOT_COLOURS = ("#1f77b4", "#9467bd", "#8c564b", "#e377c2", "#17becf", "#bcbd22", "#7f7f7f")
 OBSTACLE_COLOUR = "#6b6b6b"
+REGION_EDGE_Z = 6  # region outlines above every obstacle, cell and terrain artist
+FIRST_SEEN = "first seen"
+
+
+def first_seen(report: Mapping) -> list[tuple[str, str, int]]:
+    """(robot, target, tick) of the first tick each ``visible(robot,target)`` atom was true."""
+    out = []
+    for atom, values in report.get("atoms", {}).items():
+        if not (atom.startswith("visible(") and atom.endswith(")")):
+            continue
+        a, b = atom[len("visible(") : -1].split(",", 1)
+        tick = next((i for i, v in enumerate(values) if v is True), None)
+        if tick is not None and tick < len(report["trajectory"].get(a, [])):
+            out.append((a, b, tick))
+    return out
+
+
+def _lift(p) -> list[float]:
+    return [*map(float, p), 0.5][:3] if len(p) == 2 else [float(v) for v in p]
+
+
+def _draw_first_seen(ax, scene: Scene, report: Mapping, axes: tuple[int, int]) -> None:
+    """A star where each target was first seen, and a dotted line of sight to it."""
+    boxes = {g.name: g.box.lifted() for g in scene.regions}
+    i, j = axes
+    for n, (a, b, tick) in enumerate(first_seen(report)):
+        p = _lift(report["trajectory"][a][tick])
+        if b in boxes:
+            q = [(lo + hi) / 2 for lo, hi in zip(boxes[b].lo, boxes[b].hi)]
+        else:
+            q = _lift(report["trajectory"][b][tick])
+        ax.plot([p[i], q[i]], [p[j], q[j]], ":", color="#2ca02c", lw=1.2, zorder=8)
+        ax.plot(
+            p[i],
+            p[j],
+            "*",
+            color="#2ca02c",
+            mec="black",
+            ms=11,
+            zorder=9,
+            label=FIRST_SEEN if n == 0 else None,
+        )
 
 
 def robot_colour(i: int) -> str:
@@ -54,7 +100,7 @@ def _draw_obstacles(ax, scene: Scene, solids, axes: tuple[int, int]) -> None:
                 facecolor=OBSTACLE_COLOUR,
                 edgecolor="black",
                 lw=0.6,
-                alpha=0.75,
+                alpha=0.3 if side else 0.75,  # projected along y: may lie in front of a region
                 zorder=2,
             )
         elif isinstance(obs, HeightmapObstacle):
@@ -76,7 +122,7 @@ def _draw_terrain(ax, scene: Scene, obs: HeightmapObstacle, *, side: bool) -> No
     ys = np.linspace(obs.footprint.lo[1], obs.footprint.hi[1], ny)
     if side:  # silhouette: highest terrain along y at each x, filled down to the floor
         zmin = scene.bounds.lo[2]
-        ax.fill_between(xs, zmin, h.max(axis=0), color="#a0855b", alpha=0.6, lw=0, zorder=1)
+        ax.fill_between(xs, zmin, h.max(axis=0), color="#a0855b", alpha=0.35, lw=0, zorder=1)
         ax.plot(xs, h.max(axis=0), color="#6b5534", lw=0.8, zorder=1)
         return
     if nx >= 2 and ny >= 2 and np.ptp(h) > 0:
@@ -91,7 +137,7 @@ def _draw_regions(ax, scene: Scene, roles: Mapping[str, str], axes: tuple[int, i
     for reg in scene.regions:
         c = ROLE_COLOURS[roles.get(reg.name, "other")]
         _rect(ax, reg.box, axes, facecolor=c, edgecolor=c, alpha=0.25, lw=1.5, zorder=3)
-        _rect(ax, reg.box, axes, fill=False, edgecolor=c, lw=1.5, zorder=3)
+        _rect(ax, reg.box, axes, fill=False, edgecolor=c, lw=1.5, zorder=REGION_EDGE_Z)
         b = reg.box.lifted()
         i, j = axes
         if crowded and j == 2:
@@ -236,6 +282,7 @@ def plot_run(
         if cells:
             _draw_cells(ax, robots, cells, axes)
         _draw_paths(ax, report, robots, axes)
+        _draw_first_seen(ax, scene, report, axes)
         i, j = axes
         ax.set_xlim(b.lo[i], b.hi[i])
         ax.set_ylim(b.lo[j], b.hi[j])

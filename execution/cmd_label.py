@@ -15,7 +15,8 @@ import time
 from pathlib import Path
 from typing import Any
 
-from execution.cliutil import check_output, info, read_json, write_json
+from execution.cliutil import check_output, read_json, write_json
+from execution.progress import Progress
 from planner.core.errors import InputError, PlanFileError
 from planner.core.geometry import Box
 from planner.scene import load_scene
@@ -102,6 +103,8 @@ def run(ns: argparse.Namespace) -> int:
     if workers < 0:
         raise InputError(f"must be >= 0, got {workers}", field="--workers")
     t0 = time.perf_counter()
+    prog = Progress()
+    prog.stage(f"labelling {len(pairs)} pairs ({method})")
     world = World(scene)
     labels = label_pairs(world, pairs, method=method, workers=workers)
     out = []
@@ -113,7 +116,9 @@ def run(ns: argparse.Namespace) -> int:
     for lab in labels:
         counts[lab.status.value] = counts.get(lab.status.value, 0) + 1
     summary = ", ".join(f"{k} {v}" for k, v in sorted(counts.items()))
-    info(f"labelled {len(labels)} pairs ({method}) in {time.perf_counter() - t0:.2f} s: {summary}")
+    prog.done(
+        f"labelled {len(labels)} pairs ({method}) in {time.perf_counter() - t0:.2f} s: {summary}"
+    )
     if ns.out:
         write_json(ns.out, out)
     else:

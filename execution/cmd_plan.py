@@ -5,7 +5,8 @@ a plan is found, 1 when none (infeasible or budget exhausted; the file is still 
 that status and no cells), 2 on bad input. Without ``--out`` the JSON goes to stdout; with it,
 stdout gets the path written. ``--plot PNG`` adds a picture of the scene and the planned cells.
 Output paths are checked before planning, and the files are published together at the end.
-One progress line per refinement round on stderr.
+Progress on stderr (:mod:`execution.progress`): the refinement rounds live on a terminal,
+else one line when planning starts and one when it ends.
 
 ``check SCENE PLAN.json``: independent validation (planner.validate); prints ``valid`` or
 ``invalid`` and one reason per line on stdout; exit 0 valid, 1 invalid, 2 bad input (unreadable
@@ -20,6 +21,7 @@ import sys
 
 from execution.cliutil import OutputSet, check_output, info, read_json
 from execution.preview import check_png, save_scene_plot
+from execution.progress import Progress
 from planner.core.errors import InputError, PlanFileError
 from planner.core.model import Scene
 from planner.plan import PlanResult
@@ -43,14 +45,17 @@ def run_plan(ns: argparse.Namespace) -> int:
         check_output(out, field="--out")
     if plot:
         check_png(plot, field="--plot")
-    result = solve_scene(
-        scene,
-        method=getattr(ns, "method", None),
-        encoding=getattr(ns, "encoding", None),
-        workers=workers,
-        time_limit_s=limit,
-        progress=info,
-    )
+    with Progress() as prog:
+        prog.stage(f"planning {scene.name}")
+        result = solve_scene(
+            scene,
+            method=getattr(ns, "method", None),
+            encoding=getattr(ns, "encoding", None),
+            workers=workers,
+            time_limit_s=limit,
+            progress=prog.update,
+        )
+        prog.done(plan_line(result))
     doc = result.to_json()
     text = json.dumps(doc, indent=2) + "\n"
     with OutputSet() as outs:
@@ -65,15 +70,18 @@ def run_plan(ns: argparse.Namespace) -> int:
         sys.stdout.write(text)
     if plot:
         info(f"picture: {plot}")
+    return 0 if result.found else 1
+
+
+def plan_line(result: PlanResult) -> str:
+    """The final line of the planning stage."""
     s = result.stats
     if result.found:
-        info(
+        return (
             f"plan: found, {result.horizon} steps, {s['nodes_processed']} nodes, "
             f"{s['refinements']} refinements, {s['total_s']:.2f} s"
         )
-        return 0
-    info(f"plan: {result.status} ({result.reason}), {s['total_s']:.2f} s")
-    return 1
+    return f"plan: {result.status} ({result.reason}), {s['total_s']:.2f} s"
 
 
 def read_plan_file(path: str, scene: Scene | None = None) -> dict:

@@ -26,10 +26,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from execution.analysis import region_roles
-from execution.cliutil import OutputSet, check_output, info, stderr_is_tty
-from execution.cmd_plan import read_plan_file
+from execution.cliutil import OutputSet, check_output, info
+from execution.cmd_plan import plan_line, read_plan_file
 from execution.faults import Push, parse_push
 from execution.plot import plot_run, save_plot
+from execution.progress import Progress
 from execution.recording import record_run, recording_enabled
 from execution.report import dumps_report, summary_lines
 from execution.rollout import RolloutResult, rollout
@@ -157,23 +158,19 @@ def _check_outputs(paths: dict[str, Path], ns: argparse.Namespace) -> None:
 
 
 def _fly(scene: Scene, plan: dict, req: RunRequest) -> RolloutResult:
-    """Fly the plan with progress on stderr (a counter on a terminal, a line every 10 s else)."""
-    last = [0.0]
+    """Fly the plan with progress on stderr (:mod:`execution.progress`: a bar of sim time on a
+    terminal, else a line when the flight starts and one when it ends).
+    """
+    with Progress() as prog:
+        prog.stage(f"flying {len(scene.robots)} drone(s) through {len(plan['cells']) - 1} plan steps")
 
-    def progress(t: float, total: float) -> None:
-        now = time.perf_counter()
-        if stderr_is_tty():
-            print(f"\rflying: {t:6.1f} / {total:.1f} s sim", end="", file=sys.stderr, flush=True)
-        elif now - last[0] > 10.0:
-            info(f"flying: {t:.1f} / {total:.1f} s sim")
-            last[0] = now
+        def progress(t: float, total: float) -> None:
+            prog.update(f"{t:.1f} / {total:.1f} s sim", completed=t, total=total)
 
-    info(f"flying {len(scene.robots)} drone(s) through {len(plan['cells']) - 1} plan steps")
-    res = rollout(
-        scene, plan, seed=req.seed, wind=req.wind, pushes=req.pushes, gui=req.gui, progress=progress
-    )
-    if stderr_is_tty():
-        print(file=sys.stderr)
+        res = rollout(
+            scene, plan, seed=req.seed, wind=req.wind, pushes=req.pushes, gui=req.gui, progress=progress
+        )
+        prog.done(f"flown: {res.report['verdict']}, {res.report['sim_time_s']:.1f} s sim")
     return res
 
 
@@ -228,10 +225,11 @@ def _get_plan(
                 info(f"  {r}")
             return None, None
         return plan, Path(given)
-    info(f"planning {scene.name} ...")
-    result = solve_scene(scene, progress=info)
+    with Progress() as prog:
+        prog.stage(f"planning {scene.name}")
+        result = solve_scene(scene, progress=prog.update)
+        prog.done(plan_line(result))
     if not result.found:
-        info(f"no plan: {result.status} ({result.reason})")
         if req.json:
             doc = {"scene": scene.name, "verdict": "NO_PLAN", "status": str(result.status)}
             print(json.dumps({**doc, "exit_code": 1}, indent=2))
@@ -239,9 +237,4 @@ def _get_plan(
             print(f"scene: {scene.name}  ({ns.scene})")
             print(f"verdict: no plan ({result.status})")
         return None, None
-    s = result.stats
-    info(
-        f"plan: {result.horizon} steps, {s.get('nodes_processed')} nodes, "
-        f"{s.get('refinements')} refinements, {s.get('total_s', 0.0):.2f} s"
-    )
     return result.to_json(), None

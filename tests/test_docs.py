@@ -86,7 +86,9 @@ def test_formats_examples_load_and_are_what_the_tools_give(tmp_path):
     entries, pairs = read_pairs(tmp_path / "pairs.json", scene.dimensions)
     documented = json.loads(blocks[2][1])
     labels = label_pairs(World(scene), pairs, workers=1)
-    assert [{"a": e["a"], "b": e["b"], **lab.to_json()} for e, lab in zip(entries, labels)] == documented
+    assert [
+        {"a": e["a"], "b": e["b"], **lab.to_json()} for e, lab in zip(entries, labels)
+    ] == documented
     plan = json.loads(blocks[3][1])
     PlanResult.from_json(plan, file="docs/formats.md")
     assert plan["scene"] == scene.name and validate_plan(scene, plan) == []

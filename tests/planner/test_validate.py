@@ -155,7 +155,9 @@ def test_cli_plan_and_check(tmp_path, capsys):
     out = tmp_path / "plan.json"
     assert main(["plan", str(HIDE), "--out", str(out), "--workers", "1"]) == 0
     err = capsys.readouterr().err
-    assert "round 1" in err and "found" in err
+    lines = err.splitlines()  # not a terminal: one line as planning starts, one as it ends
+    assert lines[0].startswith("planning ") and lines[-1].startswith("plan: found")
+    assert not [ln for ln in lines if ln.startswith("round ")]
     assert main(["check", str(HIDE), str(out)]) == 0
     assert capsys.readouterr().out.startswith("valid")
     doc = json.loads(out.read_text())

@@ -36,6 +36,7 @@ def evaluate(f, trace):  # the traces below leave out atoms that are False
 def evaluate_all(f, trace):
     return _evaluate_all(f, fit(f, trace))
 
+
 VR, VG = "visible(x,R)", "visible(x,G)"
 p, q = Atom("visible", "x", "R"), Atom("visible", "x", "G")
 

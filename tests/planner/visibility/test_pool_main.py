@@ -115,3 +115,25 @@ def test_every_way_of_running_python_labels_and_plans(form, pooled, tmp_path, re
     assert out["pool"] == str(pooled)  # a process pool wherever one can start
     assert out["labels"].split() == reference
     assert out["plan"] == "found"
+
+
+@pytest.mark.parametrize("form", ["script", "stdin"])
+def test_the_readme_snippet_runs_pasted_into_a_script(form, tmp_path) -> None:
+    import re
+
+    readme = (REPO / "README.md").read_text(encoding="utf-8")
+    code = re.search(r"```python\n(.*?)```", readme, flags=re.S).group(1)
+    code += "\nprint('status', result.status)\n"
+    script = tmp_path / "pasted.py"
+    script.write_text(code)
+    args, stdin = ([str(script)], None) if form == "script" else (["-"], code)
+    proc = subprocess.run(
+        [sys.executable, *args],
+        input=stdin,
+        capture_output=True,
+        text=True,
+        cwd=REPO,  # the snippet names scenes/wildlife_count.toml
+        timeout=HANG_S,
+    )
+    assert proc.returncode == 0 and "Traceback" not in proc.stderr, proc.stderr[-3000:]
+    assert "status found" in proc.stdout

@@ -23,11 +23,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from execution.cliutil import info, write_json
+from execution.cliutil import check_output, info, write_json
 from planner.scene import load_scene, scene_from_dict
 from planner.scene.generate import windfarm
 from planner.solve import Ingredients, solve_scene
 from planner.validate import validate_plan
+from scenes import SURVEY, WILDLIFE, shipped
 
 # The paper's Table 1 (24-thread Ryzen 9, CGAL + Z3, 14 labelling threads); plans of 10 steps.
 PAPER_TABLE_1 = {
@@ -46,14 +47,12 @@ PAPER_TABLE_1 = {
         "plan_steps": 10,
     },
 }
-DEFAULT_SCENES = ("scenes/wildlife_count.toml", "scenes/industrial_survey.toml")
+DEFAULT_SCENES = (str(shipped(WILDLIFE)), str(shipped(SURVEY)))  # package data: any directory
 # ``--refine``: scenes that only refinement solves (a gap and a slot narrower than any coarse
 # cell, three drones meeting through doors, two drones keeping line of sight in a city)
-REFINE_SCENES = (
-    "scenes/refine/gap_2d.toml",
-    "scenes/refine/slot_3d.toml",
-    "scenes/refine/meet_three_3d.toml",
-    "scenes/refine/city_buddies_3d.toml",
+REFINE_SCENES = tuple(
+    str(shipped(f"refine/{n}.toml"))
+    for n in ("gap_2d", "slot_3d", "meet_three_3d", "city_buddies_3d")
 )
 PAPER_N = 10  # the paper's fixed plan length
 
@@ -296,6 +295,8 @@ def machine() -> dict[str, Any]:
 
 
 def run(ns: Any) -> int:
+    if ns.json_out:
+        check_output(ns.json_out, field="--json")  # before hours of benchmarks
     jobs: list[Job] = []
     if ns.scale:
         for turbines, drones, team in SCALE_FAMILY:

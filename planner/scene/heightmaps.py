@@ -31,6 +31,8 @@ class HeightmapFields(FieldReader):
         if not rel:
             raise self.err("must not be empty", where)
         p = self.base_dir / rel
+        if p.is_dir():
+            raise self.err(f"is a directory, expected a file: {str(p)!r}", where)
         if not p.is_file():
             raise self.err(f"file not found: {str(p)!r}", where)
         return p

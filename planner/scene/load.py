@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from planner.core.errors import InputError, SceneError, SpecSyntaxError
+from planner.core.files import read_text
 from planner.core.geometry import Box
 from planner.core.model import (
     ENCODINGS,
@@ -54,14 +55,9 @@ def load_scene(path: str | Path) -> Scene:
             (``field == "spec.formula"``, with the column).
     """
     file = str(path)
+    text = read_text(path, error=SceneError)  # a directory, unreadable, not UTF-8; BOM ok
     try:
-        raw = Path(path).read_bytes()
-    except OSError as exc:
-        raise SceneError(f"cannot read the file: {exc.strerror or exc}", file=file) from None
-    try:
-        data = tomllib.loads(raw.decode("utf-8"))
-    except UnicodeDecodeError as exc:
-        raise SceneError(f"not UTF-8 text (byte {exc.start})", file=file) from None
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         msg = str(exc)
         m = re.search(r"\(at line (\d+), column (\d+)\)", msg)

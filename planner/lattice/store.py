@@ -32,7 +32,8 @@ from typing import Any
 
 from planner.core.geometry import Box
 from planner.lattice.octree import Lattice
-from planner.visibility import Label, Status, label_pair
+from planner.visibility import Label, Status, context, label_pair
+from planner.visibility.fast import single_occluder
 from planner.visibility.pool import LabelPool, pool_usable, resolve_workers
 
 DECIDED = (Status.FULL, Status.OCCLUDED)
@@ -263,10 +264,16 @@ class LabelStore:
 
     # ------------------------------------------------------------------ pass 3: compute
     def _hull_only(self, a: Box, b: Box) -> Label:
-        """Step 1 of Algorithm 1 alone: FULL (Proposition 1) or a deferred UNKNOWN."""
+        """Step 1 of Algorithm 1: FULL (Proposition 1); else OCCLUDED when a single convex
+        piece blocks every segment (cheap, and it passes to the children), else a deferred
+        UNKNOWN.
+        """
         if self.world.hull_free(a, b):
             return Label(status=Status.FULL, proof="hull", tests=1)
-        return Label(status=Status.UNKNOWN, proof=DEFERRED, tests=1)
+        occluded, tests = single_occluder(context(self.world), a, b)
+        if occluded:
+            return Label(status=Status.OCCLUDED, proof="convex-occluder", tests=1 + tests)
+        return Label(status=Status.UNKNOWN, proof=DEFERRED, tests=1 + tests)
 
     def _compute(self, pairs: list[tuple[Box, Box]]) -> list[Label]:
         if not pairs:

@@ -16,11 +16,11 @@ Used by the reinforcement-learning reward and observation of :mod:`envs` (docs/r
 >>> from planner.ltl.parser import parse
 >>> from planner.ltl.monitor import Monitor
 >>> m = Monitor(parse("F (in(x,A) & X in(x,B))"))
->>> _ = m.step({"in(x,A)": False}); acceptance_distance(m)
+>>> _ = m.step({"in(x,A)": False, "in(x,B)": False}); acceptance_distance(m)
 2
->>> _ = m.step({"in(x,A)": True}); acceptance_distance(m), potential(m)
+>>> _ = m.step({"in(x,A)": True, "in(x,B)": False}); acceptance_distance(m), potential(m)
 (1, -0.5)
->>> _ = m.step({"in(x,B)": True}); acceptance_distance(m), potential(m)
+>>> _ = m.step({"in(x,A)": False, "in(x,B)": True}); acceptance_distance(m), potential(m)
 (0, 0.0)
 >>> len(reachable_states(m.automaton))
 3

@@ -69,6 +69,13 @@ def occlusion_proof(
     return None, tests
 
 
+def single_occluder(ctx: Context, a: Box, b: Box) -> tuple[bool, int]:
+    """The cheapest OCCLUDED proof alone (one convex piece meets every segment A->B), for
+    labels where only FULL matters but an OCCLUDED proof passes to the children.
+    """
+    return occluders.convex_occluder(ctx, Shaft(*lift_box(a), *lift_box(b)))
+
+
 def label_fast(ctx: Context, a: Box, b: Box, *, seed: int = 0, budget: int = 64) -> Label:
     """Label the pair with the fast method (module docstring); deterministic for a seed."""
     run = _Run(budget=max(int(budget), 0))

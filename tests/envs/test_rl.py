@@ -19,12 +19,13 @@ from planner.scene import load_scene
 from planner.solve import solve_scene
 from tests.envs.scenes import wall_scene
 from tests.paths import HANG_S, REPO
+from tests.planner.golden import NO_DEADLINE_S
 
 G01 = REPO / "tests" / "golden" / "g01_hide_and_see_2d.toml"  # G !visible(x,R) & F visible(x,G)
 
 
 def _plan_and_tracker(scene, env):
-    plan = solve_scene(scene).to_json()
+    plan = solve_scene(scene, time_limit_s=NO_DEADLINE_S).to_json()
     assert plan["status"] == "found"
     par = env.unwrapped.par
     traj = build_trajectory(plan, par.positions())

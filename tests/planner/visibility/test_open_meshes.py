@@ -57,7 +57,7 @@ def assert_sound(w, tris, a, b, lab: Label, rng) -> tuple[bool, bool]:
     elif lab.status is Status.FULL:
         assert not blocked.any(), lab
     elif lab.status is Status.PARTIAL:
-        assert verify_free_segment(w, a, b, lab.free_segment)
+        assert verify_free_segment(w, a, b, seg=lab.free_segment)
         assert verify_blocked_segment(w, a, b, lab.blocked_segment)
         fb, ff = tri_truth(*(np.asarray([x]) for x in lab.free_segment), tris)
         bb, _ = tri_truth(*(np.asarray([x]) for x in lab.blocked_segment), tris)
@@ -65,7 +65,7 @@ def assert_sound(w, tris, a, b, lab: Label, rng) -> tuple[bool, bool]:
     if lab.status is not Status.UNKNOWN and (
         lab.status is not Status.OCCLUDED or plan_like(w, a, b)
     ):
-        assert verify_label(w, a, b, lab), lab  # check re-proves every label a plan can hold
+        assert verify_label(w, a, b, label=lab), lab  # check re-proves every label a plan can hold
     return bool(blocked.any()), bool(free.any())
 
 
@@ -214,7 +214,7 @@ def test_open_box_with_a_gap(method):
     blocked, free = assert_sound(w, tris, inner, through, lab, rng)
     assert free and lab.status is not Status.OCCLUDED
     forged = Label(status=Status.OCCLUDED, proof="parity")
-    assert not verify_label(w, inner, through, forged)
+    assert not verify_label(w, inner, through, label=forged)
     behind = B([14, 26, 8], [16, 27, 10])  # beyond the solid +y face
     lab = label_pair(w, inner, behind, method=method)
     blocked, free = assert_sound(w, tris, inner, behind, lab, rng)
@@ -226,13 +226,13 @@ def test_open_box_with_a_gap(method):
 def test_check_rejects_false_claims_on_surfaces():
     w = open_world(TRIANGLE)
     a, b = B([10, 0, 1], [11, 8, 3]), B([29, 0, 1], [30, 8, 3])
-    assert not verify_label(w, a, b, Label(status=Status.OCCLUDED, proof="flat-occluder"))
-    assert not verify_label(w, a, b, Label(status=Status.FULL, proof="hull"))
+    assert not verify_label(w, a, b, label=Label(status=Status.OCCLUDED, proof="flat-occluder"))
+    assert not verify_label(w, a, b, label=Label(status=Status.FULL, proof="hull"))
     # the corner segments slip under the triangle's rim (z = 0) by 1 cm
     a, b = B([10, 19, -0.01], [11, 21, 6]), B([29, 19, -0.01], [30, 21, 6])
     lab = label_pair(w, a, b)
     assert lab.status is Status.PARTIAL, lab
-    assert not verify_label(w, a, b, Label(status=Status.OCCLUDED, proof="flat-occluder"))
+    assert not verify_label(w, a, b, label=Label(status=Status.OCCLUDED, proof="flat-occluder"))
 
 
 # ---------------------------------------------------------------- exact re-proof

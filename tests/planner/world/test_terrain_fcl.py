@@ -29,7 +29,7 @@ def test_tiles_touch_exactly_when_the_whole_surface_does(monkeypatch):
         obj = fcl.CollisionObject(fcl.Box(*(2 * h)), fcl.Transform(c))
         res = fcl.CollisionResult()
         fcl.collide(obj, whole, req, res)
-        assert tiled.touches(obj, req, lo, hi) == res.is_collision, (lo, hi)
+        assert tiled.touches(obj, req, lo=lo, hi=hi) == res.is_collision, (lo, hi)
         hits += res.is_collision
     assert 40 < hits < 360  # both answers occur
     # and through the World: occupancy of a box straddling a tile seam

@@ -71,9 +71,10 @@ from planner.ltl import Const, nnf, parse, to_text
 from planner.ltl.nnf import assume_false
 from planner.plan import PlanResult
 from planner.refine.abstraction import Abstraction, Work
-from planner.refine.certificate import found_result
+from planner.refine.certificate import UnverifiedLabels, found_result
 from planner.scene import Scene
 from planner.smt.problem import Problem
+from planner.visibility import Status
 from planner.world import World
 
 EAGER_PAIRS = 256  # robot-robot pairs labelled up front while an atom has at most this many
@@ -152,6 +153,7 @@ class _Planner:
             scene, self.lattice, self.store, formula, hull_first=ing.hull_first and method == "fast"
         )
         self.stats = _Stats()
+        self.demoted_full = False  # a FULL label was demoted (planner.lattice.store.demote)
 
     # -- helpers --------------------------------------------------------------------------
     def left(self) -> float:
@@ -219,7 +221,9 @@ class _Planner:
                 res = self.smt(pess, False)
                 self._log(before, K, res.status)
                 if res.status == "found":
-                    return self.found(res.steps)
+                    plan = self.found(res.steps)
+                    if plan is not None:
+                        return plan
                 if res.status == "unknown":
                     return self.result("budget_exhausted", "time limit (SMT)")
             work = ab.work(out.used, out.steps)
@@ -287,6 +291,8 @@ class _Planner:
         """A result without a plan; ``bounds`` say what it covers (``any_horizon``: proved
         for plans of any length, else for at most H steps).
         """
+        if status == "infeasible" and self.demoted_full:  # that FULL may have been needed
+            status, reason = "budget_exhausted", reason + " (after setting aside a FULL label)"
         h = None if any_horizon else self.H
         bound = f"{h} steps" if h is not None else "any number of steps"
         return PlanResult(
@@ -300,15 +306,26 @@ class _Planner:
             bounds={"max_depth": self.lattice.max_depth, "horizon": h},  # type: ignore[dict-item]
         )
 
-    def found(self, steps: list[dict[str, int]]) -> PlanResult:
-        return found_result(
-            self.ab,
-            self.scene,
-            steps,
-            formula=self.formula_text,
-            stats=self.stats_dict(),
-            world=self.world,
-        )
+    def found(self, steps: list[dict[str, int]]) -> PlanResult | None:
+        """The validated plan; None when it relies on labels that ``check`` cannot re-prove
+        (true labels beyond the re-proof's budget): they are demoted to UNKNOWN and planning
+        goes on. A demoted FULL was final at max depth, so no "infeasible" is claimed after it.
+        """
+        try:
+            return found_result(
+                self.ab,
+                self.scene,
+                steps,
+                formula=self.formula_text,
+                stats=self.stats_dict(),
+                world=self.world,
+            )
+        except UnverifiedLabels as exc:
+            for cid, target, status in exc.labels:
+                self.store.demote(cid, target)
+                self.demoted_full |= status is Status.FULL
+            self.progress(f"{len(exc.labels)} label(s) the checker cannot re-prove set aside")
+            return None
 
 
 def solve_scene(

@@ -37,6 +37,7 @@ from planner.visibility.pool import LabelPool, resolve_workers
 
 DECIDED = (Status.FULL, Status.OCCLUDED)
 DEFERRED = "deferred"  # proof of a label that only knows it is not FULL
+UNVERIFIED = "unverified"  # proof of a label demoted because check could not re-prove it
 MIN_POOL_BATCH = 8  # smaller batches are labelled in-process (same results, no IPC)
 
 Target = Box | int
@@ -201,6 +202,13 @@ class LabelStore:
             self.label_tests += label.tests
         self.computed += len(remaining)
         self.label_time_s += time.perf_counter() - t0
+
+    def demote(self, cid: int, target: Target) -> None:
+        """Replace the label of (cell, target) by UNKNOWN (proof ``"unverified"``) for good: a
+        FULL/OCCLUDED label the independent re-proof of ``check`` could not confirm. It is never
+        recomputed and, being undecided, never inherited by the cell's children.
+        """
+        self._put(self._key(int(cid), target), Label(status=Status.UNKNOWN, proof=UNVERIFIED))
 
     def refine(self, cid: int) -> list[int]:
         """Subdivide leaf ``cid``; later ``ensure`` calls inherit its FULL/OCCLUDED labels."""

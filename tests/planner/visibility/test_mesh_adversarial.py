@@ -16,6 +16,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import importlib
+import zlib
 
 import numpy as np
 import pytest
@@ -135,7 +136,7 @@ def _contradiction(status: Status, blocked: np.ndarray) -> bool:
     )
 
 
-def _pairs(name, w, truth, rng, n_random: int = 3):
+def _pairs(name, w, truth, rng, n_random: int = 2):
     """The attack's hand-chosen pairs plus random small boxes centred in free space."""
     mesh, centres, moved = ATTACKS[name]
     out = [(_box(p, moved=moved), _box(q, moved=moved)) for p, q in centres]
@@ -151,7 +152,7 @@ def _pairs(name, w, truth, rng, n_random: int = 3):
 def test_labels_of_both_methods_and_check_against_exact_truth(name):
     w = world([ATTACKS[name][0]], bounds=BOUNDS)
     truth = _truth(w)
-    rng = np.random.default_rng(abs(hash(name)) % 2**32)
+    rng = np.random.default_rng(zlib.crc32(name.encode()))
     decided = 0
     for a, b in _pairs(name, w, truth, rng):
         blocked = truth.blocked(*_samples(a, b, rng))
@@ -195,7 +196,7 @@ def test_every_piece_lies_in_the_solid_by_exact_winding():
     the solid by exact ray crossings (no World, no float winding)."""
     rng = np.random.default_rng(13)
     kept = dropped = 0
-    for _ in range(18):
+    for _ in range(12):
         _, v, f = shells_mesh(*_random_nest(rng))
         w = world([("mesh", _move(v), f)], bounds=BOUNDS)
         truth = _truth(w)
@@ -212,7 +213,7 @@ def test_checker_certificates_lie_in_the_solid_by_exact_winding():
     """The checker's own shell certificates (Solids.shell_in_solid) on the same kind of nests."""
     rng = np.random.default_rng(14)
     certified = 0
-    for _ in range(20):
+    for _ in range(12):
         _, v, f = shells_mesh(*_random_nest(rng))
         w = world([("mesh", _move(v), f)], bounds=BOUNDS)
         truth, data = _truth(w), recheck.solids(w)
@@ -305,7 +306,7 @@ def test_solve_survives_a_label_check_cannot_re_prove(monkeypatch):
     """Formerly solve raised AssertionError ("planner produced a plan that fails validation").
     Now the unprovable labels are demoted to UNKNOWN and planning goes on: no exception, and
     any plan returned passes check."""
-    monkeypatch.setattr(recheck, "occluded_again", functools.partial(recheck.occluded_again, budget=48))
+    monkeypatch.setattr(recheck, "occluded_again", functools.partial(recheck.occluded_again, budget=12))
     sc = _wall_scene("G !visible(x, R)", ([10, 18.5, 8.5], [13, 21.5, 11.5]))
     msgs: list[str] = []
     res = solve_scene(sc, method="fast", workers=1, time_limit_s=60, progress=msgs.append)

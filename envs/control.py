@@ -29,6 +29,7 @@ MAX_PWM = 65535.0
 # rows: rotors 0..3; columns: roll, pitch, yaw torque commands (PWM units)
 MIXER = np.array([[-0.5, -0.5, -1.0], [-0.5, 0.5, 1.0], [0.5, 0.5, -1.0], [0.5, -0.5, 1.0]])
 MAX_TILT = np.radians(35.0)
+TAN_TILT = np.tan(MAX_TILT)
 
 
 class PIDController:
@@ -63,8 +64,8 @@ class PIDController:
         pos_e = np.asarray(target_pos, dtype=np.float64) - state.pos
         vel_e = np.asarray(target_vel, dtype=np.float64) - state.vel
         self.int_pos = self.int_pos + pos_e * self.dt
-        self.int_pos = np.clip(self.int_pos, -2.0, 2.0)
-        self.int_pos[2] = np.clip(self.int_pos[2], -0.15, 0.15)
+        self.int_pos = np.minimum(np.maximum(self.int_pos, -2.0), 2.0)
+        self.int_pos[2] = min(max(float(self.int_pos[2]), -0.15), 0.15)
         thrust = P_FOR * pos_e + I_FOR * self.int_pos + D_FOR * vel_e
         thrust[2] += GRAVITY * MASS
         if target_acc is not None:
@@ -72,7 +73,7 @@ class PIDController:
         # limit the tilt of the thrust vector (keeps large commands flyable)
         thrust[2] = max(thrust[2], 0.1 * GRAVITY * MASS)
         horiz = np.hypot(thrust[0], thrust[1])
-        max_h = np.tan(MAX_TILT) * thrust[2]
+        max_h = TAN_TILT * thrust[2]
         if horiz > max_h:
             thrust[:2] *= max_h / horiz
         scalar = max(0.0, float(np.dot(thrust, state.rot[:, 2])))
@@ -91,11 +92,11 @@ class PIDController:
         rot_e = np.array([e[2, 1], e[0, 2], e[1, 0]])
         rate_e = -(cur.T @ state.ang_vel)  # target body rates are zero
         self.int_rot = self.int_rot - rot_e * self.dt
-        self.int_rot = np.clip(self.int_rot, -1500.0, 1500.0)
-        self.int_rot[:2] = np.clip(self.int_rot[:2], -1.0, 1.0)
+        self.int_rot = np.minimum(np.maximum(self.int_rot, -1500.0), 1500.0)
+        self.int_rot[:2] = np.minimum(np.maximum(self.int_rot[:2], -1.0), 1.0)
         torques = -P_TOR * rot_e + D_TOR * rate_e + I_TOR * self.int_rot
-        torques = np.clip(torques, -3200.0, 3200.0)
-        pwm = np.clip(base_pwm + MIXER @ torques, MIN_PWM, MAX_PWM)
+        torques = np.minimum(np.maximum(torques, -3200.0), 3200.0)
+        pwm = np.minimum(np.maximum(base_pwm + MIXER @ torques, MIN_PWM), MAX_PWM)
         return np.minimum(PWM2RPM_SCALE * pwm + PWM2RPM_CONST, MAX_RPM)
 
 

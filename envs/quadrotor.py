@@ -71,6 +71,8 @@ class Quadrotor:
     def __init__(self, client: int, position, *, yaw: float = 0.0) -> None:
         self.client = client
         self.rpm = np.zeros(4)
+        self._forces: list[list[float]] = [[0.0, 0.0, 0.0]] * 4  # per rotor, from ``rpm``
+        self._yaw = [0.0, 0.0, 0.0]
         self.body = p.loadURDF(
             str(urdf_path()),
             [float(v) for v in position],
@@ -97,7 +99,7 @@ class Quadrotor:
         p.resetBaseVelocity(
             self.body, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], physicsClientId=self.client
         )
-        self.rpm = np.zeros(4)
+        self.set_rpm(np.zeros(4))
 
     def teleport(self, position) -> None:
         """Move to ``position`` keeping attitude and velocity (fault injection)."""
@@ -120,28 +122,21 @@ class Quadrotor:
 
     def set_rpm(self, rpm) -> None:
         """Hold these rotor speeds (4,) in rpm, clipped to [0, MAX_RPM], until changed."""
-        self.rpm = np.clip(np.asarray(rpm, dtype=np.float64), 0.0, MAX_RPM)
+        self.rpm = np.minimum(np.maximum(np.asarray(rpm, dtype=np.float64), 0.0), MAX_RPM)
+        sq = self.rpm**2
+        self._forces = [[0.0, 0.0, float(f)] for f in sq * KF]
+        self._yaw = [0.0, 0.0, float(np.dot(YAW_SIGNS, sq) * KM)]
 
     def apply_forces(self, external_force=None) -> None:
         """Apply rotor forces, yaw torque and an optional world-frame force (3,) in N.
 
-        Call before every ``stepSimulation`` (PyBullet clears external forces each step).
+        Call before every ``stepSimulation`` (PyBullet clears external forces each step); the
+        rotor forces and the yaw torque are computed once per ``set_rpm``.
         """
-        sq = self.rpm**2
-        forces = sq * KF
-        for i in range(4):
-            p.applyExternalForce(
-                self.body,
-                -1,
-                [0.0, 0.0, float(forces[i])],
-                ROTOR_POSITIONS[i],
-                p.LINK_FRAME,
-                physicsClientId=self.client,
-            )
-        yaw = float(np.dot(YAW_SIGNS, sq) * KM)
-        p.applyExternalTorque(
-            self.body, -1, [0.0, 0.0, yaw], p.LINK_FRAME, physicsClientId=self.client
-        )
+        body, client, frame = self.body, self.client, p.LINK_FRAME
+        for force, at in zip(self._forces, ROTOR_POSITIONS):
+            p.applyExternalForce(body, -1, force, at, frame, physicsClientId=client)
+        p.applyExternalTorque(body, -1, self._yaw, frame, physicsClientId=client)
         if external_force is not None:
             pos, _ = p.getBasePositionAndOrientation(self.body, physicsClientId=self.client)
             p.applyExternalForce(

@@ -3,14 +3,17 @@
 Gains, mixer and PWM mapping follow gym-pybullet-drones' ``DSLPIDControl`` for the Crazyflie
 2.x in X configuration (public figures); the attitude rate term uses the body angular
 velocity instead of finite differences of Euler angles, and the commanded tilt is limited.
-``Reference`` turns velocity or waypoint commands into a smooth, acceleration-limited
+``TeamReference`` turns velocity or waypoint commands into a smooth, acceleration-limited
 position reference (with acceleration feed-forward), so a zero velocity command holds
-position (the integrator removes the steady error). Measured: hover holds to < 1 mm without
+position (the integrator removes the steady error). Both work on a whole team at once, one
+row per drone (numpy over the rows; each row's arithmetic is the same as for a lone drone). Measured: hover holds to < 1 mm without
 wind and ~3 cm in 0.1 m/s^2 gusts; a 1 m/s velocity step peaks at ~1.5 m/s after 0.5 s and
 stays within 10 % after ~1.2 s (the DSL attitude gains are slow for 4 m/s^2 ramps).
 """
 
 from __future__ import annotations
+
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -32,130 +35,145 @@ MAX_TILT = np.radians(35.0)
 TAN_TILT = np.tan(MAX_TILT)
 
 
-class PIDController:
-    """Cascaded position and attitude PID for one quadrotor.
+class TeamPID:
+    """Cascaded position and attitude PID for a team of quadrotors, one row per drone.
 
     Args:
+        n: number of drones (rows).
         control_dt: control period in s (the rotor speeds are held in between).
     """
 
-    def __init__(self, control_dt: float) -> None:
+    def __init__(self, n: int, control_dt: float) -> None:
         self.dt = float(control_dt)
-        self.int_pos = np.zeros(3)  # position error integral
-        self.int_rot = np.zeros(3)  # attitude error integral
+        self.int_pos = np.zeros((n, 3))  # position error integrals
+        self.int_rot = np.zeros((n, 3))  # attitude error integrals
 
-    def reset(self) -> None:
-        """Clear the integrators."""
-        self.int_pos = np.zeros(3)
-        self.int_rot = np.zeros(3)
-
-    def compute(
-        self, state: DroneState, target_pos, target_vel, *, target_acc=None, target_yaw: float = 0.0
-    ):
-        """Rotor speeds (4,) float64 in rpm that steer towards the target.
-
-        Args:
-            state: current drone state.
-            target_pos: (3,) reference position in m.
-            target_vel: (3,) reference velocity in m/s.
-            target_acc: (3,) reference acceleration in m/s^2 (feed-forward), or None.
-            target_yaw: heading in rad.
+    def compute(self, rows: np.ndarray, states: Sequence[DroneState], ref: TeamReference):
+        """Rotor speeds (m, 4) float64 in rpm steering drones ``rows`` towards ``ref``'s rows
+        (heading 0; ``states[i]`` is the state of drone ``rows[i]``).
         """
-        pos_e = np.asarray(target_pos, dtype=np.float64) - state.pos
-        vel_e = np.asarray(target_vel, dtype=np.float64) - state.vel
-        self.int_pos = self.int_pos + pos_e * self.dt
-        self.int_pos = np.minimum(np.maximum(self.int_pos, -2.0), 2.0)
-        self.int_pos[2] = min(max(float(self.int_pos[2]), -0.15), 0.15)
-        thrust = P_FOR * pos_e + I_FOR * self.int_pos + D_FOR * vel_e
-        thrust[2] += GRAVITY * MASS
-        if target_acc is not None:
-            thrust += MASS * np.asarray(target_acc, dtype=np.float64)
+        pos = np.array([s.pos for s in states])
+        vel = np.array([s.vel for s in states])
+        rot = np.array([s.rot for s in states])
+        pos_e = ref.pos[rows] - pos
+        vel_e = ref.vel[rows] - vel
+        int_pos = self.int_pos[rows] + pos_e * self.dt
+        int_pos = np.minimum(np.maximum(int_pos, -2.0), 2.0)
+        int_pos[:, 2] = np.minimum(np.maximum(int_pos[:, 2], -0.15), 0.15)
+        self.int_pos[rows] = int_pos
+        thrust = P_FOR * pos_e + I_FOR * int_pos + D_FOR * vel_e
+        thrust[:, 2] += GRAVITY * MASS
+        thrust += MASS * ref.acc[rows]
         # limit the tilt of the thrust vector (keeps large commands flyable)
-        thrust[2] = max(thrust[2], 0.1 * GRAVITY * MASS)
-        horiz = np.hypot(thrust[0], thrust[1])
-        max_h = TAN_TILT * thrust[2]
-        if horiz > max_h:
-            thrust[:2] *= max_h / horiz
-        scalar = max(0.0, float(np.dot(thrust, state.rot[:, 2])))
+        thrust[:, 2] = np.maximum(thrust[:, 2], 0.1 * GRAVITY * MASS)
+        horiz = np.hypot(thrust[:, 0], thrust[:, 1])
+        max_h = TAN_TILT * thrust[:, 2]
+        over = horiz > max_h
+        thrust[over, :2] *= (max_h[over] / horiz[over])[:, None]
+        scalar = np.maximum(0.0, _dot(thrust, rot[:, :, 2]))
         base_pwm = (np.sqrt(scalar / (4.0 * KF)) - PWM2RPM_CONST) / PWM2RPM_SCALE
-        z_ax = thrust / np.sqrt(thrust @ thrust)
-        x_c = np.array([np.cos(target_yaw), np.sin(target_yaw), 0.0])
+        z_ax = thrust / np.sqrt(_dot(thrust, thrust))[:, None]
+        x_c = np.zeros_like(z_ax)
+        x_c[:, 0] = 1.0
         y_ax = _cross(z_ax, x_c)
-        y_ax /= np.sqrt(y_ax @ y_ax)
+        y_ax /= np.sqrt(_dot(y_ax, y_ax))[:, None]
         x_ax = _cross(y_ax, z_ax)
-        target_rot = np.column_stack([x_ax, y_ax, z_ax])
-        return self._attitude(state, base_pwm, target_rot)
+        target_rot = np.stack([x_ax, y_ax, z_ax], axis=-1)
+        ang = np.array([s.ang_vel for s in states])
+        return self._attitude(rows, rot, ang, base_pwm=base_pwm, target_rot=target_rot)
 
-    def _attitude(self, state: DroneState, base_pwm: float, target_rot: np.ndarray):
-        cur = state.rot
-        e = target_rot.T @ cur - cur.T @ target_rot
-        rot_e = np.array([e[2, 1], e[0, 2], e[1, 0]])
-        rate_e = -(cur.T @ state.ang_vel)  # target body rates are zero
-        self.int_rot = self.int_rot - rot_e * self.dt
-        self.int_rot = np.minimum(np.maximum(self.int_rot, -1500.0), 1500.0)
-        self.int_rot[:2] = np.minimum(np.maximum(self.int_rot[:2], -1.0), 1.0)
-        torques = -P_TOR * rot_e + D_TOR * rate_e + I_TOR * self.int_rot
+    def _attitude(self, rows, cur, ang, *, base_pwm, target_rot):
+        e = np.swapaxes(target_rot, 1, 2) @ cur - np.swapaxes(cur, 1, 2) @ target_rot
+        rot_e = np.stack([e[:, 2, 1], e[:, 0, 2], e[:, 1, 0]], axis=-1)
+        rate_e = -(np.swapaxes(cur, 1, 2) @ ang[:, :, None])[:, :, 0]  # target rates are zero
+        int_rot = self.int_rot[rows] - rot_e * self.dt
+        int_rot = np.minimum(np.maximum(int_rot, -1500.0), 1500.0)
+        int_rot[:, :2] = np.minimum(np.maximum(int_rot[:, :2], -1.0), 1.0)
+        self.int_rot[rows] = int_rot
+        torques = -P_TOR * rot_e + D_TOR * rate_e + I_TOR * int_rot
         torques = np.minimum(np.maximum(torques, -3200.0), 3200.0)
-        pwm = np.minimum(np.maximum(base_pwm + MIXER @ torques, MIN_PWM), MAX_PWM)
+        mixed = (MIXER @ torques[:, :, None])[:, :, 0]
+        pwm = np.minimum(np.maximum(base_pwm[:, None] + mixed, MIN_PWM), MAX_PWM)
         return np.minimum(PWM2RPM_SCALE * pwm + PWM2RPM_CONST, MAX_RPM)
 
 
-class Reference:
-    """Position reference driven by velocity or waypoint commands.
+class TeamReference:
+    """Position references of a team driven by velocity or waypoint commands, one row each.
 
     Args:
-        position: (3,) initial reference in m.
+        positions: (n, 3) initial references in m.
         dt: control period in s.
-        leash: the reference never runs further than this (m) ahead of the drone, so a
+        leash: a reference never runs further than this (m) ahead of its drone, so a
             blocked drone does not wind up a large error.
-        accel: the reference velocity changes by at most this (m/s^2), so a velocity step
+        accel: a reference velocity changes by at most this (m/s^2), so a velocity step
             becomes a ramp the drone can follow without overshoot.
     """
 
-    def __init__(self, position, dt: float, *, leash: float = 0.5, accel: float = 4.0) -> None:
-        self.pos = np.asarray(position, dtype=np.float64).copy()
-        self.vel = np.zeros(3)
-        self.acc = np.zeros(3)
+    def __init__(self, positions, dt: float, *, leash: float = 0.5, accel: float = 4.0) -> None:
+        self.pos = np.array(positions, dtype=np.float64).reshape(-1, 3)
+        self.vel = np.zeros_like(self.pos)
+        self.acc = np.zeros_like(self.pos)
         self.dt = float(dt)
         self.leash = float(leash)
         self.accel = float(accel)
 
-    def reset(self, position) -> None:
-        self.pos = np.asarray(position, dtype=np.float64).copy()
-        self.vel = np.zeros(3)
-        self.acc = np.zeros(3)
+    def reset(self, row: int, position) -> None:
+        """Put row ``row`` at ``position`` (3,), at rest."""
+        self.pos[row] = np.asarray(position, dtype=np.float64)
+        self.vel[row] = 0.0
+        self.acc[row] = 0.0
 
-    def velocity(self, v, drone_pos) -> None:
-        """Advance the reference towards velocity ``v`` (3,) m/s (acceleration-limited)."""
-        dv = np.asarray(v, dtype=np.float64) - self.vel
-        step = float(np.sqrt(dv @ dv))
+    def velocity(self, rows: np.ndarray, v: np.ndarray, drone_pos: np.ndarray) -> None:
+        """Advance rows ``rows`` towards velocities ``v`` (m, 3) m/s (acceleration-limited);
+        ``drone_pos`` (m, 3) are their drones' positions.
+        """
+        vel = self.vel[rows]
+        dv = np.asarray(v, dtype=np.float64) - vel
+        step = np.sqrt(_dot(dv, dv))
         limit = self.accel * self.dt
-        dv = dv if step <= limit else dv * (limit / step)
-        self.acc = dv / self.dt
-        self.vel = self.vel + dv
-        self.pos = self.pos + self.vel * self.dt
-        off = self.pos - drone_pos
-        dist = float(np.linalg.norm(off))
-        if dist > self.leash:
-            self.pos = drone_pos + off * (self.leash / dist)
+        big = step > limit
+        dv[big] *= (limit / step[big])[:, None]
+        self.acc[rows] = dv / self.dt
+        vel = vel + dv
+        self.vel[rows] = vel
+        pos = self.pos[rows] + vel * self.dt
+        off = pos - drone_pos
+        dist = np.sqrt(_dot(off, off))
+        far = dist > self.leash
+        pos[far] = drone_pos[far] + off[far] * (self.leash / dist[far])[:, None]
+        self.pos[rows] = pos
 
-    def waypoint(self, target, drone_pos, *, vmax: float, gain: float = 1.0) -> None:
-        """Move the reference towards ``target`` (3,) m at most ``vmax`` m/s, slowing near it."""
-        d = np.asarray(target, dtype=np.float64) - self.pos
-        dist = float(np.linalg.norm(d))
-        if dist < 1e-12:
-            self.vel = np.zeros(3)
-            self.acc = np.zeros(3)
-            self.pos = np.asarray(target, dtype=np.float64).copy()
-            return
-        speed = min(vmax, gain * dist, dist / self.dt)
-        self.velocity(d / dist * speed, drone_pos)
+    def waypoint(self, rows: np.ndarray, targets: np.ndarray, drone_pos: np.ndarray, *, vmax: float):
+        """Move rows ``rows`` towards ``targets`` (m, 3) m at most ``vmax`` m/s, slowing near them
+        (a row within 1e-12 m of its target sits on it, at rest).
+        """
+        targets = np.asarray(targets, dtype=np.float64)
+        d = targets - self.pos[rows]
+        dist = np.sqrt(_dot(d, d))
+        there = dist < 1e-12
+        go = ~there
+        if go.any():
+            g = dist[go]
+            speed = np.minimum(np.minimum(vmax, g), g / self.dt)
+            self.velocity(rows[go], d[go] / g[:, None] * speed[:, None], drone_pos[go])
+        for i, row in zip(np.flatnonzero(there), rows[there]):
+            self.pos[row], self.vel[row], self.acc[row] = targets[i], 0.0, 0.0
+
+
+def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise dot products of (m, 3) arrays, summed in index order like ``np.dot``."""
+    return a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1] + a[:, 2] * b[:, 2]
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Cross product of two (3,) vectors (np.cross is slow on single vectors)."""
-    return np.array(
-        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    """Row-wise cross products of (m, 3) arrays."""
+    return np.stack(
+        [
+            a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1],
+            a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
+            a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0],
+        ],
+        axis=-1,
     )
 
 

@@ -15,7 +15,7 @@ import numpy as np
 import pybullet as p
 
 from envs.config import EnvConfig
-from envs.control import PIDController, Reference, clip_rpm
+from envs.control import TeamPID, TeamReference, clip_rpm
 from envs.quadrotor import HOVER_RPM, MASS, DroneState, Quadrotor
 from envs.world_bodies import build_bodies, camera_image, connect
 from planner.core.errors import InputError
@@ -51,8 +51,9 @@ class TeamEngine:
         self.drones: dict[str, Quadrotor] = {}
         self.bodies: dict[int, str] = {}
         self.state: dict[str, DroneState] = {}
-        self.controllers: dict[str, PIDController] = {}
-        self.references: dict[str, Reference] = {}
+        self.rows: dict[str, int] = {}  # agent -> its row in the controller and reference
+        self.controller = TeamPID(0, config.control_dt)
+        self.reference = TeamReference(np.zeros((0, 3)), config.control_dt)
         self.gusts: dict[str, np.ndarray] = {}
 
     # ------------------------------------------------------------------ episode
@@ -61,14 +62,14 @@ class TeamEngine:
         for drone in self.drones.values():
             drone.remove()
         self.drones, self.bodies, self.state = {}, {}, {}
-        self.controllers, self.references = {}, {}
         dt = self.config.control_dt
+        self.rows = {a: i for i, a in enumerate(starts)}
+        self.controller = TeamPID(len(starts), dt)
+        self.reference = TeamReference([starts[a] for a in starts], dt)
         for agent, pos in starts.items():
             drone = Quadrotor(self._client(), pos)
             self.drones[agent] = drone
             self.bodies[drone.body] = agent
-            self.controllers[agent] = PIDController(dt)
-            self.references[agent] = Reference(pos, dt)
             self.state[agent] = drone.state()
         self.gusts = {a: np.zeros(3) for a in starts}
 
@@ -114,8 +115,7 @@ class TeamEngine:
             live agent -> what it collided with (``obstacle <i>``, ``drone <name>``, ``bounds``).
         """
         live = list(commands)
-        for a in live:
-            self._command(a, commands[a])
+        self._command(commands)
         forces = self._wind_forces(live, order, rng)
         prev = {a: self.state[a].pos for a in live}
         hits: dict[str, str] = {}
@@ -135,20 +135,31 @@ class TeamEngine:
         del self.bodies[drone.body]
         drone.remove()
 
-    def _command(self, agent: str, action: np.ndarray | None) -> None:
-        st, ref, drone = self.state[agent], self.references[agent], self.drones[agent]
-        kind = self.config.action_type
+    def _command(self, commands: Mapping[str, np.ndarray | None]) -> None:
+        """Set every live drone's rotor speeds for the coming control step."""
+        kind, live = self.config.action_type, list(commands)
         if kind == "rpm":
-            drone.set_rpm(clip_rpm(action) if action is not None else np.full(4, HOVER_RPM))
+            for a in live:
+                act = commands[a]
+                self.drones[a].set_rpm(clip_rpm(act) if act is not None else np.full(4, HOVER_RPM))
             return
-        if kind == "velocity":
-            ref.velocity(np.zeros(3) if action is None else action, st.pos)
-        elif action is not None:
-            ref.waypoint(action, st.pos, vmax=self.config.vmax)
+        rows = np.array([self.rows[a] for a in live], dtype=np.int64)
+        states = [self.state[a] for a in live]
+        here = np.array([s.pos for s in states])
+        ref = self.reference
+        if kind == "waypoint":
+            way = np.array([commands[a] is not None for a in live])
+            if way.any():
+                targets = np.array([commands[a] for a in live if commands[a] is not None])
+                ref.waypoint(rows[way], targets, here[way], vmax=self.config.vmax)
+            if not way.all():
+                ref.velocity(rows[~way], np.zeros((int((~way).sum()), 3)), here[~way])
         else:
-            ref.velocity(np.zeros(3), st.pos)
-        ctl = self.controllers[agent]
-        drone.set_rpm(ctl.compute(st, ref.pos, ref.vel, target_acc=ref.acc))
+            vel = [np.zeros(3) if commands[a] is None else commands[a] for a in live]
+            ref.velocity(rows, np.array(vel, dtype=np.float64), here)
+        rpm = self.controller.compute(rows, states, ref)
+        for a, r in zip(live, rpm):
+            self.drones[a].set_rpm(r)
 
     def _wind_forces(
         self, live: list[str], order: Sequence[str], rng: np.random.Generator
@@ -197,7 +208,7 @@ class TeamEngine:
     def teleport(self, agent: str, pos: np.ndarray) -> None:
         """Move a live drone to (3,) ``pos`` keeping attitude and velocity; the reference follows."""
         self.drones[agent].teleport(pos)
-        self.references[agent].reset(pos)
+        self.reference.reset(self.rows[agent], pos)
         self.state[agent] = self.drones[agent].state()
 
     def image(self, target: np.ndarray, dist: float) -> np.ndarray:

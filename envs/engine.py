@@ -23,6 +23,7 @@ from planner.core.geometry import lift_points
 from planner.world import World
 
 GUST_TIME = 1.0  # s, correlation time of the Ornstein-Uhlenbeck gusts
+CLEAR = 0.5  # m, half-size of the box around a drone tried as clear of every solid's bounds
 
 
 class TeamEngine:
@@ -55,6 +56,10 @@ class TeamEngine:
         self.controller = TeamPID(0, config.control_dt)
         self.reference = TeamReference(np.zeros((0, 3)), config.control_dt)
         self.gusts: dict[str, np.ndarray] = {}
+        d = self.dims  # solid bounding boxes in scene dims (2D: their x-y footprint)
+        self._solid_lo = np.array([s.lo[:d] for s in world.solids]).reshape(-1, d)
+        self._solid_hi = np.array([s.hi[:d] for s in world.solids]).reshape(-1, d)
+        self._clear: dict[str, tuple[np.ndarray, np.ndarray]] = {}
 
     # ------------------------------------------------------------------ episode
     def reset(self, starts: Mapping[str, np.ndarray]) -> None:
@@ -72,6 +77,7 @@ class TeamEngine:
             self.bodies[drone.body] = agent
             self.state[agent] = drone.state()
         self.gusts = {a: np.zeros(3) for a in starts}
+        self._clear = {}
 
     def start_position(self, agent: str, start: object, rng: np.random.Generator) -> np.ndarray:
         """(3,) start of a drone: ``start`` (scene dims) lifted, jittered by ``start_noise``
@@ -191,18 +197,44 @@ class TeamEngine:
     def _check_paths(self, live: list[str], prev: dict[str, np.ndarray], hits: dict) -> None:
         for a in live:
             q = self.state[a].pos
-            if a not in hits and (np.any(q < self.bounds_lo) or np.any(q > self.bounds_hi)):
+            if a not in hits and ((q < self.bounds_lo).any() or (q > self.bounds_hi).any()):
                 hits[a] = "bounds"
-        todo = [a for a in live if a not in hits]
-        if not todo or not self.world.solids:
+        if not self.world.solids:
             return
-        P = np.array([prev[a][: self.dims] for a in todo])
-        Q = np.array([self.state[a].pos[: self.dims] for a in todo])
+        d = self.dims
+        todo = [a for a in live if a not in hits and not self._inside_clear(a, prev[a][:d])]
+        if not todo:
+            return
+        P = np.array([prev[a][:d] for a in todo])
+        Q = np.array([self.state[a].pos[:d] for a in todo])
         blocked = np.asarray(self.world.segments_blocked(P, Q), dtype=bool)
         for a, flag, p0, q0 in zip(todo, blocked, P, Q):
             if flag and self.world.segment_blocked(p0, q0):
                 solid = self.world.solid_at_segment(p0, q0)
                 hits[a] = f"obstacle {solid}" if solid is not None else "obstacle"
+            else:
+                self._new_clear(a, q0)
+
+    def _inside_clear(self, agent: str, p0: np.ndarray) -> bool:
+        """Both ends of this step's path lie in the agent's clear box: the segment, inside
+        the box, meets no solid (the box meets no solid's bounding box), as the exact test
+        would find.
+        """
+        box = self._clear.get(agent)
+        if box is None:
+            return False
+        q0 = self.state[agent].pos[: self.dims]
+        lo, hi = box
+        return bool((p0 >= lo).all() and (p0 <= hi).all() and (q0 >= lo).all() and (q0 <= hi).all())
+
+    def _new_clear(self, agent: str, q0: np.ndarray) -> None:
+        """Remember a box around ``q0`` that meets no solid's bounding box, if there is one."""
+        lo, hi = q0 - CLEAR, q0 + CLEAR
+        near = np.all(self._solid_lo <= hi, axis=1) & np.all(self._solid_hi >= lo, axis=1)
+        if near.any():
+            self._clear.pop(agent, None)
+        else:
+            self._clear[agent] = (lo, hi)
 
     # ------------------------------------------------------------------ hooks
     def teleport(self, agent: str, pos: np.ndarray) -> None:

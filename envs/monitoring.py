@@ -38,6 +38,7 @@ BOUNDARY_TOL = 1e-9
 INSET = 1e-3
 SMALL_PIECE = 8.0  # m, pieces at most this wide in x are found through the sorted index
 FREE_BOX = 0.15  # m, half-size of the box around a drone whose hull to R is tried first
+HIDDEN_BOX = 0.25  # m, half-size of the box around a hidden drone tried for a whole-box proof
 
 
 def atom_text(atom: Atom) -> str:
@@ -56,9 +57,9 @@ def in_region(point, box: Box, *, tol: float = BOUNDARY_TOL) -> bool | None:
     """Three-valued containment of a point (scene dimensions) in a closed box."""
     q = np.asarray(point, dtype=np.float64)
     lo, hi = box.lo_arr, box.hi_arr
-    if np.all(q > lo + tol) and np.all(q < hi - tol):
+    if (q > lo + tol).all() and (q < hi - tol).all():
         return True
-    if np.any(q < lo - tol) or np.any(q > hi + tol):
+    if (q < lo - tol).any() or (q > hi + tol).any():
         return False
     return None
 
@@ -167,7 +168,10 @@ class AtomMonitor:
             memo = self._memo.setdefault((atom.a, atom.b), {})
             job = (text, p, self._regions[atom.b], memo)
             if "occluder" in memo:
-                occl.append(job)
+                if _within(p, memo.get("hidden_box")):
+                    out[text] = False  # the piece blocks every segment from the box to R
+                else:
+                    occl.append(job)
             elif "free_box" in memo:
                 lo, hi = memo["free_box"]
                 if np.all(p >= lo) and np.all(p <= hi):
@@ -191,6 +195,7 @@ class AtomMonitor:
             for job, good in zip(occl, ok):
                 if good:
                     out[job[0]] = False
+                    self._hidden_box(*job[1:])
                 else:
                     todo.append(job)
         if wit:  # the free witness is still free and the blocked one blocked: PARTIAL
@@ -264,6 +269,20 @@ class AtomMonitor:
         planes = np.repeat(self._pieces.planes[np.asarray(pieces, dtype=np.int64)], k, axis=0)
         return np.asarray(segment_hits(P, Q, planes).reshape(-1, k).all(axis=1))
 
+    def _hidden_box(self, p: np.ndarray, box: Box, memo: dict) -> None:
+        """Remember a box around p from whose every point ``memo["occluder"]`` blocks every
+        segment to ``box``, if the one of half-size ``HIDDEN_BOX`` is: the piece meets the
+        segments from each of its corners to each corner of R (the starts x whose segment to
+        a fixed corner meets a convex piece form a convex set, and so do the ends).
+        """
+        grown = Box.of(p - HIDDEN_BOX, p + HIDDEN_BOX)
+        starts = grown.corners()
+        piece = memo["occluder"]
+        ok = self._occluders_block(starts, [box] * len(starts), [piece] * len(starts))
+        memo.pop("hidden_box", None)
+        if ok.all():
+            memo["hidden_box"] = (grown.lo_arr, grown.hi_arr)
+
     def _find_occluder(self, p: np.ndarray, box: Box) -> int | None:
         """A convex piece blocking every segment from p to ``box`` (exact), or None."""
         c = self._box_corners(box)
@@ -273,3 +292,8 @@ class AtomMonitor:
             return None
         full = np.flatnonzero(self._occluders_block([p] * len(cand), [box] * len(cand), cand))
         return int(cand[full[0]]) if len(full) else None
+
+
+def _within(p: np.ndarray, box: tuple[np.ndarray, np.ndarray] | None) -> bool:
+    """p lies in the closed box ``(lo, hi)`` (False when there is none)."""
+    return box is not None and bool((p >= box[0]).all() and (p <= box[1]).all())

@@ -121,6 +121,6 @@ def checked_action(agent: str, action: object, space: spaces.Box) -> np.ndarray 
         raise InputError(
             f"action of {agent!r} must have shape {space.shape}, got {arr.shape}", field="actions"
         )
-    if not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():
         raise InputError(f"action of {agent!r} must be finite, got {arr.tolist()}", field="actions")
     return np.clip(arr, space.low.astype(np.float64), space.high.astype(np.float64))

@@ -143,7 +143,9 @@ class TeamReference:
         pos[far] = drone_pos[far] + off[far] * (self.leash / dist[far])[:, None]
         self.pos[rows] = pos
 
-    def waypoint(self, rows: np.ndarray, targets: np.ndarray, drone_pos: np.ndarray, *, vmax: float):
+    def waypoint(
+        self, rows: np.ndarray, targets: np.ndarray, drone_pos: np.ndarray, *, vmax: float
+    ):
         """Move rows ``rows`` towards ``targets`` (m, 3) m at most ``vmax`` m/s, slowing near them
         (a row within 1e-12 m of its target sits on it, at rest).
         """

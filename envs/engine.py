@@ -59,7 +59,7 @@ class TeamEngine:
         d = self.dims  # solid bounding boxes in scene dims (2D: their x-y footprint)
         self._solid_lo = np.array([s.lo[:d] for s in world.solids]).reshape(-1, d)
         self._solid_hi = np.array([s.hi[:d] for s in world.solids]).reshape(-1, d)
-        self._clear: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+        self._clear: dict[str, tuple[list[float], list[float]]] = {}
 
     # ------------------------------------------------------------------ episode
     def reset(self, starts: Mapping[str, np.ndarray]) -> None:
@@ -223,9 +223,9 @@ class TeamEngine:
         box = self._clear.get(agent)
         if box is None:
             return False
-        q0 = self.state[agent].pos[: self.dims]
         lo, hi = box
-        return bool((p0 >= lo).all() and (p0 <= hi).all() and (q0 >= lo).all() and (q0 <= hi).all())
+        ends = (*p0.tolist(), *self.state[agent].pos[: self.dims].tolist())
+        return all(low <= v <= high for v, low, high in zip(ends, lo + lo, hi + hi))
 
     def _new_clear(self, agent: str, q0: np.ndarray) -> None:
         """Remember a box around ``q0`` that meets no solid's bounding box, if there is one."""
@@ -234,7 +234,7 @@ class TeamEngine:
         if near.any():
             self._clear.pop(agent, None)
         else:
-            self._clear[agent] = (lo, hi)
+            self._clear[agent] = (lo.tolist(), hi.tolist())
 
     # ------------------------------------------------------------------ hooks
     def teleport(self, agent: str, pos: np.ndarray) -> None:

@@ -295,5 +295,5 @@ class AtomMonitor:
 
 
 def _within(p: np.ndarray, box: tuple[np.ndarray, np.ndarray] | None) -> bool:
-    """p lies in the closed box ``(lo, hi)`` (False when there is none)."""
+    """Whether p lies in the closed box ``(lo, hi)`` (False when there is none)."""
     return box is not None and bool((p >= box[0]).all() and (p <= box[1]).all())

@@ -70,4 +70,3 @@ class EpisodeReward:
         if collided:
             r -= self.collision_penalty
         return float(r)
-

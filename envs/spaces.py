@@ -116,7 +116,9 @@ def checked_action(agent: str, action: object, space: spaces.Box) -> np.ndarray 
     try:
         arr = np.asarray(action, dtype=np.float64)
     except (TypeError, ValueError) as exc:
-        raise InputError(f"action of {agent!r} is not numeric: {action!r}", field="actions") from exc
+        raise InputError(
+            f"action of {agent!r} is not numeric: {action!r}", field="actions"
+        ) from exc
     if arr.shape != space.shape:
         raise InputError(
             f"action of {agent!r} must have shape {space.shape}, got {arr.shape}", field="actions"

@@ -57,7 +57,6 @@ from planner.scene import Scene  # noqa: E402
 
 GYM_ID = "parkrangers/Drones-v0"
 
-
 def parallel_env(scene: str | Path | Scene | None = None, **options: Any) -> ParkRangersParallelEnv:
     """The PettingZoo ``ParallelEnv`` for a scene (path or ``planner.scene.Scene``; default:
     the shipped ``scenes/wildlife_count.toml``); ``options`` as for ``EnvConfig``.

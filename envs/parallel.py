@@ -162,10 +162,7 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         n_regions = len(self.target_regions) if cfg.observe_regions else 0
         self._obs_spaces = {
             a: observation_space(
-                lo,
-                hi,
-                len(self._mentions[a]),
-                n_states=len(self.automaton_states),
+                lo, hi, len(self._mentions[a]), n_states=len(self.automaton_states),
                 n_regions=n_regions,
             )
             for a in self.possible_agents
@@ -235,9 +232,7 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         return ({a: self._observe(a) for a in self.agents}, {a: self._info(a) for a in self.agents})
 
     # ------------------------------------------------------------------- step
-    def step(
-        self, actions: dict[str, Any]
-    ) -> tuple[
+    def step(self, actions: dict[str, Any]) -> tuple[
         dict[str, np.ndarray],
         dict[str, float],
         dict[str, bool],

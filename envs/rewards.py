@@ -70,3 +70,4 @@ class EpisodeReward:
         if collided:
             r -= self.collision_penalty
         return float(r)
+

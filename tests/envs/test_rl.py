@@ -87,10 +87,7 @@ def test_automaton_shaping_sums_to_minus_the_first_potential():
     # gamma = 1: the shaping telescopes to -Phi_0; G is unseen at the start, one tick seeing
     # it would satisfy the formula so far: distance 1, Phi_0 = -1/2
     env = envs.parallel_env(
-        load_scene(G01),
-        reward="automaton",
-        shaping_gamma=1.0,
-        max_steps=200,
+        load_scene(G01), reward="automaton", shaping_gamma=1.0, max_steps=200,
         collision_penalty=0.25,
     )
     env.reset(seed=0)
@@ -112,12 +109,8 @@ def test_automaton_shaping_rewards_the_tick_that_sees_the_target():
     scene = load_scene(G01)
     gamma = 0.9
     env = gymnasium.make(
-        envs.GYM_ID,
-        scene=scene,
-        action_type="waypoint",
-        reward="automaton",
-        shaping_gamma=gamma,
-        max_steps=700,
+        envs.GYM_ID, scene=scene, action_type="waypoint", reward="automaton",
+        shaping_gamma=gamma, max_steps=700,
     )
     env.reset(seed=0)
     _, tracker = _plan_and_tracker(scene, env)

@@ -22,6 +22,7 @@ REWARDS = ("sparse", "automaton")
 ACTION_TYPES = ("velocity", "waypoint", "rpm")
 RENDER_MODES = (None, "human", "rgb_array")
 CAMERAS = ("overview", "chase")
+DYNAMICS = ("pybullet", "kinematic")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -49,6 +50,9 @@ class EnvConfig:
         observe_automaton: append the automaton state one-hot and the accepting flag.
         observe_regions: append each spec region's centre relative to the drone.
         normalize_actions: actions in [-1, 1] (:func:`envs.spaces.to_command`).
+        dynamics: ``pybullet`` (rigid bodies, rotor forces, the cascaded PID) or
+            ``kinematic`` (the point-mass model of :mod:`envs.kinematic`, no physics engine
+            step; velocity and waypoint actions only).
 
     Raises:
         InputError: an option is out of range, naming it (``field``) and the value.
@@ -73,6 +77,7 @@ class EnvConfig:
     observe_automaton: bool = False
     observe_regions: bool = False
     normalize_actions: bool = False
+    dynamics: str = "pybullet"
 
     def __post_init__(self) -> None:
         if self.action_type not in ACTION_TYPES:
@@ -100,6 +105,10 @@ class EnvConfig:
             _bad("shaping_gamma", f"must be in (0, 1], got {self.shaping_gamma}")
         if not math.isfinite(self.collision_penalty) or self.collision_penalty < 0:
             _bad("collision_penalty", f"must be a finite number >= 0, got {self.collision_penalty}")
+        if self.dynamics not in DYNAMICS:
+            _bad("dynamics", f"must be one of {DYNAMICS}, got {self.dynamics!r}")
+        if self.dynamics == "kinematic" and self.action_type == "rpm":
+            _bad("dynamics", "'kinematic' takes velocity or waypoint actions, not rpm")
         if self.camera not in CAMERAS:
             _bad("camera", f"must be 'overview' or 'chase', got {self.camera!r}")
         for name, value in (

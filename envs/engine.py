@@ -149,6 +149,18 @@ class TeamEngine:
                 act = commands[a]
                 self.drones[a].set_rpm(clip_rpm(act) if act is not None else np.full(4, HOVER_RPM))
             return
+        rows, states = self._advance_references(commands)
+        rpm = self.controller.compute(rows, states, self.reference)
+        for a, r in zip(live, rpm):
+            self.drones[a].set_rpm(r)
+
+    def _advance_references(
+        self, commands: Mapping[str, np.ndarray | None]
+    ) -> tuple[np.ndarray, list[DroneState]]:
+        """Move the live drones' references by their velocity or waypoint commands; returns
+        their rows and states.
+        """
+        live, kind = list(commands), self.config.action_type
         rows = np.array([self.rows[a] for a in live], dtype=np.int64)
         states = [self.state[a] for a in live]
         here = np.array([s.pos for s in states])
@@ -163,9 +175,7 @@ class TeamEngine:
         else:
             vel = [np.zeros(3) if commands[a] is None else commands[a] for a in live]
             ref.velocity(rows, np.array(vel, dtype=np.float64), here)
-        rpm = self.controller.compute(rows, states, ref)
-        for a, r in zip(live, rpm):
-            self.drones[a].set_rpm(r)
+        return rows, states
 
     def _wind_forces(
         self, live: list[str], order: Sequence[str], rng: np.random.Generator

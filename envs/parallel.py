@@ -17,6 +17,7 @@ from pettingzoo import ParallelEnv
 
 from envs.config import EnvConfig
 from envs.engine import TeamEngine
+from envs.kinematic import KinematicEngine
 from envs.monitoring import AtomMonitor, encode_value
 from envs.quadrotor import DroneState
 from envs.rewards import EpisodeReward
@@ -113,7 +114,9 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
     without a display, since PyBullet would end the process), ``camera="overview" | "chase"``
     (``rgb_array`` from TinyRenderer), ``seed=None`` (used by the first reset without a seed),
     ``reward="sparse" | "automaton"``, ``shaping_gamma=1.0``, ``collision_penalty=0.0``,
-    ``observe_automaton=False``, ``observe_regions=False``, ``normalize_actions=False``.
+    ``observe_automaton=False``, ``observe_regions=False``, ``normalize_actions=False``,
+    ``dynamics="pybullet" | "kinematic"`` (a point-mass team tracking the same actions with
+    the same monitor and path checks, no physics step, attitude level: ``envs.kinematic``).
 
     ## Hooks (for execution and tests)
     ``positions()`` (every robot, scene dims), ``drone_state(agent)``, ``set_position(agent,
@@ -156,7 +159,8 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         self._centres = {n: regions[n].lifted().center for n in self.target_regions}
         self.possible_agents = [r.name for r in self.scene.robots]
         self.agents: list[str] = []
-        self.engine = TeamEngine(self.world, cfg)
+        engine = KinematicEngine if cfg.dynamics == "kinematic" else TeamEngine
+        self.engine = engine(self.world, cfg)
         lo, hi = self.engine.bounds_lo, self.engine.bounds_hi
         self._mentions = {a: self.atom_monitor.mentions(a) for a in self.possible_agents}
         n_regions = len(self.target_regions) if cfg.observe_regions else 0

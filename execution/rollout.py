@@ -80,6 +80,7 @@ class FlightOptions:
     accel: float = 1.5
     monitor_rays: int = 64
     timeout_s: float = 30.0
+    dynamics: str = "pybullet"
 
 
 def rollout(
@@ -104,7 +105,8 @@ def rollout(
             (``velocity``: feed-forward + P, or ``waypoint``), ``control_hz`` (control and
             monitor rate), ``cruise`` (m/s), ``kp`` (1/s, velocity law gain), ``accel``
             (m/s^2, reference limit), ``monitor_rays`` (rays per ``visible(x, R)``),
-            ``timeout_s`` (sim seconds allowed beyond the trajectory's duration).
+            ``timeout_s`` (sim seconds allowed beyond the trajectory's duration),
+            ``dynamics`` (``pybullet`` or the point-mass ``kinematic``).
     """
     opts = dataclasses.replace(options or FlightOptions(), **overrides)
     wall0 = time.perf_counter()
@@ -151,6 +153,7 @@ def _make_env(scene: Scene, opts: FlightOptions) -> ParkRangersParallelEnv:
         monitor_rays=opts.monitor_rays,
         max_steps=10**9,
         render_mode="human" if opts.gui else None,
+        dynamics=opts.dynamics,
     )
 
 

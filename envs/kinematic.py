@@ -1,0 +1,111 @@
+"""A point-mass team for fast rollouts (``dynamics="kinematic"``): no physics engine step.
+
+Each drone is a point with position p and velocity v that tracks the same reference as the
+PyBullet team (:class:`envs.control.TeamReference`, driven by the same velocity or waypoint
+actions) with a bounded-acceleration response, integrated once per control step h
+(semi-implicit Euler; ``physics_hz`` is not used)::
+
+    a = clip(a_ref + KP (p_ref - p) + KD (v_ref - v) + gust, |a| <= A_MAX)
+    v += h a;  p += h v
+
+(``KP = 16 /s^2``, ``KD = 8 /s``: critically damped at 4 rad/s, a time constant of 0.25 s;
+``A_MAX = 1.25 g``, the Crazyflie's thrust margin.) The attitude stays level (quaternion
+(0, 0, 0, 1), zero angular velocity). Collisions use the PyBullet form's path and bounds
+checks (:meth:`envs.engine.TeamEngine._check_paths`: a drone collides when its path crosses
+an obstacle or leaves the bounds); two drones collide when their centres come within twice
+the body radius (``COLLISION_RADIUS``) at a control tick (at most 2 vmax / control_hz
+apart between ticks, 8 cm at the defaults: no drone passes through another unseen). The PyBullet bodies stay only for
+rendering (moved to the states before a frame).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+import pybullet as p
+
+from envs.engine import TeamEngine
+from envs.quadrotor import COLLISION_RADIUS, GRAVITY, MASS, DroneState
+
+KP = 16.0  # 1/s^2, position gain
+KD = 8.0  # 1/s, velocity gain
+A_MAX = 1.25 * GRAVITY  # m/s^2, acceleration bound
+LEVEL = np.array([0.0, 0.0, 0.0, 1.0])
+
+
+class KinematicEngine(TeamEngine):
+    """The team as point masses (same interface as :class:`envs.engine.TeamEngine`)."""
+
+    def step(
+        self,
+        commands: Mapping[str, np.ndarray | None],
+        order: Sequence[str],
+        rng: np.random.Generator,
+    ) -> dict[str, str]:
+        """Advance the references, integrate one point-mass step, check collisions.
+
+        Args:
+            commands: live agent -> checked action (None: hold).
+            order: every agent in the fixed order of the gust draws.
+            rng: the environment's generator (gusts).
+
+        Returns:
+            live agent -> what it collided with (``obstacle <i>``, ``drone <name>``, ``bounds``).
+        """
+        live = list(commands)
+        rows, states = self._advance_references(commands)
+        forces = self._wind_forces(live, order, rng)
+        gust = np.array([forces[a] / MASS if a in forces else np.zeros(3) for a in live])
+        ref = self.reference
+        pos = np.array([s.pos for s in states])
+        vel = np.array([s.vel for s in states])
+        prev = {a: s.pos for a, s in zip(live, states)}
+        h = self.config.control_dt
+        acc = ref.acc[rows] + KP * (ref.pos[rows] - pos) + KD * (ref.vel[rows] - vel) + gust
+        norm = np.sqrt(np.einsum("ij,ij->i", acc, acc))
+        big = norm > A_MAX
+        acc[big] *= (A_MAX / norm[big])[:, None]
+        vel = vel + h * acc
+        pos = pos + h * vel
+        hits: dict[str, str] = {}
+        self._touching(live, pos, hits)
+        for a, q, v in zip(live, pos, vel):
+            self.state[a] = DroneState(
+                pos=q, quat=LEVEL.copy(), vel=v, ang_vel=np.zeros(3), rot=np.eye(3)
+            )
+        self._check_paths(live, prev, hits)
+        return hits
+
+    def _touching(self, live: list[str], pos: np.ndarray, hits: dict[str, str]) -> None:
+        """Record drones whose centres are within two body radii of another's."""
+        if len(live) < 2:
+            return
+        d = pos[:, None, :] - pos[None, :, :]
+        close = np.einsum("ijk,ijk->ij", d, d) <= (2 * COLLISION_RADIUS) ** 2
+        np.fill_diagonal(close, False)
+        for i, j in zip(*np.nonzero(close)):
+            hits.setdefault(live[i], f"drone {live[j]}")
+
+    def teleport(self, agent: str, pos: np.ndarray) -> None:
+        """Move a live drone to (3,) ``pos`` keeping its velocity; the reference follows."""
+        self.reference.reset(self.rows[agent], pos)
+        st = self.state[agent]
+        self.state[agent] = DroneState(
+            pos=np.array(pos, dtype=np.float64),
+            quat=st.quat,
+            vel=st.vel,
+            ang_vel=st.ang_vel,
+            rot=st.rot,
+        )
+
+    def image(self, target: np.ndarray, dist: float) -> np.ndarray:
+        """An RGB frame with the bodies moved to the point-mass states first."""
+        for agent, drone in self.drones.items():
+            p.resetBasePositionAndOrientation(
+                drone.body,
+                self.state[agent].pos.tolist(),
+                LEVEL.tolist(),
+                physicsClientId=self._client(),
+            )
+        return super().image(target, dist)

@@ -171,6 +171,19 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = command("bench", "Table-1 style benchmark, fast vs paper side by side")
     s.add_argument(
+        "--env",
+        action="store_true",
+        help="instead: control steps/s of the drone environment (execution/bench_env.py)",
+    )
+    s.add_argument(
+        "--env-steps",
+        type=int,
+        default=240,
+        dest="env_steps",
+        metavar="N",
+        help="control steps per --env measurement (default: 240)",
+    )
+    s.add_argument(
         "--json", dest="json_out", metavar="OUT", help="also write the rows as JSON (default: none)"
     )
     s.add_argument(
@@ -239,6 +252,8 @@ def _dispatch(ns: argparse.Namespace) -> int:
         from execution.cmd_run import run
     elif ns.command == "survey":
         from execution.cmd_survey import run
+    elif ns.env:
+        from execution.bench_env import run
     else:
         from execution.bench import run
     return int(run(ns))

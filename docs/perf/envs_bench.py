@@ -2,8 +2,9 @@
 
 Usage: ``.venv/bin/python docs/perf/envs_bench.py [SCENE] [--steps N] [--drones 1 2 4 8]``
 (default scene ``scenes/industrial_survey.toml``). The team of n drones monitors the survey
-formula "F (every region is fully seen by some drone)": one ``visible(d, G)`` atom per drone
-and region (the scene's own robots keep their names; extra drones start on a 2 m ring
+formula of ``execution.bench_env.team_scene`` (industrial: "F (every region is fully seen by
+some drone)", one ``visible(d, G)`` atom per drone and region; wildlife: each drone hides from
+R and sees G) (the scene's own robots keep their names; extra drones start on a 2 m ring
 around the first robot), so the monitoring load grows with the team. Prints a Markdown table: control steps per wall second
 (and per CPU second of this process, less sensitive to a busy machine), and the multiple of
 real time at the control rate (48 Hz); the "no monitor" columns fly the same team with the
@@ -13,52 +14,16 @@ formula ``true``.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import time
 from pathlib import Path
 
 import numpy as np
 
 import envs
-from planner.scene import Robot, Scene, load_scene
-from planner.world import World
+from execution.bench_env import team_scene
+from planner.scene import Scene, load_scene
 
 REPO = Path(__file__).resolve().parents[2]
-
-
-def team_scene(scene: Scene, n: int, *, monitored: bool = True) -> Scene:
-    world = World(scene)
-    base = scene.robots[0]
-    robots = list(scene.robots[:n])
-    grid = [
-        (i, j)
-        for r in range(1, 6)
-        for i in range(-r, r + 1)
-        for j in range(-r, r + 1)
-        if max(abs(i), abs(j)) == r
-    ]
-    taken = [np.asarray(r.start, dtype=float) for r in robots]
-    for k, (i, j) in enumerate(grid):
-        if len(robots) >= n:
-            break
-        start = np.asarray(base.start, dtype=float)
-        start[:2] += (2.0 * i, 2.0 * j)
-        if world.contains(start[None])[0] or not scene.bounds.contains_point(start):
-            continue
-        if any(np.linalg.norm(start - t) < 1.0 for t in taken):
-            continue
-        taken.append(start)
-        robots.append(Robot(name=f"d{k}", start=tuple(start), radius=base.radius))
-    if monitored and scene.regions:
-        terms = [
-            "(" + " | ".join(f"visible({d.name},{g.name})" for d in robots) + ")"
-            for g in scene.regions
-        ]
-        formula = "F (" + " & ".join(terms) + ")"
-    else:
-        formula = "true"
-    spec = dataclasses.replace(scene.spec, formula=formula)
-    return dataclasses.replace(scene, robots=tuple(robots), spec=spec)
 
 
 def measure(scene: Scene, steps: int, seed: int = 0) -> tuple[float, float]:

@@ -157,24 +157,25 @@ class AtomMonitor:
         """
         out: dict[str, bool | None] = {}
         pairs, occl, wit, todo = [], [], [], []
+        at = {r: np.asarray(q, dtype=np.float64) for r, q in positions.items()}
+        listed = {r: q.tolist() for r, q in at.items()}
         for atom, text in zip(self.atoms, self.texts):
-            p = np.asarray(positions[atom.a], dtype=np.float64)
+            p = at[atom.a]
             if atom.pred == "in":
                 out[text] = in_region(p, self._regions[atom.b])
                 continue
             if atom.b not in self._regions:
-                pairs.append((text, p, np.asarray(positions[atom.b], dtype=np.float64)))
+                pairs.append((text, p, at[atom.b]))
                 continue
             memo = self._memo.setdefault((atom.a, atom.b), {})
             job = (text, p, self._regions[atom.b], memo)
             if "occluder" in memo:
-                if _within(p, memo.get("hidden_box")):
+                if _within(listed[atom.a], memo.get("hidden_box")):
                     out[text] = False  # the piece blocks every segment from the box to R
                 else:
                     occl.append(job)
             elif "free_box" in memo:
-                lo, hi = memo["free_box"]
-                if np.all(p >= lo) and np.all(p <= hi):
+                if _within(listed[atom.a], memo["free_box"]):
                     out[text] = True  # conv(B u R) free, p in B: proven FULL
                 else:
                     todo.append(job)
@@ -209,8 +210,9 @@ class AtomMonitor:
                     todo.append(job)
         todo.sort(key=lambda j: self._rank[j[0]])
         for text, p, box, memo in todo:
+            was_free = "free_box" in memo
             memo.clear()
-            out[text] = self._evaluate_region(p, box, memo)
+            out[text] = self._evaluate_region(p, box, memo, hull_first=was_free)
         return {t: out[t] for t in self.texts}
 
     def sample_targets(self, region: str) -> np.ndarray:
@@ -227,8 +229,19 @@ class AtomMonitor:
         """Three-valued ``visible(point, region)`` evaluated afresh (nothing remembered)."""
         return self._evaluate_region(np.asarray(point, dtype=np.float64), self._regions[region], {})
 
-    def _evaluate_region(self, p: np.ndarray, box: Box, memo: dict) -> bool | None:
+    def _evaluate_region(
+        self, p: np.ndarray, box: Box, memo: dict, *, hull_first: bool = False
+    ) -> bool | None:
+        """Evaluate afresh, remembering the proof in ``memo``; ``hull_first`` (the drone just
+        left a free box) tries the free-box hull before the rays: when it is free every ray
+        is (they lie in it), so the value is the one the rays would lead to, and the rays
+        are still drawn, so the sampler's stream does not change.
+        """
         targets = self.sample_targets_box(box)
+        grown = Box.of(p - FREE_BOX, p + FREE_BOX)
+        if hull_first and self.world.hull_free(grown, box):
+            memo["free_box"] = (grown.lo_arr.tolist(), grown.hi_arr.tolist())
+            return True
         starts = np.repeat(p[None, :], len(targets), axis=0)
         if self._has_meshes:  # fast float32 guess first, exact confirmation after
             blocked = np.asarray(self.world.segments_blocked(starts, targets), dtype=bool)
@@ -245,9 +258,8 @@ class AtomMonitor:
             free = targets[np.flatnonzero(~blocked)[0]]
             memo["witness"] = (free, targets[np.flatnonzero(blocked)[0]])
             return None
-        grown = Box.of(p - FREE_BOX, p + FREE_BOX)
-        if self.world.hull_free(grown, box):
-            memo["free_box"] = (grown.lo_arr, grown.hi_arr)
+        if not hull_first and self.world.hull_free(grown, box):
+            memo["free_box"] = (grown.lo_arr.tolist(), grown.hi_arr.tolist())
             return True
         return True if self.world.hull_free(Box.point(p), box) else None
 
@@ -281,7 +293,7 @@ class AtomMonitor:
         ok = self._occluders_block(starts, [box] * len(starts), [piece] * len(starts))
         memo.pop("hidden_box", None)
         if ok.all():
-            memo["hidden_box"] = (grown.lo_arr, grown.hi_arr)
+            memo["hidden_box"] = (grown.lo_arr.tolist(), grown.hi_arr.tolist())
 
     def _find_occluder(self, p: np.ndarray, box: Box) -> int | None:
         """A convex piece blocking every segment from p to ``box`` (exact), or None."""
@@ -294,6 +306,6 @@ class AtomMonitor:
         return int(cand[full[0]]) if len(full) else None
 
 
-def _within(p: np.ndarray, box: tuple[np.ndarray, np.ndarray] | None) -> bool:
-    """Whether p lies in the closed box ``(lo, hi)`` (False when there is none)."""
-    return box is not None and bool((p >= box[0]).all() and (p <= box[1]).all())
+def _within(p: list[float], box: tuple[list[float], list[float]] | None) -> bool:
+    """Whether point p lies in the closed box ``(lo, hi)`` (False when there is none)."""
+    return box is not None and all(lo <= v <= hi for v, lo, hi in zip(p, *box))

@@ -180,7 +180,10 @@ class AtomMonitor:
                 else:
                     todo.append(job)
             elif "witness" in memo:
-                wit.append(job)
+                if _within(listed[atom.a], memo.get("witness_box")):
+                    out[text] = None  # from the whole box one witness is free, one blocked
+                else:
+                    wit.append(job)
             else:
                 todo.append(job)
         if pairs:
@@ -206,6 +209,8 @@ class AtomMonitor:
             for job, (f, b) in zip(wit, got):
                 if not f and b:
                     out[job[0]] = None
+                    if not _within(job[1].tolist(), job[3].get("witness_tried")):
+                        self._witness_box(job[1], job[3])
                 else:
                     todo.append(job)
         todo.sort(key=lambda j: self._rank[j[0]])
@@ -294,6 +299,32 @@ class AtomMonitor:
         memo.pop("hidden_box", None)
         if ok.all():
             memo["hidden_box"] = (grown.lo_arr.tolist(), grown.hi_arr.tolist())
+
+    def _witness_box(self, p: np.ndarray, memo: dict) -> None:
+        """Remember a box around p from whose every point the free witness is free (the hull
+        of the box and the witness point is) and the blocked one blocked (one convex piece
+        meets the segments from every box corner to it), if the box of half-size
+        ``FREE_BOX`` is such a box; else do not try again inside that box.
+        """
+        free, blocked = memo["witness"]
+        grown = Box.of(p - FREE_BOX, p + FREE_BOX)
+        box = (grown.lo_arr.tolist(), grown.hi_arr.tolist())
+        memo.pop("witness_box", None)
+        memo["witness_tried"] = box
+        if not self.world.hull_free(grown, Box.point(free)):
+            return
+        starts = lift_points(grown.corners())
+        end = lift_points(np.asarray(blocked, dtype=np.float64)[None, :])[0]
+        cand = self._pieces.near(np.minimum(starts.min(0), end), np.maximum(starts.max(0), end))
+        k = len(starts)
+        for s in range(0, len(cand), 64):
+            chunk = cand[s : s + 64]
+            planes = np.repeat(self._pieces.planes[chunk], k, axis=0)
+            P = np.tile(starts, (len(chunk), 1))
+            Q = np.repeat(end[None, :], len(P), axis=0)
+            if segment_hits(P, Q, planes).reshape(-1, k).all(axis=1).any():
+                memo["witness_box"] = box
+                return
 
     def _find_occluder(self, p: np.ndarray, box: Box) -> int | None:
         """A convex piece blocking every segment from p to ``box`` (exact), or None."""

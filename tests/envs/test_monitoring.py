@@ -199,3 +199,29 @@ def test_remembered_proofs_agree_with_fresh_evaluations_along_a_flight(name):
                 assert fresh[text] is False, (k, text)  # remembered occluder: proven hidden
             agreed[v] += 1
     assert agreed[True] and (agreed[False] or name.startswith("industrial"))
+
+
+def test_box_proofs_agree_with_closed_form_truth_along_slow_walks():
+    """The hidden and witness boxes (a whole box around the drone proven hidden from R, or
+    proven to keep one free and one blocked witness) give the closed-form value."""
+    scene = wall_scene(wall_top=WALL_TOP)
+    world = World(scene)
+    mon = AtomMonitor(world, atoms(parse("F visible(x,R)")), seed=1)
+    box = scene.region("R").box
+    rng = np.random.default_rng(2)
+    used = {"hidden_box": 0, "witness_box": 0}
+    for start in ([6.0, 4.0, 3.0], [5.0, 10.0, 5.5], [7.0, 3.0, 6.5], [4.0, 15.0, 8.0]):
+        p = np.array(start)
+        for _ in range(120):
+            p = np.clip(p + 0.03 * rng.normal(size=3), [0.5, 0.5, 0.5], [7.5, 19.5, 9.5])
+            got = mon.evaluate({"x": p})["visible(x,R)"]
+            memo = mon._memo[("x", "R")]
+            truth = _wall_truth(p, box)
+            if got is True:
+                assert truth is True, p
+            for kind, value in (("hidden_box", False), ("witness_box", None)):
+                lo, hi = memo.get(kind, ([np.inf] * 3, [-np.inf] * 3))
+                if np.all(p >= lo) and np.all(p <= hi):
+                    used[kind] += 1
+                    assert got is value and truth is value, (kind, p, truth)
+    assert used["hidden_box"] >= 20 and used["witness_box"] >= 20, used

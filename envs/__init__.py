@@ -6,7 +6,8 @@ its AEC form with PettingZoo's standard wrappers, ``raw_env(...)`` the AEC form 
 action-clipping wrapper. Importing the package registers the Gymnasium id
 ``parkrangers/Drones-v0`` (:class:`envs.gym_env.DronesGymEnv`, all drones under one policy);
 without importing it first, ``gymnasium.make("envs:parkrangers/Drones-v0")`` imports it
-(Gymnasium 1.x has no plugin entry points).
+(Gymnasium 1.x has no plugin entry points). ``vector_env(n, scene, **options)`` runs n
+copies of the Gymnasium form in parallel (``gymnasium.vector.AsyncVectorEnv``).
 
 Modules: :mod:`envs.config` (options), :mod:`envs.spaces` (observation / action layout),
 :mod:`envs.engine` (the PyBullet team: :mod:`envs.quadrotor`, :mod:`envs.control`,
@@ -16,6 +17,7 @@ reward), :mod:`envs.parallel` (the env).
 
 from __future__ import annotations
 
+import functools
 import os
 import sys
 from pathlib import Path
@@ -53,9 +55,11 @@ from pettingzoo.utils.env import AECEnv  # noqa: E402
 
 from envs.config import EnvConfig, require_default_scene  # noqa: E402
 from envs.parallel import ParkRangersParallelEnv  # noqa: E402
+from planner.core.errors import InputError  # noqa: E402
 from planner.scene import Scene  # noqa: E402
 
 GYM_ID = "parkrangers/Drones-v0"
+
 
 def parallel_env(scene: str | Path | Scene | None = None, **options: Any) -> ParkRangersParallelEnv:
     """The PettingZoo ``ParallelEnv`` for a scene (path or ``planner.scene.Scene``; default:
@@ -74,6 +78,30 @@ def raw_env(scene: str | Path | Scene | None = None, **options: Any) -> AECEnv:
 def env(scene: str | Path | Scene | None = None, **options: Any) -> AECEnv:
     """The AEC form with PettingZoo's standard wrapper for ``Box`` actions (clip + warn)."""
     return wrappers.ClipOutOfBoundsWrapper(raw_env(scene, **options))
+
+
+def vector_env(
+    n: int,
+    scene: str | Path | Scene | None = None,
+    *,
+    asynchronous: bool = True,
+    context: str | None = None,
+    **options: Any,
+) -> gymnasium.vector.VectorEnv:
+    """``n`` copies of the Gymnasium form (:class:`envs.gym_env.DronesGymEnv`) stepped in
+    parallel: ``gymnasium.vector.AsyncVectorEnv`` (one process per copy; ``context`` is the
+    multiprocessing start method, default the platform's) or, with ``asynchronous=False``,
+    ``SyncVectorEnv``. ``reset(seed=s)`` seeds copy i with ``s + i``, so copy i steps exactly
+    like a lone env reset with that seed.
+    """
+    from envs.gym_env import DronesGymEnv
+
+    if int(n) < 1:
+        raise InputError(f"must be at least 1, got {n}", field="n")
+    make = functools.partial(DronesGymEnv, scene, **options)
+    if asynchronous:
+        return gymnasium.vector.AsyncVectorEnv([make] * int(n), context=context)
+    return gymnasium.vector.SyncVectorEnv([make] * int(n))
 
 
 def _register() -> None:

@@ -8,7 +8,9 @@ world (no env, no forces, gravity off) measured in the same run. Teams: the scen
 then extra drones on a 2 m grid ring around the first one; the wildlife count monitors
 ``G !visible(d,R) & F visible(d,G)`` per drone, the industrial survey ``F (every region
 fully seen by some drone)`` (one ``visible(d, G)`` atom per drone and region). Gentle random
-velocity commands (0.3 m/s std), 10 warm-up steps. Rates are per second of this process's
+velocity commands (0.3 m/s std), 10 warm-up steps. Then ``envs.vector_env`` with N = 1 and 2
+copies of the Gymnasium form (the scene's own team and formula), in env steps per wall
+second (the copies run in child processes, whose CPU time this process does not see). Rates are per second of this process's
 CPU time (``time.process_time``; the machine may be shared) with wall time in brackets;
 "x real time" is the simulated time per second.
 """
@@ -123,6 +125,29 @@ def measure_raw(scene: Scene, n: int, steps: int) -> tuple[float, float]:
     return steps / max(cpu, 1e-9), steps / max(wall, 1e-9)
 
 
+def measure_vector(scene: Scene, n: int, steps: int) -> float:
+    """Env steps (copies x control steps) per wall second of ``envs.vector_env(n, scene)``
+    (one process per copy, every atom monitored) over ``steps`` steps after 10.
+    """
+    vec = envs.vector_env(n, scene, max_steps=steps + 20)
+    try:
+        vec.reset(seed=0)
+        rng = np.random.default_rng(0)
+        shape = vec.action_space.shape
+
+        def run(k: int) -> None:
+            for _ in range(k):
+                vec.step((0.3 * rng.standard_normal(shape)).astype(np.float32))
+
+        run(10)
+        t0 = time.perf_counter()
+        run(steps)
+        wall = time.perf_counter() - t0
+    finally:
+        vec.close()
+    return n * steps / max(wall, 1e-9)
+
+
 def _cell(cpu: float, wall: float, hz: float) -> str:
     return f"{cpu:.0f} ({wall:.0f}) | {cpu / hz:.1f} ({wall / hz:.1f})"
 
@@ -162,4 +187,11 @@ def run(ns: Any) -> int:
             print(
                 f"| {scene.name} | {n} | {atoms} | " + " | ".join([*cells, raw]) + " |", flush=True
             )
+    print("\n# vectorised: envs.vector_env(N) (AsyncVectorEnv, one process per copy), scene team")
+    print("| scene | N | env steps/s wall | x real time (all copies) |\n|---|---|---|---|")
+    for path in paths:
+        scene = load_scene(path)
+        for copies in (1, 2):
+            rate = measure_vector(scene, copies, steps)
+            print(f"| {scene.name} | {copies} | {rate:.0f} | {rate / CONTROL_HZ:.1f} |", flush=True)
     return 0

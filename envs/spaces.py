@@ -102,7 +102,7 @@ def observation(
     raw = np.concatenate(
         [state.pos, state.vel, state.quat, state.ang_vel, atom_values, onehot, extra]
     )
-    return np.clip(raw.astype(np.float32), space.low, space.high)
+    return np.minimum(np.maximum(raw.astype(np.float32), space.low), space.high)
 
 
 def checked_action(agent: str, action: object, space: spaces.Box) -> np.ndarray | None:
@@ -125,4 +125,6 @@ def checked_action(agent: str, action: object, space: spaces.Box) -> np.ndarray 
         )
     if not np.isfinite(arr).all():
         raise InputError(f"action of {agent!r} must be finite, got {arr.tolist()}", field="actions")
-    return np.clip(arr, space.low.astype(np.float64), space.high.astype(np.float64))
+    return np.minimum(
+        np.maximum(arr, space.low), space.high
+    )  # float64: float32 bounds widen exactly

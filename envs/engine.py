@@ -1,9 +1,11 @@
 """The PyBullet side of a drone team: bodies, control, gusts, contacts, path checks, camera.
 
 One :class:`TeamEngine` per environment owns a PyBullet client (DIRECT unless the GUI is
-asked for), the scene's solids as static bodies, and per drone a :class:`Quadrotor`, its
-cascaded PID controller and its reference. Randomness (start jitter, gusts) comes from the
-generator the environment passes in, drawn in a fixed order.
+asked for), the scene's solids as static bodies, per drone a :class:`Quadrotor`, and the
+team's cascaded PID controller and references (one row per drone, :mod:`envs.control`).
+Randomness (start jitter, gusts) comes from the generator the environment passes in, drawn in
+a fixed order. A drone whose step stays in a box clear of every solid's bounding box skips the
+path-crossing test (its answer there is known: free).
 """
 
 from __future__ import annotations

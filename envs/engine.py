@@ -127,9 +127,10 @@ class TeamEngine:
         forces = self._wind_forces(live, order, rng)
         prev = {a: self.state[a].pos for a in live}
         hits: dict[str, str] = {}
+        drones = [(self.drones[a], forces.get(a)) for a in live]
         for _ in range(self.config.substeps):
-            for a in live:
-                self.drones[a].apply_forces(forces.get(a))
+            for drone, force in drones:
+                drone.apply_forces(force)
             p.stepSimulation(physicsClientId=self.client)
             self._contacts(hits)
         for a in live:

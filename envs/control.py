@@ -164,19 +164,15 @@ class TeamReference:
 
 def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Row-wise dot products of (m, 3) arrays, summed in index order like ``np.dot``."""
-    return a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1] + a[:, 2] * b[:, 2]
+    return (a * b).sum(axis=1)  # three terms: summed left to right, like the explicit sum
+
+
+_NEXT, _PREV = [1, 2, 0], [2, 0, 1]
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise cross products of (m, 3) arrays."""
-    return np.stack(
-        [
-            a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1],
-            a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
-            a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0],
-        ],
-        axis=-1,
-    )
+    """Row-wise cross products of (m, 3) arrays (component k: a[k+1] b[k+2] - a[k+2] b[k+1])."""
+    return a[:, _NEXT] * b[:, _PREV] - a[:, _PREV] * b[:, _NEXT]
 
 
 def clip_rpm(rpm) -> np.ndarray:

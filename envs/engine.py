@@ -1,9 +1,11 @@
 """The PyBullet side of a drone team: bodies, control, gusts, contacts, path checks, camera.
 
 One :class:`TeamEngine` per environment owns a PyBullet client (DIRECT unless the GUI is
-asked for), the scene's solids as static bodies, and per drone a :class:`Quadrotor`, its
-cascaded PID controller and its reference. Randomness (start jitter, gusts) comes from the
-generator the environment passes in, drawn in a fixed order.
+asked for), the scene's solids as static bodies, per drone a :class:`Quadrotor`, and the
+team's cascaded PID controller and references (one row per drone, :mod:`envs.control`).
+Randomness (start jitter, gusts) comes from the generator the environment passes in, drawn in
+a fixed order. A drone whose step stays in a box clear of every solid's bounding box skips the
+path-crossing test (its answer there is known: free).
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ import numpy as np
 import pybullet as p
 
 from envs.config import EnvConfig
-from envs.control import PIDController, Reference, clip_rpm
+from envs.control import TeamPID, TeamReference, clip_rpm
 from envs.quadrotor import HOVER_RPM, MASS, DroneState, Quadrotor
 from envs.world_bodies import build_bodies, camera_image, connect
 from planner.core.errors import InputError
@@ -23,6 +25,7 @@ from planner.core.geometry import lift_points
 from planner.world import World
 
 GUST_TIME = 1.0  # s, correlation time of the Ornstein-Uhlenbeck gusts
+CLEAR = 0.5  # m, half-size of the box around a drone tried as clear of every solid's bounds
 
 
 class TeamEngine:
@@ -51,9 +54,14 @@ class TeamEngine:
         self.drones: dict[str, Quadrotor] = {}
         self.bodies: dict[int, str] = {}
         self.state: dict[str, DroneState] = {}
-        self.controllers: dict[str, PIDController] = {}
-        self.references: dict[str, Reference] = {}
+        self.rows: dict[str, int] = {}  # agent -> its row in the controller and reference
+        self.controller = TeamPID(0, config.control_dt)
+        self.reference = TeamReference(np.zeros((0, 3)), config.control_dt)
         self.gusts: dict[str, np.ndarray] = {}
+        d = self.dims  # solid bounding boxes in scene dims (2D: their x-y footprint)
+        self._solid_lo = np.array([s.lo[:d] for s in world.solids]).reshape(-1, d)
+        self._solid_hi = np.array([s.hi[:d] for s in world.solids]).reshape(-1, d)
+        self._clear: dict[str, tuple[list[float], list[float]]] = {}
 
     # ------------------------------------------------------------------ episode
     def reset(self, starts: Mapping[str, np.ndarray]) -> None:
@@ -61,16 +69,17 @@ class TeamEngine:
         for drone in self.drones.values():
             drone.remove()
         self.drones, self.bodies, self.state = {}, {}, {}
-        self.controllers, self.references = {}, {}
         dt = self.config.control_dt
+        self.rows = {a: i for i, a in enumerate(starts)}
+        self.controller = TeamPID(len(starts), dt)
+        self.reference = TeamReference([starts[a] for a in starts], dt)
         for agent, pos in starts.items():
             drone = Quadrotor(self._client(), pos)
             self.drones[agent] = drone
             self.bodies[drone.body] = agent
-            self.controllers[agent] = PIDController(dt)
-            self.references[agent] = Reference(pos, dt)
             self.state[agent] = drone.state()
         self.gusts = {a: np.zeros(3) for a in starts}
+        self._clear = {}
 
     def start_position(self, agent: str, start: object, rng: np.random.Generator) -> np.ndarray:
         """(3,) start of a drone: ``start`` (scene dims) lifted, jittered by ``start_noise``
@@ -114,14 +123,14 @@ class TeamEngine:
             live agent -> what it collided with (``obstacle <i>``, ``drone <name>``, ``bounds``).
         """
         live = list(commands)
-        for a in live:
-            self._command(a, commands[a])
+        self._command(commands)
         forces = self._wind_forces(live, order, rng)
         prev = {a: self.state[a].pos for a in live}
         hits: dict[str, str] = {}
+        drones = [(self.drones[a], forces.get(a)) for a in live]
         for _ in range(self.config.substeps):
-            for a in live:
-                self.drones[a].apply_forces(forces.get(a))
+            for drone, force in drones:
+                drone.apply_forces(force)
             p.stepSimulation(physicsClientId=self.client)
             self._contacts(hits)
         for a in live:
@@ -135,20 +144,41 @@ class TeamEngine:
         del self.bodies[drone.body]
         drone.remove()
 
-    def _command(self, agent: str, action: np.ndarray | None) -> None:
-        st, ref, drone = self.state[agent], self.references[agent], self.drones[agent]
-        kind = self.config.action_type
+    def _command(self, commands: Mapping[str, np.ndarray | None]) -> None:
+        """Set every live drone's rotor speeds for the coming control step."""
+        kind, live = self.config.action_type, list(commands)
         if kind == "rpm":
-            drone.set_rpm(clip_rpm(action) if action is not None else np.full(4, HOVER_RPM))
+            for a in live:
+                act = commands[a]
+                self.drones[a].set_rpm(clip_rpm(act) if act is not None else np.full(4, HOVER_RPM))
             return
-        if kind == "velocity":
-            ref.velocity(np.zeros(3) if action is None else action, st.pos)
-        elif action is not None:
-            ref.waypoint(action, st.pos, vmax=self.config.vmax)
+        rows, states = self._advance_references(commands)
+        rpm = self.controller.compute(rows, states, self.reference)
+        for a, r in zip(live, rpm):
+            self.drones[a].set_rpm(r)
+
+    def _advance_references(
+        self, commands: Mapping[str, np.ndarray | None]
+    ) -> tuple[np.ndarray, list[DroneState]]:
+        """Move the live drones' references by their velocity or waypoint commands; returns
+        their rows and states.
+        """
+        live, kind = list(commands), self.config.action_type
+        rows = np.array([self.rows[a] for a in live], dtype=np.int64)
+        states = [self.state[a] for a in live]
+        here = np.array([s.pos for s in states])
+        ref = self.reference
+        if kind == "waypoint":
+            way = np.array([commands[a] is not None for a in live])
+            if way.any():
+                targets = np.array([commands[a] for a in live if commands[a] is not None])
+                ref.waypoint(rows[way], targets, here[way], vmax=self.config.vmax)
+            if not way.all():
+                ref.velocity(rows[~way], np.zeros((int((~way).sum()), 3)), here[~way])
         else:
-            ref.velocity(np.zeros(3), st.pos)
-        ctl = self.controllers[agent]
-        drone.set_rpm(ctl.compute(st, ref.pos, ref.vel, target_acc=ref.acc))
+            vel = [np.zeros(3) if commands[a] is None else commands[a] for a in live]
+            ref.velocity(rows, np.array(vel, dtype=np.float64), here)
+        return rows, states
 
     def _wind_forces(
         self, live: list[str], order: Sequence[str], rng: np.random.Generator
@@ -180,24 +210,50 @@ class TeamEngine:
     def _check_paths(self, live: list[str], prev: dict[str, np.ndarray], hits: dict) -> None:
         for a in live:
             q = self.state[a].pos
-            if a not in hits and (np.any(q < self.bounds_lo) or np.any(q > self.bounds_hi)):
+            if a not in hits and ((q < self.bounds_lo).any() or (q > self.bounds_hi).any()):
                 hits[a] = "bounds"
-        todo = [a for a in live if a not in hits]
-        if not todo or not self.world.solids:
+        if not self.world.solids:
             return
-        P = np.array([prev[a][: self.dims] for a in todo])
-        Q = np.array([self.state[a].pos[: self.dims] for a in todo])
+        d = self.dims
+        todo = [a for a in live if a not in hits and not self._inside_clear(a, prev[a][:d])]
+        if not todo:
+            return
+        P = np.array([prev[a][:d] for a in todo])
+        Q = np.array([self.state[a].pos[:d] for a in todo])
         blocked = np.asarray(self.world.segments_blocked(P, Q), dtype=bool)
         for a, flag, p0, q0 in zip(todo, blocked, P, Q):
             if flag and self.world.segment_blocked(p0, q0):
                 solid = self.world.solid_at_segment(p0, q0)
                 hits[a] = f"obstacle {solid}" if solid is not None else "obstacle"
+            else:
+                self._new_clear(a, q0)
+
+    def _inside_clear(self, agent: str, p0: np.ndarray) -> bool:
+        """Both ends of this step's path lie in the agent's clear box: the segment, inside
+        the box, meets no solid (the box meets no solid's bounding box), as the exact test
+        would find.
+        """
+        box = self._clear.get(agent)
+        if box is None:
+            return False
+        lo, hi = box
+        ends = (*p0.tolist(), *self.state[agent].pos[: self.dims].tolist())
+        return all(low <= v <= high for v, low, high in zip(ends, lo + lo, hi + hi))
+
+    def _new_clear(self, agent: str, q0: np.ndarray) -> None:
+        """Remember a box around ``q0`` that meets no solid's bounding box, if there is one."""
+        lo, hi = q0 - CLEAR, q0 + CLEAR
+        near = np.all(self._solid_lo <= hi, axis=1) & np.all(self._solid_hi >= lo, axis=1)
+        if near.any():
+            self._clear.pop(agent, None)
+        else:
+            self._clear[agent] = (lo.tolist(), hi.tolist())
 
     # ------------------------------------------------------------------ hooks
     def teleport(self, agent: str, pos: np.ndarray) -> None:
         """Move a live drone to (3,) ``pos`` keeping attitude and velocity; the reference follows."""
         self.drones[agent].teleport(pos)
-        self.references[agent].reset(pos)
+        self.reference.reset(self.rows[agent], pos)
         self.state[agent] = self.drones[agent].state()
 
     def image(self, target: np.ndarray, dist: float) -> np.ndarray:

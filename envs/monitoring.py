@@ -38,6 +38,7 @@ BOUNDARY_TOL = 1e-9
 INSET = 1e-3
 SMALL_PIECE = 8.0  # m, pieces at most this wide in x are found through the sorted index
 FREE_BOX = 0.15  # m, half-size of the box around a drone whose hull to R is tried first
+HIDDEN_BOX = 0.25  # m, half-size of the box around a hidden drone tried for a whole-box proof
 
 
 def atom_text(atom: Atom) -> str:
@@ -56,9 +57,9 @@ def in_region(point, box: Box, *, tol: float = BOUNDARY_TOL) -> bool | None:
     """Three-valued containment of a point (scene dimensions) in a closed box."""
     q = np.asarray(point, dtype=np.float64)
     lo, hi = box.lo_arr, box.hi_arr
-    if np.all(q > lo + tol) and np.all(q < hi - tol):
+    if (q > lo + tol).all() and (q < hi - tol).all():
         return True
-    if np.any(q < lo - tol) or np.any(q > hi + tol):
+    if (q < lo - tol).any() or (q > hi + tol).any():
         return False
     return None
 
@@ -156,26 +157,33 @@ class AtomMonitor:
         """
         out: dict[str, bool | None] = {}
         pairs, occl, wit, todo = [], [], [], []
+        at = {r: np.asarray(q, dtype=np.float64) for r, q in positions.items()}
+        listed = {r: q.tolist() for r, q in at.items()}
         for atom, text in zip(self.atoms, self.texts):
-            p = np.asarray(positions[atom.a], dtype=np.float64)
+            p = at[atom.a]
             if atom.pred == "in":
                 out[text] = in_region(p, self._regions[atom.b])
                 continue
             if atom.b not in self._regions:
-                pairs.append((text, p, np.asarray(positions[atom.b], dtype=np.float64)))
+                pairs.append((text, p, at[atom.b]))
                 continue
             memo = self._memo.setdefault((atom.a, atom.b), {})
             job = (text, p, self._regions[atom.b], memo)
             if "occluder" in memo:
-                occl.append(job)
+                if _within(listed[atom.a], memo.get("hidden_box")):
+                    out[text] = False  # the piece blocks every segment from the box to R
+                else:
+                    occl.append(job)
             elif "free_box" in memo:
-                lo, hi = memo["free_box"]
-                if np.all(p >= lo) and np.all(p <= hi):
+                if _within(listed[atom.a], memo["free_box"]):
                     out[text] = True  # conv(B u R) free, p in B: proven FULL
                 else:
                     todo.append(job)
             elif "witness" in memo:
-                wit.append(job)
+                if _within(listed[atom.a], memo.get("witness_box")):
+                    out[text] = None  # from the whole box one witness is free, one blocked
+                else:
+                    wit.append(job)
             else:
                 todo.append(job)
         if pairs:
@@ -191,6 +199,7 @@ class AtomMonitor:
             for job, good in zip(occl, ok):
                 if good:
                     out[job[0]] = False
+                    self._hidden_box(*job[1:])
                 else:
                     todo.append(job)
         if wit:  # the free witness is still free and the blocked one blocked: PARTIAL
@@ -200,12 +209,15 @@ class AtomMonitor:
             for job, (f, b) in zip(wit, got):
                 if not f and b:
                     out[job[0]] = None
+                    if not _within(job[1].tolist(), job[3].get("witness_tried")):
+                        self._witness_box(job[1], job[3])
                 else:
                     todo.append(job)
         todo.sort(key=lambda j: self._rank[j[0]])
         for text, p, box, memo in todo:
+            was_free = "free_box" in memo
             memo.clear()
-            out[text] = self._evaluate_region(p, box, memo)
+            out[text] = self._evaluate_region(p, box, memo, hull_first=was_free)
         return {t: out[t] for t in self.texts}
 
     def sample_targets(self, region: str) -> np.ndarray:
@@ -222,8 +234,19 @@ class AtomMonitor:
         """Three-valued ``visible(point, region)`` evaluated afresh (nothing remembered)."""
         return self._evaluate_region(np.asarray(point, dtype=np.float64), self._regions[region], {})
 
-    def _evaluate_region(self, p: np.ndarray, box: Box, memo: dict) -> bool | None:
+    def _evaluate_region(
+        self, p: np.ndarray, box: Box, memo: dict, *, hull_first: bool = False
+    ) -> bool | None:
+        """Evaluate afresh, remembering the proof in ``memo``; ``hull_first`` (the drone just
+        left a free box) tries the free-box hull before the rays: when it is free every ray
+        is (they lie in it), so the value is the one the rays would lead to, and the rays
+        are still drawn, so the sampler's stream does not change.
+        """
         targets = self.sample_targets_box(box)
+        grown = Box.of(p - FREE_BOX, p + FREE_BOX)
+        if hull_first and self.world.hull_free(grown, box):
+            memo["free_box"] = (grown.lo_arr.tolist(), grown.hi_arr.tolist())
+            return True
         starts = np.repeat(p[None, :], len(targets), axis=0)
         if self._has_meshes:  # fast float32 guess first, exact confirmation after
             blocked = np.asarray(self.world.segments_blocked(starts, targets), dtype=bool)
@@ -240,9 +263,8 @@ class AtomMonitor:
             free = targets[np.flatnonzero(~blocked)[0]]
             memo["witness"] = (free, targets[np.flatnonzero(blocked)[0]])
             return None
-        grown = Box.of(p - FREE_BOX, p + FREE_BOX)
-        if self.world.hull_free(grown, box):
-            memo["free_box"] = (grown.lo_arr, grown.hi_arr)
+        if not hull_first and self.world.hull_free(grown, box):
+            memo["free_box"] = (grown.lo_arr.tolist(), grown.hi_arr.tolist())
             return True
         return True if self.world.hull_free(Box.point(p), box) else None
 
@@ -264,6 +286,46 @@ class AtomMonitor:
         planes = np.repeat(self._pieces.planes[np.asarray(pieces, dtype=np.int64)], k, axis=0)
         return np.asarray(segment_hits(P, Q, planes).reshape(-1, k).all(axis=1))
 
+    def _hidden_box(self, p: np.ndarray, box: Box, memo: dict) -> None:
+        """Remember a box around p from whose every point ``memo["occluder"]`` blocks every
+        segment to ``box``, if the one of half-size ``HIDDEN_BOX`` is: the piece meets the
+        segments from each of its corners to each corner of R (the starts x whose segment to
+        a fixed corner meets a convex piece form a convex set, and so do the ends).
+        """
+        grown = Box.of(p - HIDDEN_BOX, p + HIDDEN_BOX)
+        starts = grown.corners()
+        piece = memo["occluder"]
+        ok = self._occluders_block(starts, [box] * len(starts), [piece] * len(starts))
+        memo.pop("hidden_box", None)
+        if ok.all():
+            memo["hidden_box"] = (grown.lo_arr.tolist(), grown.hi_arr.tolist())
+
+    def _witness_box(self, p: np.ndarray, memo: dict) -> None:
+        """Remember a box around p from whose every point the free witness is free (the hull
+        of the box and the witness point is) and the blocked one blocked (one convex piece
+        meets the segments from every box corner to it), if the box of half-size
+        ``FREE_BOX`` is such a box; else do not try again inside that box.
+        """
+        free, blocked = memo["witness"]
+        grown = Box.of(p - FREE_BOX, p + FREE_BOX)
+        box = (grown.lo_arr.tolist(), grown.hi_arr.tolist())
+        memo.pop("witness_box", None)
+        memo["witness_tried"] = box
+        if not self.world.hull_free(grown, Box.point(free)):
+            return
+        starts = lift_points(grown.corners())
+        end = lift_points(np.asarray(blocked, dtype=np.float64)[None, :])[0]
+        cand = self._pieces.near(np.minimum(starts.min(0), end), np.maximum(starts.max(0), end))
+        k = len(starts)
+        for s in range(0, len(cand), 64):
+            chunk = cand[s : s + 64]
+            planes = np.repeat(self._pieces.planes[chunk], k, axis=0)
+            P = np.tile(starts, (len(chunk), 1))
+            Q = np.repeat(end[None, :], len(P), axis=0)
+            if segment_hits(P, Q, planes).reshape(-1, k).all(axis=1).any():
+                memo["witness_box"] = box
+                return
+
     def _find_occluder(self, p: np.ndarray, box: Box) -> int | None:
         """A convex piece blocking every segment from p to ``box`` (exact), or None."""
         c = self._box_corners(box)
@@ -273,3 +335,8 @@ class AtomMonitor:
             return None
         full = np.flatnonzero(self._occluders_block([p] * len(cand), [box] * len(cand), cand))
         return int(cand[full[0]]) if len(full) else None
+
+
+def _within(p: list[float], box: tuple[list[float], list[float]] | None) -> bool:
+    """Whether point p lies in the closed box ``(lo, hi)`` (False when there is none)."""
+    return box is not None and all(lo <= v <= hi for v, lo, hi in zip(p, *box))

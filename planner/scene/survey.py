@@ -225,3 +225,33 @@ def survey_document(
             *parts,
         ],
     }
+
+
+def surround_regions(doc: dict[str, Any]) -> dict[str, Any]:
+    """``doc`` (a seeded wind farm, :func:`planner.scene.generate.windfarm`) with five regions
+    around each turbine instead of two: the regions and the eq. 10 formula of
+    :func:`survey_document`, for the farm's inline terrain and turbines.
+    """
+    ground = next(o for o in doc["obstacles"] if o["type"] == "heightmap")
+    h = np.asarray(ground["heights"], dtype=np.float64)
+    fp = Box.of(np.asarray(ground["min"], float), np.asarray(ground["max"], float))
+    hf = heightfield_of(HeightmapObstacle(index=0, footprint=fp, heights=h), float(h.min()))
+    regions: list[dict[str, Any]] = []
+    turbines = [o for o in doc["obstacles"] if o["type"] == "turbine"]
+    for k, o in enumerate(turbines):
+        x, y, z = o["position"]
+        t = TurbineRow(
+            line=0,
+            x=x,
+            y=y,
+            hub_height=o["hub_height"],
+            rotor_radius=o["rotor_radius"],
+            yaw_deg=o["yaw_deg"],
+            tower_radius=o["tower_radius"],
+            rotor_deg=o["rotor_deg"],
+        )
+        for label, lo, hi in _turbine_regions(t, np.array([x, y, z], float), hf):
+            regions.append({"name": f"t{k + 1:02d}_{label}", "min": lo, "max": hi})
+    names = [r["name"] for r in doc["robots"]]
+    spec = doc["spec"] | {"formula": survey_formula(names, [g["name"] for g in regions])}
+    return doc | {"spec": spec, "regions": regions}

@@ -47,6 +47,8 @@ PAPER_TABLE_1 = {
     },
 }
 DEFAULT_SCENES = ("scenes/wildlife_count.toml", "scenes/industrial_survey.toml")
+# the paper-grade variants (scenes/README.md); ``bench`` without --scenes runs both groups
+HARD_SCENES = ("scenes/wildlife_count_hard.toml", "scenes/industrial_survey_hard.toml")
 # ``--refine``: scenes that only refinement solves (a gap and a slot narrower than any coarse
 # cell, three drones meeting through doors, two drones keeping line of sight in a city)
 REFINE_SCENES = (
@@ -310,7 +312,7 @@ def run(ns: Any) -> int:
                 )
             )
     else:
-        default = REFINE_SCENES if getattr(ns, "refine", False) else DEFAULT_SCENES
+        default = REFINE_SCENES if getattr(ns, "refine", False) else DEFAULT_SCENES + HARD_SCENES
         for path in ns.scenes or default:
             name = load_scene(path).name  # bad input fails here, before any work
             jobs.append(

@@ -78,7 +78,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="also run the fast pipeline with one ingredient switched back per row")
     s.add_argument("--refine", action="store_true",
                    help="the scenes that only refinement solves (scenes/refine/) instead of "
-                   "the paper's two")
+                   "the paper's scenes, easy and hard")
     return p
 
 

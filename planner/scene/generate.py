@@ -51,14 +51,23 @@ def grid_shape(n_turbines: int) -> tuple[int, int]:
     return cols, math.ceil(n_turbines / cols)
 
 
-def _terrain(rng: np.random.Generator, side: float, step: float, *, relief: float) -> np.ndarray:
-    """(n, n) heights in [0, relief] m on a grid every ``step`` m: a few random long waves."""
+def _terrain(
+    rng: np.random.Generator,
+    side: float,
+    step: float,
+    *,
+    relief: float,
+    waves: tuple[float, float] = (50.0, 120.0),
+) -> np.ndarray:
+    """(n, n) heights in [0, relief] m on a grid every ``step`` m: five random waves with
+    wavelengths in ``waves`` m.
+    """
     n = int(round(side / step)) + 1
     xs = np.linspace(0.0, side, n)
     X, Y = np.meshgrid(xs, xs)  # rows along y, columns along x
     h = np.zeros_like(X)
     for _ in range(5):
-        kx, ky = rng.uniform(-1.0, 1.0, size=2) * (2 * np.pi / rng.uniform(50.0, 120.0))
+        kx, ky = rng.uniform(-1.0, 1.0, size=2) * (2 * np.pi / rng.uniform(*waves))
         h += rng.uniform(0.5, 1.0) * np.sin(kx * X + ky * Y + rng.uniform(0, 2 * np.pi))
     h = (h - h.min()) / max(float(np.ptp(h)), 1e-9)
     return np.round(h * relief, 2)
@@ -94,6 +103,7 @@ def windfarm(
     tower_radius: float = 1.2,
     jitter: float = 5.0,
     relief: float = 5.0,
+    waves: tuple[float, float] = (50.0, 120.0),
     start_altitude: float = 52.0,
     horizon: int | None = None,
 ) -> dict[str, Any]:
@@ -114,7 +124,7 @@ def windfarm(
         n_drones: number of drones (1..8).
         seed: seed of the ``np.random.Generator`` for jitter, turbine angles and terrain.
         spacing, hub_height, rotor_radius, tower_radius, jitter, relief: sizes in metres
-            (``relief``: terrain height range).
+            (``relief``: terrain height range, ``waves``: range of its wavelengths).
         height: world height (default: the side, a cube).
         start_altitude: drones' start z, m (above the blade tips, below the views that see
             everything).
@@ -134,7 +144,7 @@ def windfarm(
     height = float(side if height is None else height)
     start_z = float(start_altitude)
     step = 4.0
-    heights = _terrain(rng, side, step, relief=relief)
+    heights = _terrain(rng, side, step, relief=relief, waves=waves)
     turbines, regions = [], []
     for k in range(n_turbines):
         i, j = k % cols, k // cols

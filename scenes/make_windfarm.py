@@ -7,7 +7,7 @@
 
 The scene is a pure function of (turbines, drones, seed, --hard); see planner/scene/generate.py.
 ``--hard`` is the paper-grade variant: five regions around each turbine
-(planner.scene.survey.surround_regions), 18 m of relief under 22 m hubs, 4 turbines by default.
+(planner.scene.survey.surround_regions), 18 m of relief under 22 m hubs, 3 turbines by default.
 """
 
 from __future__ import annotations
@@ -23,13 +23,16 @@ from planner.scene.survey import surround_regions
 HERE = Path(__file__).resolve().parent
 DEFAULT_OUT = HERE / "industrial_survey.toml"
 HARD_OUT = HERE / "industrial_survey_hard.toml"
-HARD = {"relief": 18.0, "start_altitude": 56.0}  # hills comparable to the 22 m hubs
+# hills of 18 m (the hubs are 22 +- 2 m) with short waves (24..48 m) between the turbines
+HARD = {"relief": 18.0, "waves": (24.0, 48.0), "start_altitude": 56.0}
+HARD_DEPTH = 4  # 4 m cells at the finest: the 3 m regions need no smaller ones
 
 
-def hard_windfarm(turbines: int = 4, drones: int = 2, seed: int = 0) -> dict:
+def hard_windfarm(turbines: int = 3, drones: int = 2, seed: int = 0) -> dict:
     """The paper-grade farm: steep hills, five regions around each turbine."""
     doc = surround_regions(windfarm(turbines, drones, seed, **HARD))
-    if (turbines, drones, seed) == (4, 2, 0):
+    doc["planner"]["max_depth"] = HARD_DEPTH
+    if (turbines, drones, seed) == (3, 2, 0):
         doc["name"] = "industrial-survey-hard"
     doc["description"] = (
         f"{drones} drones survey {turbines} wind turbines among steep hills: at one step the five "
@@ -39,7 +42,7 @@ def hard_windfarm(turbines: int = 4, drones: int = 2, seed: int = 0) -> dict:
 
 
 def header(turbines: int, drones: int, seed: int, *, hard: bool = False) -> str:
-    easy = (turbines, drones, seed) == ((4, 2, 0) if hard else (16, 2, 0))
+    easy = (turbines, drones, seed) == ((3, 2, 0) if hard else (16, 2, 0))
     args = (" --hard" if hard else "") + (
         "" if easy else f" --turbines {turbines} --drones {drones} --seed {seed}"
     )
@@ -62,7 +65,7 @@ def header(turbines: int, drones: int, seed: int, *, hard: bool = False) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--turbines", type=int, help="default 16 (4 with --hard)")
+    p.add_argument("--turbines", type=int, help="default 16 (3 with --hard)")
     p.add_argument("--drones", type=int, default=2)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument(
@@ -82,7 +85,7 @@ def main(argv: list[str] | None = None) -> int:
         "scenes/industrial_survey_hard.toml)",
     )
     ns = p.parse_args(argv)
-    turbines = ns.turbines or (4 if ns.hard else 16)
+    turbines = ns.turbines or (3 if ns.hard else 16)
     try:
         make = hard_windfarm if ns.hard else windfarm
         doc = make(turbines, ns.drones, ns.seed)
@@ -90,7 +93,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"make_windfarm: error: {exc}", file=sys.stderr)
         return 2
     text = to_toml(doc, header=header(turbines, ns.drones, ns.seed, hard=ns.hard))
-    default = (4, 2, 0) if ns.hard else (16, 2, 0)
+    default = (3, 2, 0) if ns.hard else (16, 2, 0)
     own = HARD_OUT if ns.hard else DEFAULT_OUT
     out = ns.out or (str(own) if (turbines, ns.drones, ns.seed) == default else "-")
     if out == "-":

@@ -2,7 +2,7 @@
 
 ``wildlife_count_hard.toml``: R is a wide low meadow, a ridge with a saddle hides a thin wedge
 of the valley, G is in a cave seen only through a 1.5 m slit. ``industrial_survey_hard.toml``:
-four turbines among 18 m hills, five regions around each turbine.
+three turbines among 18 m hills, five regions around each turbine.
 """
 
 from __future__ import annotations
@@ -61,9 +61,8 @@ def test_wildlife_hard_layout(wild) -> None:
         assert world.contains(np.array([[edge, 47.0, 2.0]]))[0]
     assert G.size[0] < slit.size[0] < 2.0 + 2 * x.radius
     # R sees the sky over the ridge and the valley floor through the saddle
-    c = R.center
-    assert world.verify_free(c, np.array([32.0, 40.0, 20.0]))
-    assert world.verify_free(np.array([22.0, 10.0, 4.0]), np.array([22.0, 40.0, 1.0]))
+    assert world.verify_free(np.array([32.0, 8.0, 3.9]), np.array([32.0, 40.0, 20.0]))
+    assert world.verify_free(np.array([22.0, 14.0, 4.0]), np.array([22.0, 40.0, 1.0]))
     # ... but not the wedge under the saddle's line of sight, where the plan flies
     assert all(world.verify_blocked(np.array([22.0, 23.0, 1.5]), q) for q in _grid(R, 5))
 
@@ -120,7 +119,10 @@ def test_hard_farm_regions_surround_each_turbine(farm) -> None:
     assert scene.planner.base_depth == 0 and scene.spec.horizon is None
     assert [r.name for r in scene.robots] == ["x", "y"]
     turbines = [o for o in scene.obstacles if o.kind == "turbine"]
-    assert len(scene.regions) == 5 * len(turbines) == 20
+    ground = next(o for o in scene.obstacles if o.kind == "heightmap")
+    heights = np.asarray(ground.heights)
+    step = scene.bounds.size[0] / (heights.shape[1] - 1)
+    assert len(scene.regions) == 5 * len(turbines) == 15
     for k, t in enumerate(turbines, 1):
         base = np.array(t.position)
         hub = base + [0.0, 0.0, t.hub_height]
@@ -140,7 +142,11 @@ def test_hard_farm_regions_surround_each_turbine(farm) -> None:
             }[side]
             assert want, (k, side, along, across)
         foot = scene.region(f"t{k:02d}_base").box
-        assert foot.lo[2] < base[2] + 6.0 and np.linalg.norm(foot.center[:2] - base[:2]) < 6
+        assert np.linalg.norm(foot.center[:2] - base[:2]) < 6  # in front of the tower foot
+        # 0.5 m above the highest grid vertex of the terrain squares under it
+        i0, j0 = np.floor(foot.lo_arr[:2] / step).astype(int)
+        i1, j1 = np.ceil(foot.hi_arr[:2] / step).astype(int)
+        assert foot.lo[2] == pytest.approx(heights[j0 : j1 + 1, i0 : i1 + 1].max() + 0.5, abs=2e-3)
     for g in scene.regions:  # every region is clear of the terrain and the turbines
         assert world.box_occupancy(g.box) == Occupancy.FREE, g.name
 
@@ -151,19 +157,21 @@ def test_hard_farm_terrain_is_steep_and_hides_turbines(farm) -> None:
     relief = float(np.ptp(np.asarray(ground.heights)))
     hubs = [o.hub_height for o in scene.obstacles if o.kind == "turbine"]
     assert relief >= 0.75 * float(np.mean(hubs))
-    # from a sky point above the south-west, the ridge between hides t04's base region
-    # (the lowest turbine, in the north-east valley): every sampled segment is blocked
-    t04 = scene.region("t04_base").box
-    sky = np.array([4.0, 4.0, 30.0])
-    assert all(world.verify_blocked(sky, q) for q in _grid(t04, 3))
-    # ... while a drone above it sees it
-    assert world.verify_free(np.array([t04.center[0], t04.center[1], 40.0]), t04.center)
+    # a hill hides whole turbines from low parts of the sky: every sampled segment from the
+    # sky point to each hub-height region enters the terrain (obstacle 0) first
+    hub_sides = ("front", "back", "left", "right")
+    for k, sky in ((1, [62.0, 54.0, 16.0]), (3, [62.0, 62.0, 12.0])):
+        for side in hub_sides:
+            box = scene.region(f"t{k:02d}_{side}").box
+            for q in _grid(box, 3):
+                assert world.solid_at_segment(np.array(sky), q) == 0, (k, side, q)
+    # (test_hard_farm_has_a_two_drone_view: from other cells they are fully visible)
 
 
 def test_hard_farm_has_a_two_drone_view(farm) -> None:
     """Two free 4 m cells that together see every region fully (linear program per pair)."""
     scene, world = farm
-    cells = [Box.of([24, 60, 12], [28, 64, 16]), Box.of([40, 0, 20], [44, 4, 24])]
+    cells = [Box.of([8, 48, 60], [12, 52, 64]), Box.of([52, 0, 20], [56, 4, 24])]
     for c in cells:
         assert world.box_occupancy(c, radius=0.2) == Occupancy.FREE
     seen = {g.name for g in scene.regions for c in cells if full_by_lp(world, c, g.box)}

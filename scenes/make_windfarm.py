@@ -42,9 +42,9 @@ def hard_windfarm(turbines: int = 3, drones: int = 2, seed: int = 0) -> dict:
 
 
 def header(turbines: int, drones: int, seed: int, *, hard: bool = False) -> str:
-    easy = (turbines, drones, seed) == ((3, 2, 0) if hard else (16, 2, 0))
+    default = (turbines, drones, seed) == ((3, 2, 0) if hard else (16, 2, 0))
     args = (" --hard" if hard else "") + (
-        "" if easy else f" --turbines {turbines} --drones {drones} --seed {seed}"
+        "" if default else f" --turbines {turbines} --drones {drones} --seed {seed}"
     )
     if hard:
         return (
@@ -85,7 +85,7 @@ def main(argv: list[str] | None = None) -> int:
         "scenes/industrial_survey_hard.toml)",
     )
     ns = p.parse_args(argv)
-    turbines = ns.turbines or (3 if ns.hard else 16)
+    turbines = ns.turbines if ns.turbines is not None else (3 if ns.hard else 16)
     try:
         make = hard_windfarm if ns.hard else windfarm
         doc = make(turbines, ns.drones, ns.seed)

@@ -72,7 +72,7 @@ def test_wildlife_hard_g_is_seen_only_by_small_cells_near_the_slit_axis(wild) ->
     scene, world = wild
     G = scene.region("G").box
     lo, size = scene.bounds.lo_arr, scene.bounds.size / 16
-    for c in itertools.product(range(16), range(16), range(4)):  # z below 8 m: the roof is at 10
+    for c in itertools.product(range(16), repeat=3):  # 4 x 4 x 2 m cells
         cell = Box(tuple(lo + np.array(c) * size), tuple(lo + (np.array(c) + 1) * size))
         if world.box_occupancy(cell) == Occupancy.FREE:
             assert not world.hull_free(cell, G), cell

@@ -176,3 +176,15 @@ def test_hard_farm_has_a_two_drone_view(farm) -> None:
         assert world.box_occupancy(c, radius=0.2) == Occupancy.FREE
     seen = {g.name for g in scene.regions for c in cells if full_by_lp(world, c, g.box)}
     assert seen == {g.name for g in scene.regions}
+
+
+def test_bench_runs_the_easy_and_the_hard_variants() -> None:
+    from execution.bench import DEFAULT_SCENES, HARD_SCENES
+
+    names = {load_scene(REPO / p).name for p in DEFAULT_SCENES + HARD_SCENES}
+    assert names == {
+        "wildlife-count",
+        "industrial-survey",
+        "wildlife-count-hard",
+        "industrial-survey-hard",
+    }

@@ -48,6 +48,11 @@ PAPER_TABLE_1 = {
     },
 }
 DEFAULT_SCENES = (str(shipped(WILDLIFE)), str(shipped(SURVEY)))  # package data: any directory
+# the paper-grade variants (scenes/README.md); ``bench`` without --scenes runs both groups
+HARD_SCENES = (
+    str(shipped("wildlife_count_hard.toml")),
+    str(shipped("industrial_survey_hard.toml")),
+)
 # ``--refine``: scenes that only refinement solves (a gap and a slot narrower than any coarse
 # cell, three drones meeting through doors, two drones keeping line of sight in a city)
 REFINE_SCENES = tuple(
@@ -311,7 +316,7 @@ def run(ns: Any) -> int:
                 )
             )
     else:
-        default = REFINE_SCENES if getattr(ns, "refine", False) else DEFAULT_SCENES
+        default = REFINE_SCENES if getattr(ns, "refine", False) else DEFAULT_SCENES + HARD_SCENES
         for path in ns.scenes or default:
             name = load_scene(path).name  # bad input fails here, before any work
             jobs.append(

@@ -187,7 +187,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--json", dest="json_out", metavar="OUT", help="also write the rows as JSON (default: none)"
     )
     s.add_argument(
-        "--scenes", nargs="*", metavar="SCENE", help="scene files (default: the two shipped scenes)"
+        "--scenes", nargs="*", metavar="SCENE", help="scene files (default: the paper scenes, easy and hard)"
     )
     s.add_argument(
         "--paper-time-limit",
@@ -206,7 +206,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument(
         "--refine",
         action="store_true",
-        help="the scenes that only refinement solves (scenes/refine/) instead of the paper's two",
+        help="the scenes that only refinement solves (scenes/refine/) instead of the paper's scenes",
     )
     return p
 

@@ -63,7 +63,7 @@ def unverified(ab: Abstraction, steps: Sequence[Mapping[str, int]], world: Any) 
             continue
         seen.add((cid, target))
         tbox = target if isinstance(target, Box) else lat.box(target)
-        if not verify_label(world, lat.box(cid), tbox, lab):
+        if not verify_label(world, lat.box(cid), tbox, label=lab):
             out.append((cid, target, lab.status))
     return out
 

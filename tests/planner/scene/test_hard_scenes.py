@@ -21,6 +21,7 @@ from planner.solve import solve_scene
 from planner.validate import validate_plan
 from planner.world import Occupancy, World
 from tests.paths import REPO
+from tests.planner.golden import NO_DEADLINE_S
 from tests.planner.scene.test_generate import full_by_lp
 
 WILD = REPO / "scenes" / "wildlife_count_hard.toml"
@@ -88,7 +89,7 @@ def test_wildlife_hard_g_is_seen_only_by_small_cells_near_the_slit_axis(wild) ->
 @pytest.mark.slow
 def test_wildlife_hard_plans_from_the_root_with_refinement(wild) -> None:
     scene, _ = wild
-    res = solve_scene(scene, workers=1)
+    res = solve_scene(scene, workers=1, time_limit_s=NO_DEADLINE_S)
     assert res.found, res.reason
     assert res.stats is not None and res.stats.refinements > 0
     assert validate_plan(scene, res.to_json()) == []

@@ -13,7 +13,7 @@ Two additions to the octree's leaf adjacency (``Lattice.neighbors``):
   obstacle. Every sub-cell of A that touches F contains the box "its patch of F x one
   max-depth cell thickness into A" (the smallest cell is that thick), which lies in the *slab*
   "F x one max-depth thickness into A". So when that slab lies inside obstacles
-  (``Occupancy.BLOCKED``: proven), no free sub-cell of A touches F and no refined plan crosses
+  (``World.box_inside``: proven), no free sub-cell of A touches F and no refined plan crosses
   F from A: the optimistic edge A-B may be dropped without losing any refined plan. This is
   what keeps a wall of coarse MIXED cells from being split cell by cell to max depth, hunting
   for a passage that is not there.
@@ -23,7 +23,6 @@ from __future__ import annotations
 
 from planner.core.geometry import Box
 from planner.lattice import Lattice
-from planner.world import Occupancy
 
 Graph = tuple[set[int], dict[int, set[int]], dict[int, set[int]]]
 
@@ -97,7 +96,7 @@ class CellGraph:
         if lat.depth(a) >= lat.max_depth or lat.is_free(a, min(self.radii)):
             return False  # a free cell, or a mixed one that is its own only refinement
         slab = face_slab(lat, a, b)
-        return slab is not None and lat.world.box_occupancy(slab) is Occupancy.BLOCKED
+        return slab is not None and lat.world.box_inside(slab)
 
 
 def face_slab(lat: Lattice, a: int, b: int) -> Box | None:

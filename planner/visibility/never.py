@@ -37,6 +37,18 @@ def _target_points(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     return np.concatenate([corners3(lo, hi), ((lo + hi) / 2.0)[None, :]])
 
 
+def _meets_every_cone_box(
+    verts: np.ndarray, target: tuple[np.ndarray, np.ndarray], *, plo: np.ndarray, phi: np.ndarray
+) -> np.ndarray:
+    """(pieces,) bool: the piece's bounds meet the bounds of conv({v} ∪ T) for every vertex v
+    (necessary for the proof; a cheap filter before the segment tests).
+    """
+    clo = np.minimum(verts, target[0])[:, None, :]  # (8, 1, 3)
+    chi = np.maximum(verts, target[1])[:, None, :]
+    meets = np.all((plo[None] <= chi) & (phi[None] >= clo), axis=2)  # (8, pieces)
+    return np.all(meets, axis=0)
+
+
 def never_full(ctx: Context, cell: Box, target: Box) -> bool:
     """True only if no sub-box of ``cell`` can be FULL for ``target`` (module docstring).
 
@@ -52,16 +64,24 @@ def never_full(ctx: Context, cell: Box, target: Box) -> bool:
     alo, ahi = lift_box(cell)
     blo, bhi = lift_box(target)
     sh = Shaft(alo, ahi, blo, bhi)
+    verts, ends = corners3(alo, ahi), _target_points(blo, bhi)
     sets = []
     cand = candidate_pieces(ctx, sh)
     if len(cand):
-        sets.append(ctx.piece_planes[cand])
+        keep = _meets_every_cone_box(
+            verts, (blo, bhi), plo=ctx.piece_lo[cand], phi=ctx.piece_hi[cand]
+        )
+        sets.append(ctx.piece_planes[cand[keep]])
     cols = terrain_columns(ctx, sh)
     if cols:
-        sets.append(pad_planes(cols))
+        planes = pad_planes(cols)  # boxes: rows -x <= -lo (0..2) and x <= hi (3..5)
+        keep = _meets_every_cone_box(
+            verts, (blo, bhi), plo=-planes[:, :3, 3], phi=planes[:, 3:6, 3]
+        )
+        sets.append(planes[keep])
+    sets = [s for s in sets if len(s)]
     if not sets:
         return False
-    verts, ends = corners3(alo, ahi), _target_points(blo, bhi)
     p = np.repeat(verts, len(ends), axis=0)  # (8 * 9, 3): every vertex to every target point
     q = np.tile(ends, (len(verts), 1))
     for planes in sets:

@@ -8,8 +8,7 @@ prisms, turbine parts) and against every triangle of the other solids (meshes), 
 zero-thickness slab; ``verify_free`` / ``verify_blocked`` repeat this with the cells grown /
 shrunk by the margin, so they never contradict ``segment_blocked``. Hull and box collision
 use python-fcl (GJK, ``GST_LIBCCD``) on the solids' triangles with the query grown by
-``World.delta``, plus a containment check (a query that touches no triangle may lie wholly
-inside a solid).
+``World.delta``, plus a containment check (a query touching no triangle may lie in a solid).
 """
 
 from __future__ import annotations
@@ -267,7 +266,7 @@ class World:
         grown = b.grown(radius + self.delta)
         if not self._box_touches(grown):
             return Occupancy.BLOCKED if self.contains(b.center[None])[0] else Occupancy.FREE
-        if self._box_inside(b):
+        if self.box_inside(b):
             return Occupancy.BLOCKED
         if (
             radius > 0
@@ -281,8 +280,9 @@ class World:
         size = g.size
         return self._touches(fcl.Box(*size), fcl.Transform(g.center), lo=g.lo_arr, hi=g.hi_arr)
 
-    def _box_inside(self, b: Box) -> bool:
-        """Sufficient: ``planner.world.inside.box_inside`` over the convex pieces and terrain."""
+    def box_inside(self, box: Box) -> bool:
+        """True only if the box lies inside the obstacles (``planner.world.inside``; no FCL)."""
+        b = self._lift_box(box)
         return box_inside(self._solid_cells, self.heightfields, lo=b.lo_arr, hi=b.hi_arr)
 
     def hull_points(self, a: Box, b: Box) -> np.ndarray:

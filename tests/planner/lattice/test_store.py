@@ -196,7 +196,8 @@ def test_bad_targets_are_rejected():
 
 @pytest.mark.parametrize("dims", [2, 3])
 def test_need_full_defers_exactly_the_non_full_pairs(dims):
-    """need="full" answers FULL exactly where Algorithm 1 does; "any" later completes the rest."""
+    """need="full" answers FULL exactly where Algorithm 1 does (and OCCLUDED where one convex
+    piece proves it, as Algorithm 1 also does); "any" later completes the rest."""
     world = _world(dims)
     lattice = Lattice(world, radii=[0.0], base_depth=2, max_depth=4)
     targets = [r.box for r in world.scene.regions]
@@ -204,11 +205,14 @@ def test_need_full_defers_exactly_the_non_full_pairs(dims):
     pairs = [(c, t) for c in cells for t in targets]
     lazy = LabelStore(lattice, workers=1, budget=16)
     lazy.ensure(pairs, need="full")
-    assert lazy.label_tests == len(pairs)  # one hull test each
+    assert lazy.label_tests >= len(pairs)  # a hull test each, the occluder test where not FULL
     for c, t in pairs:
         truth = label_pair(world, lattice.box(c), t, budget=16).status
         assert (lazy.status(c, t) is Status.FULL) == (truth is Status.FULL)
-        assert lazy.is_deferred(c, t) == (truth is not Status.FULL)
+        if lazy.status(c, t) is Status.OCCLUDED:
+            assert truth is Status.OCCLUDED
+        else:
+            assert lazy.is_deferred(c, t) == (truth is not Status.FULL)
     lazy.ensure(pairs)  # need="any": deferred labels are replaced by full ones
     eager = LabelStore(lattice, workers=1, budget=16)
     eager.ensure(pairs)

@@ -116,7 +116,9 @@ ATTACKS = {
         ("mesh", _move(_NV), _NF), [(IN_CAV[0], IN_CAV[1]), (IN_CAV[2], IN_CAV[3]),
                                     (IN_CAV[0], IN_CAV[4]), (IN_CAV[0], (15, 6, 6)), GRAZE], True),
 }  # fmt: skip
-CAVITY_WORLDS = [n for n in ATTACKS if n.startswith(("solid in", "hollow", "cavity", "1 mm", "box p"))]
+CAVITY_WORLDS = [
+    n for n in ATTACKS if n.startswith(("solid in", "hollow", "cavity", "1 mm", "box p"))
+]
 
 
 def _truth(w: World) -> Truth:
@@ -125,8 +127,12 @@ def _truth(w: World) -> Truth:
 
 def _samples(a, b, rng, n: int = 200):
     """n random segments between the boxes plus the 64 corner segments."""
-    pa = np.r_[rng.uniform(a.lo_arr, a.hi_arr, (n, 3)), np.repeat(corners3(a.lo_arr, a.hi_arr), 8, 0)]
-    pb = np.r_[rng.uniform(b.lo_arr, b.hi_arr, (n, 3)), np.tile(corners3(b.lo_arr, b.hi_arr), (8, 1))]
+    pa = np.r_[
+        rng.uniform(a.lo_arr, a.hi_arr, (n, 3)), np.repeat(corners3(a.lo_arr, a.hi_arr), 8, 0)
+    ]
+    pb = np.r_[
+        rng.uniform(b.lo_arr, b.hi_arr, (n, 3)), np.tile(corners3(b.lo_arr, b.hi_arr), (8, 1))
+    ]
     return pa, pb
 
 
@@ -161,12 +167,19 @@ def test_labels_of_both_methods_and_check_against_exact_truth(name):
             assert not _contradiction(lab.status, blocked), (method, lab, a, b, blocked.mean())
             if lab.status in (Status.FULL, Status.OCCLUDED):
                 decided += 1
-                assert verify_label(w, a, b, lab), (method, lab, a, b)  # a true label re-proves
+                assert verify_label(w, a, b, label=lab), (
+                    method,
+                    lab,
+                    a,
+                    b,
+                )  # a true label re-proves
             if lab.status is Status.PARTIAL:
-                assert verify_label(w, a, b, lab)
+                assert verify_label(w, a, b, label=lab)
         for status in (Status.FULL, Status.OCCLUDED):  # check refutes what truth refutes
             if _contradiction(status, blocked):
-                assert not verify_label(w, a, b, Label(status=status, proof="claimed")), status
+                assert not verify_label(w, a, b, label=Label(status=status, proof="claimed")), (
+                    status
+                )
     assert decided, name
 
 
@@ -220,7 +233,9 @@ def test_checker_certificates_lie_in_the_solid_by_exact_winding():
         for k, (planes, *_rest) in enumerate(data.shells):
             if data.shell_in_solid(k):
                 certified += 1
-                piece = ConvexPiece(vertices=data.tris[_rest[3]].reshape(-1, 3), planes=planes, solid=0)
+                piece = ConvexPiece(
+                    vertices=data.tris[_rest[3]].reshape(-1, 3), planes=planes, solid=0
+                )
                 assert all(truth.inside(y) for y in _points_in(piece, rng, 12))
     assert certified > 5, certified
 
@@ -255,7 +270,7 @@ def test_check_rejects_every_false_label_of_a_wrong_prover(rule, monkeypatch):
                 lab = label_pair(w, a, b, method=method)
                 if _contradiction(lab.status, blocked):
                     false += 1
-                    assert not verify_label(World(w.scene), a, b, lab), (name, method, lab)
+                    assert not verify_label(World(w.scene), a, b, label=lab), (name, method, lab)
     assert false >= 3, false  # the wrong rule does mislabel cavities
 
 
@@ -270,7 +285,9 @@ def curved_wall(r: float = 6.0, t: float = 0.05, theta: float = 1.0, n: int = 16
     ang = np.linspace(-theta, theta, n + 1)
     ring = [np.c_[rr * np.cos(ang), 20 + rr * np.sin(ang)] for rr in (r + t / 2, r - t / 2)]
     v = np.concatenate(ring)
-    f = np.array([q for i in range(n) for q in ([i, n + 1 + i, i + 1], [n + 1 + i, n + 2 + i, i + 1])])
+    f = np.array(
+        [q for i in range(n) for q in ([i, n + 1 + i, i + 1], [n + 1 + i, n + 2 + i, i + 1])]
+    )
     m = trimesh.creation.extrude_triangulation(v, f, 20.0)
     assert m.is_watertight and m.volume > 0
     return ("mesh", m.vertices, m.faces)
@@ -306,7 +323,9 @@ def test_solve_survives_a_label_check_cannot_re_prove(monkeypatch):
     """Formerly solve raised AssertionError ("planner produced a plan that fails validation").
     Now the unprovable labels are demoted to UNKNOWN and planning goes on: no exception, and
     any plan returned passes check."""
-    monkeypatch.setattr(recheck, "occluded_again", functools.partial(recheck.occluded_again, budget=12))
+    monkeypatch.setattr(
+        recheck, "occluded_again", functools.partial(recheck.occluded_again, budget=12)
+    )
     sc = _wall_scene("G !visible(x, R)", ([10, 18.5, 8.5], [13, 21.5, 11.5]))
     msgs: list[str] = []
     res = solve_scene(sc, method="fast", workers=1, time_limit_s=60, progress=msgs.append)

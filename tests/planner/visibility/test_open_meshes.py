@@ -58,7 +58,7 @@ def assert_sound(w, tris, a, b, lab: Label, rng) -> tuple[bool, bool]:
         assert not blocked.any(), lab
     elif lab.status is Status.PARTIAL:
         assert verify_free_segment(w, a, b, seg=lab.free_segment)
-        assert verify_blocked_segment(w, a, b, lab.blocked_segment)
+        assert verify_blocked_segment(w, a, b, seg=lab.blocked_segment)
         fb, ff = tri_truth(*(np.asarray([x]) for x in lab.free_segment), tris)
         bb, _ = tri_truth(*(np.asarray([x]) for x in lab.blocked_segment), tris)
         assert ff[0] and bb[0]

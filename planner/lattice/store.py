@@ -195,7 +195,10 @@ class LabelStore:
                 continue
             remaining.append(key)
         if need == "full":
-            labels = [self._hull_only(*self._boxes(k)) for k in remaining]
+            labels = [
+                self._hull_only(*self._boxes(k), occluder=not isinstance(k[1], Box))
+                for k in remaining
+            ]
         else:
             labels = self._compute([self._boxes(k) for k in remaining])
         for key, label in zip(remaining, labels):
@@ -271,13 +274,15 @@ class LabelStore:
         return None
 
     # ------------------------------------------------------------------ pass 3: compute
-    def _hull_only(self, a: Box, b: Box) -> Label:
-        """Step 1 of Algorithm 1: FULL (Proposition 1); else OCCLUDED when a single convex
-        piece blocks every segment (cheap, and it passes to the children), else a deferred
-        UNKNOWN.
+    def _hull_only(self, a: Box, b: Box, *, occluder: bool) -> Label:
+        """Step 1 of Algorithm 1: FULL (Proposition 1); else, for robot-robot pairs
+        (``occluder``), OCCLUDED when a single convex piece blocks every segment (it passes
+        to the children and decides impossible pair literals early), else a deferred UNKNOWN.
         """
         if self.world.hull_free(a, b):
             return Label(status=Status.FULL, proof="hull", tests=1)
+        if not occluder:
+            return Label(status=Status.UNKNOWN, proof=DEFERRED, tests=1)
         occluded, tests = single_occluder(context(self.world), a, b)
         if occluded:
             return Label(status=Status.OCCLUDED, proof="convex-occluder", tests=1 + tests)

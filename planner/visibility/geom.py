@@ -106,6 +106,20 @@ class Shaft:
         self.hi = np.maximum(self.ahi, self.bhi)
 
 
+class BoxPair:
+    """Two 3D boxes, their bounds and their 64 corner segments: :class:`Shaft` without the
+    hull (for callers that need no facets; they degenerate for tiny sub-boxes).
+    """
+
+    __slots__ = ("alo", "ahi", "blo", "bhi", "p", "q", "lo", "hi")
+
+    def __init__(self, *, alo: np.ndarray, ahi: np.ndarray, blo: np.ndarray, bhi: np.ndarray):
+        self.alo, self.ahi, self.blo, self.bhi = alo, ahi, blo, bhi
+        self.p = np.repeat(corners3(alo, ahi), 8, axis=0)
+        self.q = np.tile(corners3(blo, bhi), (8, 1))
+        self.lo, self.hi = np.minimum(alo, blo), np.maximum(ahi, bhi)
+
+
 def pad_planes(planes_list: list[np.ndarray]) -> np.ndarray:
     """(c, k, 4) one padded row block per (k_i, 4) plane array (padding rows always hold)."""
     k = max((len(p) for p in planes_list), default=1)

@@ -28,7 +28,7 @@ import numpy as np
 
 from planner.core.geometry import Box
 from planner.visibility.context import Context
-from planner.visibility.geom import EPS, Shaft, clip_params, corners3, lift_box, pad_planes
+from planner.visibility.geom import EPS, BoxPair, clip_params, corners3, lift_box, pad_planes
 from planner.visibility.occluders import candidate_pieces, terrain_columns
 
 
@@ -63,7 +63,7 @@ def never_full(ctx: Context, cell: Box, target: Box) -> bool:
     """
     alo, ahi = lift_box(cell)
     blo, bhi = lift_box(target)
-    sh = Shaft(alo, ahi, blo, bhi)
+    sh = BoxPair(alo=alo, ahi=ahi, blo=blo, bhi=bhi)  # bounds only: no hull needed
     verts, ends = corners3(alo, ahi), _target_points(blo, bhi)
     sets = []
     cand = candidate_pieces(ctx, sh)

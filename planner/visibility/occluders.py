@@ -27,6 +27,7 @@ from planner.visibility.context import Context
 from planner.visibility.geom import (
     EPS,
     PAD_D,
+    BoxPair,
     Shaft,
     box_planes,
     clip_params,
@@ -62,7 +63,7 @@ def _blocks_all(planes: np.ndarray, sh: Shaft, *, shrink: float) -> np.ndarray:
     return out
 
 
-def terrain_columns(ctx: Context, sh: Shaft) -> list[np.ndarray]:
+def terrain_columns(ctx: Context, sh: Shaft | BoxPair) -> list[np.ndarray]:
     """Boxes (as (6, 4) planes) inside the terrain solid that cross the shaft: for each
     heightfield, slabs one and two grid squares wide across the main horizontal direction of
     A→B, spanning the hull's other horizontal extent, from the solid's bottom up to the minimum
@@ -108,7 +109,7 @@ def terrain_columns(ctx: Context, sh: Shaft) -> list[np.ndarray]:
     return out
 
 
-def candidate_pieces(ctx: Context, sh: Shaft) -> np.ndarray:
+def candidate_pieces(ctx: Context, sh: Shaft | BoxPair) -> np.ndarray:
     """Indices of the pieces whose bounds meet the shaft's bounds."""
     if not len(ctx.pieces):
         return np.zeros(0, dtype=np.int64)

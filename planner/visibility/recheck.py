@@ -40,7 +40,14 @@ from scipy.spatial import ConvexHull, QhullError
 
 from planner.core.geometry import Box
 from planner.visibility.certify import Solids
-from planner.visibility.geom import EPS, corners3, lift_box, segments_meet, tris_maybe_meet_hull
+from planner.visibility.geom import (
+    EPS,
+    BoxPair,
+    corners3,
+    lift_box,
+    segments_meet,
+    tris_maybe_meet_hull,
+)
 from planner.visibility.occluders import terrain_columns
 from planner.visibility.surface_check import shield
 
@@ -57,20 +64,6 @@ def solids(world) -> Solids:
     if s is None:
         s = _SOLIDS[world] = Solids(world)
     return s
-
-
-class _Pair:
-    """Two 3D boxes, their bounds and their 64 corner segments: ``occluders.Shaft`` without
-    the hull (whose facets are not needed here and degenerate for tiny sub-boxes).
-    """
-
-    __slots__ = ("alo", "ahi", "blo", "bhi", "p", "q", "lo", "hi")
-
-    def __init__(self, *, alo: np.ndarray, ahi: np.ndarray, blo: np.ndarray, bhi: np.ndarray):
-        self.alo, self.ahi, self.blo, self.bhi = alo, ahi, blo, bhi
-        self.p = np.repeat(corners3(alo, ahi), 8, axis=0)
-        self.q = np.tile(corners3(blo, bhi), (8, 1))
-        self.lo, self.hi = np.minimum(alo, blo), np.maximum(ahi, bhi)
 
 
 def _halves(a: Box, b: Box) -> list[tuple[Box, Box]] | None:
@@ -156,7 +149,7 @@ def occluded_again(world, a: Box, b: Box, *, budget: int = OCCLUDED_LEAVES) -> b
         blo, bhi = lift_box(pb)
         if data.box_in_solid(alo, ahi) or data.box_in_solid(blo, bhi):
             return True
-        sh = _Pair(alo=alo, ahi=ahi, blo=blo, bhi=bhi)
+        sh = BoxPair(alo=alo, ahi=ahi, blo=blo, bhi=bhi)
         return _blocker(data, sh) or _cross_section(data, sh) or _surface(data, sh)
 
     def free_centre(pa: Box, pb: Box) -> bool:  # a verified free segment: not OCCLUDED
@@ -165,14 +158,14 @@ def occluded_again(world, a: Box, b: Box, *, budget: int = OCCLUDED_LEAVES) -> b
     return _subdivide(a, b, leaf, budget=budget, refuted=free_centre)
 
 
-def _blocks(planes: np.ndarray, sh: _Pair) -> np.ndarray:
+def _blocks(planes: np.ndarray, sh: BoxPair) -> np.ndarray:
     """(c,) bool: each padded convex set shrunk by EPS meets all 64 corner segments."""
     if len(planes) == 0:
         return np.zeros(0, dtype=bool)
     return np.asarray(segments_meet(sh.p, sh.q, planes, shrink=EPS).all(axis=-1), dtype=bool)
 
 
-def _blocker(data: Solids, sh: _Pair) -> bool:
+def _blocker(data: Solids, sh: BoxPair) -> bool:
     ex = data.exact
     if len(ex):
         near = np.flatnonzero(np.all((ex.lo <= sh.hi) & (ex.hi >= sh.lo), axis=1))
@@ -195,7 +188,7 @@ def _blocker(data: Solids, sh: _Pair) -> bool:
     return False
 
 
-def _surface(data: Solids, sh: _Pair) -> bool:
+def _surface(data: Solids, sh: BoxPair) -> bool:
     """The triangles of the open meshes near the pair (all, else those of one mesh) shield B
     from A (exact parity, :func:`planner.visibility.surface_check.shield`).
     """
@@ -206,7 +199,7 @@ def _surface(data: Solids, sh: _Pair) -> bool:
     return any(shield(data.world, f, (sh.alo, sh.ahi, sh.blo, sh.bhi)) for f in near)
 
 
-def _cross_section(data: Solids, sh: _Pair) -> bool:
+def _cross_section(data: Solids, sh: BoxPair) -> bool:
     """Some plane strictly between A and B cuts the shaft in a section X that lies in an
     obstacle: first the plane through the deepest obstacle point of the central segment,
     normal to it (it converges under subdivision wherever that segment crosses a solid's
@@ -230,7 +223,7 @@ def _cross_section(data: Solids, sh: _Pair) -> bool:
     return False
 
 
-def _planes(data: Solids, sh: _Pair):
+def _planes(data: Solids, sh: BoxPair):
     """Candidate (unit normal n, offset c) planes, oriented so that A lies below (n·x < c):
     through the middle of the longest run of the central segment inside an obstacle, normal to
     the segment and along the mean of the run's entry and exit faces (a wall's mid-plane when

@@ -5,8 +5,10 @@
 its AEC form with PettingZoo's standard wrappers, ``raw_env(...)`` the AEC form without the
 action-clipping wrapper. Importing the package registers the Gymnasium id
 ``parkrangers/Drones-v0`` (:class:`envs.gym_env.DronesGymEnv`, all drones under one policy);
-without importing it first, ``gymnasium.make("envs:parkrangers/Drones-v0")`` imports it
-(Gymnasium 1.x has no plugin entry points). ``vector_env(n, scene, **options)`` runs n
+so does importing ``gymnasium`` anywhere in an environment where the package is installed
+(``parkrangers-gymnasium.pth``, :mod:`envs.gymnasium_hook`; Gymnasium 1.x has no plugin
+entry points), and ``gymnasium.make("envs:parkrangers/Drones-v0")`` works where start-up
+files are off. ``vector_env(n, scene, **options)`` runs n
 copies of the Gymnasium form in parallel (``gymnasium.vector.AsyncVectorEnv``).
 
 Modules: :mod:`envs.config` (options), :mod:`envs.spaces` (observation / action layout),

@@ -36,11 +36,11 @@ ENV_OPTIONS = dict(
 
 
 def make_env(scene: Path):
-    """The Gymnasium env of the example (``envs:`` makes Gymnasium import the package)."""
+    """The Gymnasium env of the example (the id is registered when gymnasium is imported)."""
     import gymnasium
 
     return gymnasium.make(
-        "envs:parkrangers/Drones-v0",
+        "parkrangers/Drones-v0",
         scene=str(scene),
         max_episode_steps=ENV_OPTIONS["max_steps"],
         **ENV_OPTIONS,

@@ -4,7 +4,8 @@ The package is built from a copy of the source tree and installed, without netwo
 without dependencies, into a fresh venv that sees the project venv's packages (numpy, z3, ...)
 through a ``.pth`` line (so the project's own editable install is not visible). The smoke test
 runs from a folder outside the repository: the command, the shipped scenes as package data
-(what ``bench`` and the Gymnasium default scene use) and a plan of a shipped scene.
+(what ``bench`` and the Gymnasium default scene use), a bare ``gymnasium.make`` of the
+registered id and a plan of a shipped scene.
 """
 
 from __future__ import annotations
@@ -76,6 +77,17 @@ def test_non_editable_install_works_from_any_directory(tmp_path) -> None:
     ).stdout.split()
     assert all(w.startswith(str(env_dir)) for w in where), where  # the install, not the source
     assert where[1] == where[2]  # the Gymnasium default scene is the installed package data
+    made = _run(  # no `import envs`: the installed parkrangers-gymnasium.pth registers the id
+        [
+            py,
+            "-c",
+            "import sys, gymnasium; e = gymnasium.make('parkrangers/Drones-v0');"
+            " print(sys.modules[type(e.unwrapped).__module__].__file__)",
+        ],
+        away,
+        env,
+    ).stdout.split()
+    assert made[-1].startswith(str(env_dir)), made
     assert _run([exe, "--version"], away, env).stdout.strip() == "parkrangers 0.1.0"
     for name in ("wildlife_count.toml", "industrial_survey.toml"):
         r = _run([exe, "validate", "--json", f"{where[1].rsplit('/', 1)[0]}/{name}"], away, env)

@@ -19,6 +19,7 @@ from envs.config import EnvConfig
 from envs.engine import TeamEngine
 from envs.kinematic import KinematicEngine
 from envs.monitoring import AtomMonitor, encode_value
+from envs.obstacles import check_box, insert_box, restore
 from envs.quadrotor import DroneState
 from envs.rewards import EpisodeReward
 from envs.spaces import (
@@ -141,6 +142,9 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         self, scene: str | Path | Scene, *, config: EnvConfig | None = None, **options: Any
     ) -> None:
         self.scene = scene if isinstance(scene, Scene) else load_scene(scene)
+        self._scene0 = self.scene  # without the boxes added at run time
+        self.added_bodies: list[int] = []
+        self._scheduled: dict[int, list] = {}
         if config is not None and options:
             raise TypeError("give either config or keyword options, not both")
         self.config = config if config is not None else EnvConfig(**options)
@@ -213,8 +217,15 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
 
         Args:
             seed: reseeds the env's ``np.random.Generator`` (start jitter, gusts, monitor rays).
-            options: ``{"start": {agent: position}}`` overrides scene starts (scene dims).
+            options: ``{"start": {agent: position}}`` overrides scene starts (scene dims);
+                ``{"add_obstacles": [(tick, box), ...]}`` inserts solid boxes (``Box`` or
+                ``(min, max)``, scene dims) before the control step that produces ``tick``
+                (:meth:`add_obstacle`); boxes added in an earlier episode are taken out.
         """
+        restore(self, self._scene0)
+        self._scheduled = {}
+        for tick, box in (options or {}).get("add_obstacles", ()):
+            self._scheduled.setdefault(int(tick), []).append(check_box(self.scene, box))
         if seed is None and self._np_random is None:
             seed = self.config.seed
         if seed is not None or self._np_random is None:
@@ -256,6 +267,8 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         live = list(self.agents)
         if not live:
             return {}, {}, {}, {}, {}
+        for box in self._scheduled.pop(self.steps + 1, ()):
+            self.add_obstacle(box)
         checked = {a: self._command(a, actions.get(a)) for a in live}
         hits = self.engine.step(checked, self.possible_agents, self._rng())
         self.steps += 1
@@ -349,6 +362,12 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
                 field="position",
             )
         self.engine.teleport(agent, lift_points(q[None, :])[0] if dims == 2 else q)
+
+    def add_obstacle(self, box: object) -> None:
+        """Insert a solid box (``Box`` or ``(min, max)``, scene dims) now: the drones collide
+        with it and lines of sight from the next tick on see it (:mod:`envs.obstacles`).
+        """
+        insert_box(self, box)  # type: ignore[arg-type]
 
     def push(self, agent: str, displacement: object) -> None:
         """Teleport a live drone by ``displacement`` (scene dims, m): fault injection."""

@@ -128,6 +128,7 @@ class _Planner:
         time_limit_s: float,
         progress: Callable[[str], None] | None,
         ingredients: Ingredients,
+        reuse: tuple[World, Lattice, LabelStore] | None = None,
     ) -> None:
         self.t0 = time.perf_counter()
         self.scene, self.method, self.encoding = scene, method, encoding
@@ -140,16 +141,19 @@ class _Planner:
         opts = scene.planner
         base = min(opts.base_depth, opts.max_depth)
         ta = time.perf_counter()
-        self.world = World(scene)
-        self.lattice = Lattice(
-            self.world,
-            radii=sorted({float(r.radius) for r in scene.robots}),
-            base_depth=base,
-            max_depth=opts.max_depth,
-            mixed_depth=base if ing.lazy_mixed else opts.max_depth,
-        )
+        if reuse is not None:  # planner.replan: the lattice and labels of an earlier plan
+            self.world, self.lattice, self.store = reuse
+        else:
+            self.world = World(scene)
+            self.lattice = Lattice(
+                self.world,
+                radii=sorted({float(r.radius) for r in scene.robots}),
+                base_depth=base,
+                max_depth=opts.max_depth,
+                mixed_depth=base if ing.lazy_mixed else opts.max_depth,
+            )
+            self.store = LabelStore(self.lattice, method=method, workers=workers)
         self.build_s = time.perf_counter() - ta
-        self.store = LabelStore(self.lattice, method=method, workers=workers)
         self.formula_text = to_text(parse(scene.spec.formula))
         formula = nnf(parse(scene.spec.formula, file=scene.path, field="spec.formula"))
         self.ab = Abstraction(

@@ -214,6 +214,15 @@ class LabelStore:
         """
         self._put(self._key(int(cid), target), Label(status=Status.UNKNOWN, proof=UNVERIFIED))
 
+    def discard(self, key: tuple[int, Target]) -> None:
+        """Forget the label of ``key`` as :meth:`items` gives it (``planner.lattice.invalidate``:
+        a label an added obstacle may have made wrong); the next ``ensure`` computes it anew.
+        """
+        if isinstance(key[1], Box):
+            self._region.pop(key, None)  # type: ignore[arg-type]
+        else:
+            self._pair.pop(key, None)  # type: ignore[arg-type]
+
     def refine(self, cid: int) -> list[int]:
         """Subdivide leaf ``cid``; later ``ensure`` calls inherit its FULL/OCCLUDED labels."""
         return self.lattice.subdivide(cid)

@@ -1,0 +1,87 @@
+"""Obstacles added while an episode runs (``parkrangers run --add-obstacle``).
+
+:func:`insert_box` puts a solid box into a running environment: a static PyBullet body (the
+drones collide with it), the environment's ``planner.world.World`` (path-crossing checks),
+and the atom monitor's world (the box blocks lines of sight from the next tick on). The
+environment's ``add_obstacle`` method and ``reset(options={"add_obstacles": ...})`` use it;
+``reset`` first takes out every box added in the previous episode (:func:`restore`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pybullet as p
+
+from envs.monitoring import AtomMonitor
+from envs.world_bodies import build_bodies
+from planner.core.errors import InputError
+from planner.core.geometry import Box
+from planner.core.model import BoxObstacle, Scene
+from planner.world import World
+
+if TYPE_CHECKING:
+    from envs.parallel import ParkRangersParallelEnv
+
+
+def with_box(scene: Scene, box: Box) -> Scene:
+    """The scene with one more box obstacle (named ``obstacle <n>``, n its index)."""
+    extra = BoxObstacle(index=len(scene.obstacles), box=box)
+    return dataclasses.replace(scene, obstacles=(*scene.obstacles, extra))
+
+
+def check_box(scene: Scene, box: object) -> Box:
+    """``box`` as a Box of the scene's dimensions with positive extent (InputError if not)."""
+    if not isinstance(box, Box):
+        try:
+            lo, hi = box  # type: ignore[misc]
+            box = Box.of(lo, hi)
+        except (TypeError, ValueError):
+            raise InputError(f"must be a Box or (min, max), got {box!r}", field="obstacle") from None
+    if box.dims != scene.dimensions or not all(h > lo for lo, h in zip(box.lo, box.hi)):
+        raise InputError(
+            f"must be a {scene.dimensions}D box of positive extent, got {box.to_json()}",
+            field="obstacle",
+        )
+    return box
+
+
+def insert_box(env: ParkRangersParallelEnv, box: Box) -> None:
+    """Add the solid ``box`` to the running environment (module docstring)."""
+    box = check_box(env.scene, box)
+    env.scene = with_box(env.scene, box)
+    _use_world(env, World(env.scene))
+    engine = env.engine
+    name = f"obstacle {len(env.scene.obstacles) - 1}"
+    solids = [s for s in env.world.solids if s.name == name]
+    new = build_bodies(engine._client(), solids, visual=True)  # noqa: SLF001
+    engine.obstacles.update(new)
+    env.added_bodies.extend(new)
+
+
+def restore(env: ParkRangersParallelEnv, scene: Scene) -> None:
+    """Take every added box out again: back to ``scene``'s own obstacles."""
+    if not env.added_bodies:
+        return
+    for body in env.added_bodies:
+        p.removeBody(body, physicsClientId=env.engine._client())  # noqa: SLF001
+        env.engine.obstacles.pop(body, None)
+    env.added_bodies.clear()
+    env.scene = scene
+    _use_world(env, World(scene))
+
+
+def _use_world(env: ParkRangersParallelEnv, world: World) -> None:
+    """Point the environment, its engine and its atom monitor at ``world``."""
+    old = env.atom_monitor
+    env.world = world
+    env.atom_monitor = AtomMonitor(world, old.atoms, rays=old.rays)
+    env.atom_monitor.rng = old.rng  # the ray stream goes on as it would have
+    engine = env.engine
+    engine.world = world
+    d = engine.dims
+    engine._solid_lo = np.array([s.lo[:d] for s in world.solids]).reshape(-1, d)  # noqa: SLF001
+    engine._solid_hi = np.array([s.hi[:d] for s in world.solids]).reshape(-1, d)  # noqa: SLF001
+    engine._clear.clear()  # noqa: SLF001 - clear boxes were checked against the old solids

@@ -70,7 +70,7 @@ class Recorder:
             self.atoms[a].append(vals.get(a))
 
 
-def _active(cells: Sequence[Box], p) -> tuple[Box, ...]:
+def active_cells(cells: Sequence[Box], p) -> tuple[Box, ...]:
     """The planned cells that contain p, or the nearest one."""
     d = [box_distance(c, p) for c in cells]
     inside = tuple(c for c, v in zip(cells, d) if v == 0.0)
@@ -95,7 +95,7 @@ def excursions(
             e = excursion(cells, p)
             exc[r] = max(exc[r], e)
             worst = max(worst, e)
-            row[r] = _active(cells, p)
+            row[r] = active_cells(cells, p)
         active.append(row)
         series.append(round(worst, 5))
     return exc, series, active

@@ -12,7 +12,11 @@
 * ``plan_comparison``: for every atom the plan relied upon (certificate labels, ``in`` atoms
   decided by the cells), per tick ``true`` (held as planned), ``false`` (did not) or ``null``
   (not relied upon at that tick), plus ``all_held`` and the ``first_failure``;
-* ``seed``, ``control_hz`` and ``faults`` (``wind``, ``push``).
+* ``seed``, ``control_hz`` and ``faults`` (``wind``, ``push``, ``add_obstacle`` when given);
+* ``replans``: one object per replanning of the closed loop (``execution.closed_loop``):
+  ``tick``, ``trigger``, ``formula`` (the obligation planned for), ``status``, ``steps``,
+  ``labels_reused`` / ``labels_recomputed`` / ``labels_invalidated``, ``planning_s`` ...
+  (``[]`` with ``--no-replan`` and in reports written before it existed).
 
 >>> rep = RunReport(scene="s", formula="F visible(x,G)", verdict="SATISFIED",
 ...                 violation_tick=None, collisions=[], sim_time_s=0.02, wall_time_s=0.1,
@@ -47,6 +51,7 @@ class StopReason(enum.StrEnum):
     VIOLATION = "violation"
     COLLISION = "collision"
     TIMEOUT = "timeout"
+    INFEASIBLE = "infeasible"  # a replan found no plan: the drones stopped in safe hover
 
 
 STOP_REASONS = tuple(s.value for s in StopReason)
@@ -68,6 +73,7 @@ class RunDetails:
     seed: int
     control_hz: int
     faults: dict[str, Any]
+    replans: list[dict[str, Any]] = dataclasses.field(default_factory=list)
 
     def __post_init__(self) -> None:
         self.stop_reason = StopReason(self.stop_reason)
@@ -126,8 +132,10 @@ class RunReport:
         errs = check_report(doc)
         if errs:
             raise ValueError("; ".join(errs))
-        names = [f.name for f in dataclasses.fields(RunDetails)]
-        details = RunDetails(**{k: doc[k] for k in names}) if all(k in doc for k in names) else None
+        fields = dataclasses.fields(RunDetails)
+        need = [f.name for f in fields if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING]
+        names = [f.name for f in fields if f.name in doc]
+        details = RunDetails(**{k: doc[k] for k in names}) if all(k in doc for k in need) else None
         return cls(**{f.name: doc[f.name] for f in _FIXED}, details=details)
 
 

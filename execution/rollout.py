@@ -50,6 +50,7 @@ class RolloutResult:
         attitudes: robot -> (n, 4) float64 quaternions (x, y, z, w) per tick.
         planned: per tick, robot -> the planned cells at that instant.
         world: the environment's ``planner.world.World`` (for lines of sight).
+        versions: (tick, plan) of every plan flown after the first (closed loop only).
     """
 
     run: RunReport
@@ -58,6 +59,7 @@ class RolloutResult:
     attitudes: dict[str, np.ndarray]
     planned: list[dict[str, tuple[Box, ...]]] = field(repr=False)
     world: World | None = field(default=None, repr=False)
+    versions: list[tuple[int, dict]] = field(default_factory=list, repr=False)
 
     @property
     def report(self) -> dict:
@@ -81,6 +83,7 @@ class FlightOptions:
     monitor_rays: int = 64
     timeout_s: float = 30.0
     dynamics: str = "pybullet"
+    obstacles: Sequence[tuple[int, Box]] = ()  # (tick, box): inserted before that tick
 
 
 def rollout(
@@ -132,7 +135,7 @@ def _flight(
     """Make the environment, fly the plan through it and judge the trace; closes the env."""
     env = _make_env(scene, opts)
     try:
-        env.reset(seed=opts.seed)
+        env.reset(seed=opts.seed, options=reset_options(opts))
         traj = build_trajectory(plan, env.positions(), cruise=opts.cruise, accel=opts.accel)
         rec = Recorder(env, traj, 1.0 / opts.control_hz)
         stop = _fly(env, rec, opts=opts, progress=progress)
@@ -140,6 +143,11 @@ def _flight(
         return rec, outcome, env.world
     finally:
         env.close()
+
+
+def reset_options(opts: FlightOptions) -> dict:
+    """The environment's ``reset`` options of a flight: the boxes added at run time."""
+    return {"add_obstacles": [(tick, box) for tick, box in opts.obstacles]}
 
 
 def _make_env(scene: Scene, opts: FlightOptions) -> ParkRangersParallelEnv:
@@ -283,10 +291,20 @@ class _Outcome:
 
 
 def _report(
-    scene: Scene, plan: Mapping, rec: Recorder, *, opts: FlightOptions, outcome: _Outcome
+    scene: Scene,
+    plan: Mapping,
+    rec: Recorder,
+    *,
+    opts: FlightOptions,
+    outcome: _Outcome,
+    relied: Mapping | None = None,
+    replans: Sequence[dict] = (),
 ) -> RunReport:
-    """The run report of a recorded flight."""
+    """The run report of a recorded flight (``relied``: the atoms every plan version relied
+    on, default the plan's; ``replans``: the closed loop's, ``execution.closed_loop``).
+    """
     exc, series, active = excursions(rec)
+    relied = relied_atoms(plan, scene) if relied is None else relied
     return RunReport(
         scene=scene.name,
         formula=scene.spec.formula,
@@ -309,12 +327,21 @@ def _report(
             violation_atoms=outcome.blamed,
             cell_excursion_m={r: round(v, 5) for r, v in exc.items()},
             excursion_m=series,
-            plan_comparison=compare_with_plan(relied_atoms(plan, scene), active, rec.atoms),
+            plan_comparison=compare_with_plan(relied, active, rec.atoms),
             seed=opts.seed,
             control_hz=opts.control_hz,
-            faults={"wind": opts.wind, "push": [p.to_json() for p in opts.pushes]},
+            faults=faults_json(opts),
+            replans=list(replans),
         ),
     )
+
+
+def faults_json(opts: FlightOptions) -> dict[str, Any]:
+    """The report's ``faults``: wind, pushes and (when there are any) the added obstacles."""
+    out: dict[str, Any] = {"wind": opts.wind, "push": [p.to_json() for p in opts.pushes]}
+    if opts.obstacles:
+        out["add_obstacle"] = [{"tick": t, **b.to_json()} for t, b in opts.obstacles]
+    return out
 
 
 def fly(scene: Scene, plan: Mapping, **overrides: Any) -> dict:

@@ -9,7 +9,6 @@ environment's ``add_obstacle`` method and ``reset(options={"add_obstacles": ...}
 
 from __future__ import annotations
 
-import dataclasses
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -19,17 +18,11 @@ from envs.monitoring import AtomMonitor
 from envs.world_bodies import build_bodies
 from planner.core.errors import InputError
 from planner.core.geometry import Box
-from planner.core.model import BoxObstacle, Scene
+from planner.core.model import Scene
 from planner.world import World
 
 if TYPE_CHECKING:
     from envs.parallel import ParkRangersParallelEnv
-
-
-def with_box(scene: Scene, box: Box) -> Scene:
-    """The scene with one more box obstacle (named ``obstacle <n>``, n its index)."""
-    extra = BoxObstacle(index=len(scene.obstacles), box=box)
-    return dataclasses.replace(scene, obstacles=(*scene.obstacles, extra))
 
 
 def check_box(scene: Scene, box: object) -> Box:
@@ -51,7 +44,7 @@ def check_box(scene: Scene, box: object) -> Box:
 def insert_box(env: ParkRangersParallelEnv, box: Box) -> None:
     """Add the solid ``box`` to the running environment (module docstring)."""
     box = check_box(env.scene, box)
-    env.scene = with_box(env.scene, box)
+    env.scene = env.scene.with_box(box)
     _use_world(env, World(env.scene))
     engine = env.engine
     name = f"obstacle {len(env.scene.obstacles) - 1}"

@@ -157,6 +157,18 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="STEP:DX,DY,DZ",
         help="displace the drones by (DX,DY,DZ) m at control tick STEP (repeatable)",
     )
+    s.add_argument(
+        "--add-obstacle",
+        action="append",
+        default=[],
+        metavar="TICK:X0,Y0,Z0:X1,Y1,Z1",
+        help="insert a solid box at control tick TICK, in the simulator and the planner (repeatable)",
+    )
+    s.add_argument(
+        "--no-replan",
+        action="store_true",
+        help="fly the first plan to the end whatever happens (default: replan when the world disagrees)",
+    )
     s.add_argument("--json", action="store_true", help="print the summary as one JSON object")
 
     s = command("survey", "write a survey scene from a DEM and a turbines CSV")

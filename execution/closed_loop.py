@@ -310,3 +310,4 @@ def fly_closed_loop(
     return ex.run()
 
 
+

@@ -5,10 +5,15 @@ Outputs (defaults under ``recordings/`` in the current directory, named after th
 (top-down and side picture) and, when the plan was computed here, ``<name>.plan.json``. Every
 file is written atomically. stdout gets a short summary; progress goes to stderr.
 
+The flight is closed-loop (:mod:`execution.closed_loop`: replan from the drones' positions
+when a drone strays, a relied-upon atom disagrees or ``--add-obstacle`` changes the world);
+``--no-replan`` flies the first plan whatever happens.
+
 Exit codes: 0 when the spec is SATISFIED without collision; 1 when VIOLATED or INCONCLUSIVE,
-after a collision, when no plan exists, or when the ``--plan`` file fails validation (reasons
+after a collision, when no plan exists (at the start, or ``infeasible from tick T`` at a
+replan), or when the ``--plan`` file fails validation (reasons
 on stderr); 2 on bad input (scene, malformed plan file or a plan for another scene,
-``--push``/``--wind`` syntax, an output path that cannot be written, ``--gui`` without a
+``--push``/``--wind``/``--add-obstacle`` syntax, an output path that cannot be written, ``--gui`` without a
 display), checked before any planning or flying. The outputs are published together at the
 end: when writing one fails, none is left behind. ``--json``: stdout gets one JSON object
 (:func:`summary_json`) instead of the summary lines.
@@ -27,16 +32,19 @@ from pathlib import Path
 
 from execution.analysis import region_roles
 from execution.cliutil import OutputSet, check_output, info
+from execution.closed_loop import Executor
 from execution.cmd_plan import plan_line, read_plan_file
-from execution.faults import Push, parse_push
+from execution.faults import Push, parse_obstacle, parse_push
 from execution.plot import plot_run, save_plot
 from execution.progress import Progress
 from execution.recording import record_run, recording_enabled
-from execution.report import dumps_report, summary_lines
-from execution.rollout import RolloutResult, rollout
+from execution.report import dumps_report, replan_line, summary_lines
+from execution.rollout import FlightOptions, RolloutResult, rollout
 from planner.core.errors import InputError
+from planner.core.geometry import Box
 from planner.core.model import Scene
 from planner.ltl import Verdict, parse
+from planner.replan import Replanner
 from planner.scene import load_scene
 from planner.solve import solve_scene
 from planner.validate import validate_plan
@@ -50,6 +58,8 @@ class RunRequest:
     """The validated options of one ``run``: faults, seed, GUI and the output paths."""
 
     pushes: list[Push]
+    obstacles: list[tuple[int, Box]]
+    replan: bool
     wind: float
     seed: int
     gui: bool
@@ -63,11 +73,16 @@ def run(ns: argparse.Namespace) -> int:
     scene = load_scene(ns.scene)
     req = _request(ns, scene)
     t0 = time.perf_counter()
-    plan, plan_path = _get_plan(ns, scene, req)
-    if plan is None:
-        return 1
-    plan_s = time.perf_counter() - t0
-    res = _fly(scene, plan, req)
+    replanner = Replanner(scene) if req.replan else None
+    try:
+        plan, plan_path = _get_plan(ns, scene, req, replanner=replanner)
+        if plan is None:
+            return 1
+        plan_s = time.perf_counter() - t0
+        res = _fly(scene, plan, req, replanner=replanner)
+    finally:
+        if replanner is not None:
+            replanner.close()
     with OutputSet() as outs:
         if plan_path is None:  # planned here: keep the plan next to the report
             plan_path = req.paths["plan"]
@@ -94,6 +109,8 @@ def summary_json(scene: Scene, rep: dict, files: dict[str, str], *, exit_code: i
     keys = ("verdict", "violation_tick", "violation_atoms", "collisions", "sim_time_s")
     doc = {"scene": scene.name, **{k: rep.get(k) for k in keys}}
     doc["max_cell_excursion_m"] = rep.get("max_cell_excursion_m")
+    doc["stop_reason"] = rep.get("stop_reason")
+    doc["replans"] = len(rep.get("replans", []))
     doc["files"] = {k: v.split("  (")[0] for k, v in files.items()}
     doc["exit_code"] = exit_code
     return doc
@@ -106,11 +123,15 @@ def _request(ns: argparse.Namespace, scene: Scene) -> RunRequest:
         if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
             raise InputError("no display (DISPLAY is not set): run without --gui", field="--gui")
     pushes = [parse_push(t, dims=scene.dimensions, robots=robots) for t in (ns.push or [])]
+    added = getattr(ns, "add_obstacle", None) or []
+    obstacles = [parse_obstacle(t, dims=scene.dimensions, bounds=scene.bounds) for t in added]
     wind = float(getattr(ns, "wind", 0.0) or 0.0)
     if not math.isfinite(wind) or wind < 0:
         raise InputError(f"must be a finite number >= 0, got {wind}", field="--wind")
     req = RunRequest(
         pushes=pushes,
+        obstacles=obstacles,
+        replan=not getattr(ns, "no_replan", False),
         wind=wind,
         seed=int(getattr(ns, "seed", 0) or 0),
         gui=bool(getattr(ns, "gui", False)),
@@ -154,9 +175,12 @@ def _check_outputs(paths: dict[str, Path], ns: argparse.Namespace) -> None:
         check_output(p, field=opt, make_parent=not given)
 
 
-def _fly(scene: Scene, plan: dict, req: RunRequest) -> RolloutResult:
+def _fly(
+    scene: Scene, plan: dict, req: RunRequest, *, replanner: Replanner | None
+) -> RolloutResult:
     """Fly the plan with progress on stderr (:mod:`execution.progress`: a bar of sim time on a
-    terminal, else a line when the flight starts and one when it ends).
+    terminal, else a line when the flight starts and one when it ends); in closed loop
+    (:mod:`execution.closed_loop`) unless ``--no-replan`` (no ``replanner``).
     """
     with Progress() as prog:
         prog.stage(f"flying {len(scene.robots)} drone(s) through {len(plan['cells']) - 1} plan steps")
@@ -164,9 +188,17 @@ def _fly(scene: Scene, plan: dict, req: RunRequest) -> RolloutResult:
         def progress(t: float, total: float) -> None:
             prog.update(f"{t:.1f} / {total:.1f} s sim", completed=t, total=total)
 
-        res = rollout(
-            scene, plan, seed=req.seed, wind=req.wind, pushes=req.pushes, gui=req.gui, progress=progress
+        opts = FlightOptions(
+            seed=req.seed, wind=req.wind, pushes=req.pushes, gui=req.gui, obstacles=req.obstacles
         )
+        if replanner is None:
+            res = rollout(scene, plan, options=opts, progress=progress)
+        else:
+            res = Executor(
+                scene, plan, options=opts, replanner=replanner, progress=progress
+            ).run()
+        for r in res.report.get("replans", []):
+            info(replan_line(r))
         prog.done(f"flown: {res.report['verdict']}, {res.report['sim_time_s']:.1f} s sim")
     return res
 
@@ -217,7 +249,7 @@ def _publish(path: Path) -> None:
 
 
 def _get_plan(
-    ns: argparse.Namespace, scene: Scene, req: RunRequest
+    ns: argparse.Namespace, scene: Scene, req: RunRequest, *, replanner: Replanner | None
 ) -> tuple[dict | None, Path | None]:
     """The plan dict (validated) and the file it came from; (None, None) when there is none."""
     given = req.given_plan
@@ -232,7 +264,11 @@ def _get_plan(
         return plan, Path(given)
     with Progress() as prog:
         prog.stage(f"planning {scene.name}")
-        result = solve_scene(scene, progress=prog.update)
+        if replanner is None:
+            result = solve_scene(scene, progress=prog.update)
+        else:  # the same planning, keeping its lattice and labels for replanning
+            replanner.progress = prog.update
+            result = replanner.plan().result
         prog.done(plan_line(result))
     if not result.found:
         if req.json:

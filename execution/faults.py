@@ -1,8 +1,11 @@
-"""Faults injected into a run: displacement pushes (``parkrangers run --push``).
+"""Faults injected into a run: displacement pushes (``parkrangers run --push``) and obstacles
+added at run time (``--add-obstacle``).
 
 At control tick ``STEP`` the named drones (all by default) are displaced by ``(DX, DY[, DZ])``
 m just before the physics step that produces tick ``STEP``, so the monitor sees the displaced
-drone at that tick. (Wind gusts are the environment's own, seeded ``wind`` option.)
+drone at that tick. ``--add-obstacle TICK:X0,Y0,Z0:X1,Y1,Z1`` inserts the solid box with those
+corners before the control step that produces tick ``TICK``. (Wind gusts are the environment's
+own, seeded ``wind`` option.)
 """
 
 from __future__ import annotations
@@ -13,6 +16,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from planner.core.errors import InputError
+from planner.core.geometry import Box
 
 _PUSH = re.compile(r"^\s*(\d+)\s*:\s*([^@]+?)\s*(?:@\s*([A-Za-z0-9_,\- ]+))?\s*$")
 
@@ -60,3 +64,36 @@ def parse_push(text: str, *, dims: int, robots: Sequence[str]) -> Push:
         if unknown or not names:
             raise bad(f"unknown robot {unknown[0] if unknown else ''!r} (robots: {list(robots)})")
     return Push(tick=tick, delta=delta, robots=names)
+
+
+def parse_obstacle(text: str, *, dims: int, bounds: Box) -> tuple[int, Box]:
+    """Parse ``TICK:X0,Y0,Z0:X1,Y1,Z1`` (``X0,Y0:X1,Y1`` in a 2D scene): (tick, box).
+
+    Raises:
+        InputError: naming ``--add-obstacle`` and the value.
+    """
+
+    def bad(what: str) -> InputError:
+        return InputError(f"{what}, got {text!r}", field="--add-obstacle")
+
+    shape = "TICK:X0,Y0:X1,Y1" if dims == 2 else "TICK:X0,Y0,Z0:X1,Y1,Z1"
+    parts = [s.strip() for s in text.split(":")]
+    if len(parts) != 3 or not parts[0].isdigit():
+        raise bad(f"must be {shape}")
+    tick = int(parts[0])
+    if tick < 1:
+        raise bad("TICK must be a control tick >= 1")
+    try:
+        lo, hi = (tuple(float(v) for v in s.split(",")) for s in parts[1:])
+    except ValueError:
+        raise bad("the corners must be numbers") from None
+    if len(lo) != dims or len(hi) != dims:
+        raise bad(f"each corner must have {dims} coordinates in this {dims}D scene")
+    if not all(math.isfinite(v) for v in (*lo, *hi)):
+        raise bad("the corners must be finite")
+    if not all(b > a for a, b in zip(lo, hi)):
+        raise bad("the second corner must be above the first on every axis")
+    box = Box(lo, hi)
+    if not box.intersects(bounds):
+        raise bad(f"the box lies outside the scene bounds {bounds.to_json()}")
+    return tick, box

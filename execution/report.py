@@ -257,9 +257,24 @@ def summary_lines(rep: Mapping, *, files: Mapping[str, str] | None = None) -> li
         lines.append(f"violation: tick {rep['violation_tick']} (t = {t:.3f} s), atom {atoms}")
     for c in rep.get("collisions", []):
         lines.append(f"collision: tick {c['tick']}, robot {c['robot']} with {c['with']}")
+    lines += [replan_line(e) for e in rep.get("replans", [])]
     for what, path in (files or {}).items():
         lines.append(f"{what}: {path}")
     return lines
+
+
+def replan_line(entry: Mapping[str, Any]) -> str:
+    """One line about one replanning (stderr of ``parkrangers run``, the summary)."""
+    head = f"replan at tick {entry['tick']} ({entry['trigger']}: {entry.get('detail', '')})"
+    if entry.get("reason"):
+        return f"{head}: {entry['reason']}"
+    if entry.get("status") == "satisfied":
+        return f"{head}: nothing left to satisfy"
+    return (
+        f"{head}: {entry.get('steps')} steps for {entry['formula']!r} in "
+        f"{entry.get('planning_s', 0.0):.2f} s, labels {entry.get('labels_reused', 0)} reused / "
+        f"{entry.get('labels_recomputed', 0)} computed / {entry['labels_invalidated']} invalidated"
+    )
 
 
 def dumps_report(rep: Mapping) -> str:

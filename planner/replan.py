@@ -20,13 +20,13 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 from planner.core.geometry import Box
-from planner.core.model import BoxObstacle, Scene
+from planner.core.model import Scene
 from planner.lattice import LabelStore, Lattice
+from planner.lattice.invalidate import Invalidation, invalidate
 from planner.ltl import Formula, to_text
 from planner.plan import PlanResult
 from planner.solve import Ingredients, _Planner
 from planner.world import World
-from planner.lattice.invalidate import Invalidation, invalidate
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -146,7 +146,7 @@ class Replanner:
         """
         if box.dims != self.scene.dimensions:
             raise ValueError(f"box {box} must have {self.scene.dimensions} coordinates")
-        self.scene = with_box(self.scene, box)
+        self.scene = self.scene.with_box(box)
         self.added.append(box)
         if self._base is None:
             return Invalidation()
@@ -161,12 +161,6 @@ class Replanner:
         """Shut the labelling workers down (the lattice and labels stay)."""
         if self._base is not None:
             self._base[2].close()
-
-
-def with_box(scene: Scene, box: Box) -> Scene:
-    """The scene with one more box obstacle (index: the next one)."""
-    extra = BoxObstacle(index=len(scene.obstacles), box=box)
-    return dataclasses.replace(scene, obstacles=(*scene.obstacles, extra))
 
 
 def _inside(bounds: Box, p: Sequence[float]) -> tuple[float, ...]:

@@ -6,6 +6,7 @@ the format is documented field by field in ``scenes/README.md``.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import ClassVar
 
@@ -143,6 +144,13 @@ class Scene:
 
     def region(self, name: str) -> Region:
         return next(r for r in self.regions if r.name == name)
+
+    def with_box(self, box: Box) -> Scene:
+        """This scene with one more solid box obstacle (index: the next one), as inserted at
+        run time (``parkrangers run --add-obstacle``).
+        """
+        extra = BoxObstacle(index=len(self.obstacles), box=box)
+        return dataclasses.replace(self, obstacles=(*self.obstacles, extra))
 
     def obstacle_counts(self) -> dict[str, int]:
         """Number of obstacles per type, in order of first appearance."""

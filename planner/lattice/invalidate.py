@@ -63,7 +63,7 @@ def invalidate(lattice: Lattice, store: LabelStore, box: Box) -> Invalidation:
         cid, target = key
         if label.status is Status.FULL:
             other = target if isinstance(target, Box) else lattice.box(target)
-            wrong = _may_meet_hull(world.hull_points(lattice.box(cid), other), lo, hi, corners)
+            wrong = _may_meet_hull(world.hull_points(lattice.box(cid), other), (lo, hi, corners))
         elif label.status is Status.PARTIAL and label.free_segment is not None:
             p, q = (lift_points(np.asarray(v, dtype=np.float64)) for v in label.free_segment)
             wrong = bool(segments_maybe_meet(p[None], q[None], box_planes(lo, hi), grow=EPS)[0])
@@ -79,10 +79,11 @@ def invalidate(lattice: Lattice, store: LabelStore, box: Box) -> Invalidation:
     )
 
 
-def _may_meet_hull(pts: np.ndarray, lo: np.ndarray, hi: np.ndarray, corners: np.ndarray) -> bool:
+def _may_meet_hull(pts: np.ndarray, box: tuple[np.ndarray, np.ndarray, np.ndarray]) -> bool:
     """False only if the box [lo, hi] misses conv(pts) grown by ``EPS`` (bounding boxes apart,
     or a facet plane of the hull with every corner of the box beyond it).
     """
+    lo, hi, corners = box
     if np.any(pts.min(axis=0) > hi + EPS) or np.any(pts.max(axis=0) < lo - EPS):
         return False
     planes = hull_planes(pts, grow=EPS)

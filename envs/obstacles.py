@@ -9,7 +9,7 @@ environment's ``add_obstacle`` method and ``reset(options={"add_obstacles": ...}
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import Any
 
 import numpy as np
 import pybullet as p
@@ -20,9 +20,6 @@ from planner.core.errors import InputError
 from planner.core.geometry import Box
 from planner.core.model import Scene
 from planner.world import World
-
-if TYPE_CHECKING:
-    from envs.parallel import ParkRangersParallelEnv
 
 
 def check_box(scene: Scene, box: object) -> Box:
@@ -41,7 +38,7 @@ def check_box(scene: Scene, box: object) -> Box:
     return box
 
 
-def insert_box(env: ParkRangersParallelEnv, box: Box) -> None:
+def insert_box(env: Any, box: Box) -> None:
     """Add the solid ``box`` to the running environment (module docstring)."""
     box = check_box(env.scene, box)
     env.scene = env.scene.with_box(box)
@@ -54,7 +51,7 @@ def insert_box(env: ParkRangersParallelEnv, box: Box) -> None:
     env.added_bodies.extend(new)
 
 
-def restore(env: ParkRangersParallelEnv, scene: Scene) -> None:
+def restore(env: Any, scene: Scene) -> None:
     """Take every added box out again: back to ``scene``'s own obstacles."""
     if not env.added_bodies:
         return
@@ -66,7 +63,7 @@ def restore(env: ParkRangersParallelEnv, scene: Scene) -> None:
     _use_world(env, World(scene))
 
 
-def _use_world(env: ParkRangersParallelEnv, world: World) -> None:
+def _use_world(env: Any, world: World) -> None:
     """Point the environment, its engine and its atom monitor at ``world``."""
     old = env.atom_monitor
     env.world = world

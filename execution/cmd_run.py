@@ -223,6 +223,7 @@ def _write_outputs(
         world=res.world,
         solids=solids,
         roles=roles,
+        versions=res.versions,
     ):
         written["recording"] = f"{paths['recording']}  (view: rerun {paths['recording']})"
     else:

@@ -7,7 +7,8 @@ for its planned cells (dashed outlines, numbered by plan step) and its flown pat
 robot first saw each target (the first tick its ``visible`` atom was true) a star marks its
 position, with a dotted line of sight to the target. The side view projects every obstacle
 along y, so it draws them faded and behind the regions: a target behind a building (in y)
-stays visible rather than looking buried in it.
+stays visible rather than looking buried in it. Boxes added at run time are hatched brown;
+each replan is a numbered diamond at the drones' positions (closed loop, ``replans``).
 """
 
 from __future__ import annotations
@@ -240,6 +241,23 @@ def _draw_paths(ax, report: Mapping, robots, *, axes: tuple[int, int]) -> None:
             ax.plot(p[axes[0]], p[axes[1]], "*", color="black", ms=12, zorder=9)
 
 
+def _draw_replans(ax, report: Mapping, robots, *, axes: tuple[int, int]) -> None:
+    """Boxes added at run time (hatched) and, at each replan, every drone's position (a black
+    diamond numbered by the replan).
+    """
+    i, j = axes
+    for ob in report.get("faults", {}).get("add_obstacle", []):
+        box = Box.of(ob["min"], ob["max"]).lifted(obstacle=True)
+        _rect(ax, box, axes, fc="#7a3c14", ec="black", alpha=0.45, hatch="//", zorder=4)
+    for n, entry in enumerate(report.get("replans", []), start=1):
+        for r in robots:
+            pts = report["trajectory"].get(r, [])
+            if entry["tick"] < len(pts):
+                p = [*pts[entry["tick"]], 0.5][:3]
+                ax.plot(p[i], p[j], "D", color="white", mec="black", ms=7, zorder=10)
+                ax.annotate(str(n), (p[i], p[j]), xytext=(4, 4), textcoords="offset points", fontsize=7, zorder=10)
+
+
 def plot_run(
     scene: Scene,
     plan: Mapping | None,
@@ -282,6 +300,7 @@ def plot_run(
         if cells:
             _draw_cells(ax, robots, cells, axes=axes)
         _draw_paths(ax, report, robots, axes=axes)
+        _draw_replans(ax, report, robots, axes=axes)
         _draw_first_seen(ax, scene, report, axes=axes)
         _frame(ax, b, axes=axes, title=view)
     _legend(fig, axs[0][0], scene, report=report, roles=roles, ncol=8 if len(views) > 1 else 4)

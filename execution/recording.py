@@ -17,6 +17,7 @@ Entity tree (2D scenes are lifted to 3D: cells to z in [0, 1], drones at z = 0.5
 | ``log/certificate`` | ``TextLog`` of every certificate label | ``step`` |
 | ``log/events`` | ``TextLog``: steps reached, pushes, collisions, the verdict | ``sim_time`` |
 
+Replanned plan versions, added boxes and replans: :mod:`execution.recording_replans`.
 The blueprint lays out the 3D view, the atom and status series and the log. Logging happens
 after the run, from the report, so neither ``planner`` nor ``envs`` ever logs. ``RERUN=off``
 in the environment disables rerun: :func:`record_run` then writes nothing and returns False.
@@ -33,6 +34,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from execution.recording_replans import log_replans
 from planner.core.geometry import Box, lift_points
 from planner.scene import Scene
 from planner.world.shapes import build_solids
@@ -360,8 +362,10 @@ def record_run(
     world=None,
     solids=None,
     roles: Mapping[str, str] | None = None,
+    versions: Sequence[tuple[int, Mapping]] = (),
 ) -> bool:
-    """Write the recording of one run to ``path`` atomically (temporary file, then rename).
+    """Write the recording of one run to ``path`` atomically (temporary file, then rename);
+    ``versions``: (tick, plan) of each replanned plan (:mod:`execution.recording_replans`).
 
     Returns:
         True when written; False when ``RERUN=off`` disabled recording (nothing written).
@@ -376,9 +380,7 @@ def record_run(
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".rrd", dir=path.parent)
     os.close(fd)
     try:
-        rec = rr.RecordingStream(
-            "parkrangers", recording_id=f"{scene.name}-{report.get('seed', 0)}"
-        )
+        rec = rr.RecordingStream("parkrangers", recording_id=f"{scene.name}-{report.get('seed', 0)}")
         rec.set_log_time_enabled(False)  # same run, same file contents (but for the ids)
         rec.save(tmp, default_blueprint=blueprint())
         rec.send_recording_name(f"{scene.name}: {report['verdict']}")
@@ -388,6 +390,7 @@ def record_run(
         log_atoms(rec, report)
         log_sight(rec, scene, report, world=world, robots=robots)
         log_events(rec, report)
+        log_replans(rec, report, versions=versions, robots=robots, dims=scene.dimensions)
         rec.flush()
         rec.disconnect()
         os.replace(tmp, path)

@@ -261,6 +261,7 @@ class Executor:
             entry.update(status="satisfied", steps=0, planning_s=0.0)
             return True
         starts = {r: p for r, p in env.positions().items() if r in env.agents}
+        entry["starts"] = {r: [float(v) for v in p] for r, p in starts.items()}
         rp = self.replanner.plan(formula=goal, starts=starts)
         res = rp.result
         entry.update(

@@ -16,7 +16,7 @@
 * ``replans``: one object per replanning of the closed loop (``execution.closed_loop``):
   ``tick``, ``trigger``, ``formula`` (the obligation planned for), ``status``, ``steps``,
   ``labels_reused`` / ``labels_recomputed`` / ``labels_invalidated``, ``planning_s`` ...
-  (``[]`` with ``--no-replan`` and in reports written before it existed).
+  (``[]`` when nothing triggered one; absent with ``--no-replan`` and in older reports).
 
 >>> rep = RunReport(scene="s", formula="F visible(x,G)", verdict="SATISFIED",
 ...                 violation_tick=None, collisions=[], sim_time_s=0.02, wall_time_s=0.1,
@@ -73,7 +73,7 @@ class RunDetails:
     seed: int
     control_hz: int
     faults: dict[str, Any]
-    replans: list[dict[str, Any]] = dataclasses.field(default_factory=list)
+    replans: list[dict[str, Any]] | None = None  # None (not written): a fixed-plan flight
 
     def __post_init__(self) -> None:
         self.stop_reason = StopReason(self.stop_reason)
@@ -121,7 +121,10 @@ class RunReport:
             doc[f.name] = _plain(getattr(self, f.name))
         if self.details is not None:
             for f in dataclasses.fields(self.details):
-                doc[f.name] = _plain(getattr(self.details, f.name))
+                value = getattr(self.details, f.name)
+                if value is None and f.default is None:  # an optional addition left out
+                    continue
+                doc[f.name] = _plain(value)
         return doc
 
     @classmethod
@@ -133,7 +136,7 @@ class RunReport:
         if errs:
             raise ValueError("; ".join(errs))
         fields = dataclasses.fields(RunDetails)
-        need = [f.name for f in fields if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING]
+        need = [f.name for f in fields if f.default is dataclasses.MISSING]
         names = [f.name for f in fields if f.name in doc]
         details = RunDetails(**{k: doc[k] for k in names}) if all(k in doc for k in need) else None
         return cls(**{f.name: doc[f.name] for f in _FIXED}, details=details)

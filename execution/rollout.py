@@ -298,7 +298,7 @@ def _report(
     opts: FlightOptions,
     outcome: _Outcome,
     relied: Mapping | None = None,
-    replans: Sequence[dict] = (),
+    replans: Sequence[dict] | None = None,
 ) -> RunReport:
     """The run report of a recorded flight (``relied``: the atoms every plan version relied
     on, default the plan's; ``replans``: the closed loop's, ``execution.closed_loop``).
@@ -331,7 +331,7 @@ def _report(
             seed=opts.seed,
             control_hz=opts.control_hz,
             faults=faults_json(opts),
-            replans=list(replans),
+            replans=None if replans is None else list(replans),
         ),
     )
 

@@ -26,11 +26,11 @@ def check_box(scene: Scene, box: object) -> Box:
     """``box`` as a Box of the scene's dimensions with positive extent (InputError if not)."""
     if not isinstance(box, Box):
         try:
-            lo, hi = box  # type: ignore[misc]
-            box = Box.of(lo, hi)
-        except (TypeError, ValueError):
+            corners: Any = box
+            box = Box.of(corners[0], corners[1])
+        except (TypeError, ValueError, IndexError):
             raise InputError(f"must be a Box or (min, max), got {box!r}", field="obstacle") from None
-    if box.dims != scene.dimensions or not all(h > lo for lo, h in zip(box.lo, box.hi)):
+    if box.dims != scene.dimensions or not all(b > a for a, b in zip(box.lo, box.hi)):
         raise InputError(
             f"must be a {scene.dimensions}D box of positive extent, got {box.to_json()}",
             field="obstacle",

@@ -58,7 +58,7 @@ from planner.ltl import Const
 from planner.ltl.ast import to_text
 from planner.ltl.obligation import obligation
 from planner.replan import Replanner
-from planner.scene import Scene
+from planner.scene import BoxObstacle, Scene
 from planner.validate import validate_plan
 
 
@@ -213,14 +213,14 @@ class Executor:
 
     def _world_changed(self, env: ParkRangersParallelEnv, known: int) -> tuple[str, str] | None:
         """Boxes the environment got since the last tick, passed on to the planner's world."""
-        new = env.scene.obstacles[known:]
-        for ob in new:
-            inv = self.replanner.add_obstacle(ob.box)  # type: ignore[attr-defined]
+        new = [ob.box for ob in env.scene.obstacles[known:] if isinstance(ob, BoxObstacle)]
+        for box in new:
+            inv = self.replanner.add_obstacle(box)
             self._dropped["labels"] += inv.labels
             self._dropped["cells"] += inv.occupancy
         if not new:
             return None
-        return "obstacle", ", ".join(json.dumps(ob.box.to_json()) for ob in new)  # type: ignore[attr-defined]
+        return "obstacle", ", ".join(json.dumps(box.to_json()) for box in new)
 
     def _detect(self, rec: Recorder, env: ParkRangersParallelEnv) -> tuple[str, str] | None:
         """The first trigger of this tick: an excursion, then a contradicted atom."""
@@ -260,8 +260,8 @@ class Executor:
         if goal == Const(True):  # nothing left to satisfy: keep hovering, the run is done
             entry.update(status="satisfied", steps=0, planning_s=0.0)
             return True
-        starts = {r: p for r, p in env.positions().items() if r in env.agents}
-        entry["starts"] = {r: [float(v) for v in p] for r, p in starts.items()}
+        starts = {r: [float(v) for v in p] for r, p in env.positions().items() if r in env.agents}
+        entry["starts"] = starts
         rp = self.replanner.plan(formula=goal, starts=starts)
         res = rp.result
         entry.update(

@@ -14,7 +14,14 @@ import pytest
 from planner.ltl import Const, Monitor, evaluate, parse, to_text
 from planner.ltl.obligation import obligation, progress
 from planner.ltl.obligation import progress as _progress
-from tests.planner.ltl.generators import ATOMS, fit, flloat_text, random_formula, random_trace, ref_holds
+from tests.planner.ltl.generators import (
+    ATOMS,
+    fit,
+    flloat_text,
+    random_formula,
+    random_trace,
+    ref_holds,
+)
 
 flloat_ltlf = pytest.importorskip("flloat.parser.ltlf")
 

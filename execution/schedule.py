@@ -57,9 +57,11 @@ class Schedule:
 
     @property
     def steps(self) -> int:
-        """Plan steps of the whole schedule: those flown before the last version, plus its own."""
-        last = self.segments[-1]
-        return last.offset + (last.traj.steps if last.traj is not None else 0)
+        """Plan steps of the whole schedule: those flown before the last version, plus its own
+        (while hovering: of the version the hover interrupted).
+        """
+        last = next(seg for seg in reversed(self.segments) if seg.traj is not None)
+        return last.offset + last.traj.steps  # type: ignore[union-attr]
 
     @property
     def duration(self) -> float:

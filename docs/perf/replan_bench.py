@@ -7,7 +7,7 @@ read from the run report. Then the same problem (the scene with the box, the dro
 positions at the replan, the remaining formula) is planned from scratch, and the two are
 compared: label tests and wall time. ``docs/performance.md`` ("Replanning") quotes the output.
 
-    .venv/bin/python examples/replan_latency.py [--workers 1] [SCENE ...]
+    .venv/bin/python docs/perf/replan_bench.py [--workers 1] [SCENE ...]
 """
 
 from __future__ import annotations

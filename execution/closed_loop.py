@@ -270,6 +270,8 @@ class Executor:
             labels_reused=rp.labels_reused,
             labels_recomputed=rp.labels_computed,
             label_tests=rp.label_tests,
+            rounds=res.stats.rounds,
+            smt_s=res.stats.planning_s,
             planning_s=round(rp.planning_s, 4),
         )
         if not res.found:

@@ -46,7 +46,8 @@ def measure(path: str, *, workers: int) -> None:
     rep = ex.run().report
     for e in rep["replans"]:
         print(f"  replan at tick {e['tick']} ({e['trigger']}): {e['status']}, "
-              f"{e.get('steps')} steps, planning {e.get('planning_s', 0):.2f} s + validation "
+              f"{e.get('steps')} steps, {e.get('rounds')} rounds, planning "
+              f"{e.get('planning_s', 0):.2f} s (SMT {e.get('smt_s', 0):.2f} s) + validation "
               f"{e.get('validation_s', 0):.2f} s; labels {e.get('labels_reused')} reused, "
               f"{e.get('labels_recomputed')} computed ({e.get('label_tests')} tests), "
               f"{e['labels_invalidated']} invalidated, {e['cells_invalidated']} cell answers dropped")
@@ -58,7 +59,8 @@ def measure(path: str, *, workers: int) -> None:
         wall = time.perf_counter() - t0
         tests = fresh.stats.label_tests
         print(f"  from scratch: {fresh.status}, {len(fresh.cells) - 1 if fresh.found else None} "
-              f"steps, {wall:.2f} s, {fresh.stats.labels_computed} labels ({tests} tests); "
+              f"steps, {fresh.stats.rounds} rounds, {wall:.2f} s (SMT {fresh.stats.planning_s:.2f}"
+              f" s), {fresh.stats.labels_computed} labels ({tests} tests); "
               f"reuse saves {1 - e['label_tests'] / max(tests, 1):.0%} of the label tests and "
               f"{1 - e['planning_s'] / max(wall, 1e-9):.0%} of the wall time")
     print(f"  verdict {rep['verdict']} ({rep['stop_reason']})")

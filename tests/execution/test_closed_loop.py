@@ -13,11 +13,14 @@ import json
 
 import numpy as np
 import pytest
+from rerun.chunk import RrdReader
 
 import envs
 from execution.cli import main
 from execution.closed_loop import Executor
 from execution.faults import parse_push
+from execution.plot import plot_run
+from execution.recording import record_run
 from execution.rollout import FlightOptions, rollout
 from execution.trajectory import build_trajectory, excursion
 from planner.core.geometry import Box
@@ -51,7 +54,8 @@ def _monitor_verdict(formula: str, atoms: dict, n: int, *, finish: bool = False)
     return m.finish() if finish else m.verdict
 
 
-def test_a_push_forces_a_replan_from_where_the_drone_is() -> None:
+@pytest.fixture(scope="module")
+def pushed():
     scene = load_scene(SCENE)
     rp, plan = _fresh_planned(scene)
     push = parse_push("60:0,3,0", dims=3, robots=["x"])
@@ -60,6 +64,11 @@ def test_a_push_forces_a_replan_from_where_the_drone_is() -> None:
         res = Executor(scene, plan, options=opts, replanner=rp).run()
     finally:
         rp.close()
+    return scene, plan, opts, res
+
+
+def test_a_push_forces_a_replan_from_where_the_drone_is(pushed) -> None:
+    scene, plan, opts, res = pushed
     rep = res.report
     pts = rep["trajectory"]["x"]
     # the push put the drone more than the tolerance outside the cells planned for tick 60
@@ -91,6 +100,28 @@ def test_a_push_forces_a_replan_from_where_the_drone_is() -> None:
     # the same push without the closed loop replans nothing (and the report has no replans)
     fixed = rollout(scene, plan, options=opts).report
     assert "replans" not in fixed and fixed["max_cell_excursion_m"] > 0.5
+
+
+def test_recording_and_picture_show_the_plan_versions_and_the_replan(pushed, tmp_path) -> None:
+    scene, plan, _, res = pushed
+    rep = res.report
+    path = tmp_path / "r.rrd"
+    assert record_run(
+        path, scene, plan, report=rep, cells=res.trajectory.cells, reference=res.reference,
+        attitudes=res.attitudes, world=res.world, versions=res.versions,
+    )
+    texts, entities = [], set()
+    for chunk in RrdReader(path).stream():
+        entities.add(chunk.entity_path.replace("\\", ""))
+        if chunk.entity_path.endswith("log/events"):
+            texts += [str(v) for v in chunk.to_record_batch().to_pylist()]
+    assert {"/world/plan/cells", "/world/plan/v1/cells", "/status/replans"} <= entities
+    assert any("replan at tick" in t for t in texts) and any("excursion" in t for t in texts)
+    fig = plot_run(scene, plan, rep)
+    diamonds = [ln for ax in fig.axes for ln in ax.lines if ln.get_marker() == "D"]
+    assert len(diamonds) == len(fig.axes) * len(rep["replans"])  # one per replan per view
+    (x, y) = diamonds[0].get_xdata()[0], diamonds[0].get_ydata()[0]
+    assert (x, y) == tuple(rep["trajectory"]["x"][rep["replans"][0]["tick"]][:2])
 
 
 def test_a_box_that_leaves_no_plan_stops_the_drone_in_hover() -> None:

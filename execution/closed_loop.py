@@ -270,8 +270,8 @@ class Executor:
             labels_reused=rp.labels_reused,
             labels_recomputed=rp.labels_computed,
             label_tests=rp.label_tests,
-            rounds=res.stats.rounds,
-            smt_s=res.stats.planning_s,
+            rounds=res.stats.rounds if res.stats else None,
+            smt_s=res.stats.planning_s if res.stats else None,
             planning_s=round(rp.planning_s, 4),
         )
         if not res.found:

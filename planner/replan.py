@@ -79,6 +79,7 @@ class Replanner:
         self.ingredients = ingredients or Ingredients()
         self.progress = progress
         self._base: tuple[World, Lattice, LabelStore] | None = None
+        self._demoted_full = False  # some planning demoted a FULL label (planner.solve)
         self.added: list[Box] = []
 
     @property
@@ -129,7 +130,9 @@ class Replanner:
         )
         if self._base is None:
             self._base = (p.world, p.lattice, p.store)
+        p.demoted_full = self._demoted_full  # a FULL set aside earlier forbids "infeasible"
         result = p.run()
+        self._demoted_full = p.demoted_full
         return Replan(
             result=result,
             scene=scene,

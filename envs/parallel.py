@@ -121,7 +121,10 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
 
     ## Hooks (for execution and tests)
     ``positions()`` (every robot, scene dims), ``drone_state(agent)``, ``set_position(agent,
-    p)`` and ``push(agent, dp)`` (teleport, fault injection), ``monitor`` (the current
+    p)`` and ``push(agent, dp)`` (teleport, fault injection), ``add_obstacle(box)`` (a solid box
+    from now on; ``reset(options={"add_obstacles": [(tick, box)]})`` schedules them, and the
+    next ``reset`` takes them out: ``envs.obstacles``), ``scene`` (with the added boxes),
+    ``monitor`` (the current
     ``planner.ltl.Monitor``), ``atom_values`` (last tick), ``world`` (``planner.world.World``),
     ``sim_time`` (s), ``steps``, ``atom_monitor`` (``envs.monitoring.AtomMonitor``), ``config``
     (``envs.config.EnvConfig``), ``engine`` (``envs.engine.TeamEngine``, the PyBullet side).

@@ -270,6 +270,7 @@ def _get_plan(
         else:  # the same planning, keeping its lattice and labels for replanning
             replanner.progress = prog.update
             result = replanner.plan().result
+            replanner.progress = None  # replans report through the run's own lines
         prog.done(plan_line(result))
     if not result.found:
         if req.json:

@@ -124,6 +124,33 @@ def test_recording_and_picture_show_the_plan_versions_and_the_replan(pushed, tmp
     assert (x, y) == tuple(rep["trajectory"]["x"][rep["replans"][0]["tick"]][:2])
 
 
+def test_an_atom_that_contradicts_the_certificate_forces_a_replan() -> None:
+    # the plan was made for the scene; the drone flies a world with one more wall, between the
+    # plan's last cell and G, that the planner did not know about
+    scene = load_scene(SCENE)
+    plan = json.loads(PLAN.read_text())
+    wall = Box((3.2, 12.0, 0.0), (3.6, 16.0, 12.0))
+    world = scene.with_box(wall)
+    last, goal = _cells(plan, len(plan["cells"]) - 1), scene.region("G").box
+    rng = np.random.default_rng(3)
+    p = rng.uniform(last.lo_arr, last.hi_arr, size=(200, 3))
+    q = rng.uniform(goal.lo_arr, goal.hi_arr, size=(200, 3))
+    t = (wall.lo_arr[0] - p[:, 0]) / (q[:, 0] - p[:, 0])  # where each segment crosses x = 3.2
+    cross = p + t[:, None] * (q - p)
+    hits = np.all((cross[:, 1:] >= wall.lo_arr[1:]) & (cross[:, 1:] <= wall.hi_arr[1:]), axis=1)
+    assert hits.any()  # by hand: the wall blocks sight lines the plan's FULL label relied on
+    rp = Replanner(world, workers=1, time_limit_s=NO_DEADLINE_S)
+    try:
+        res = Executor(world, plan, options=FlightOptions(dynamics="kinematic"), replanner=rp).run()
+    finally:
+        rp.close()
+    rep = res.report
+    (entry, *_) = rep["replans"]
+    assert entry["trigger"] == "atom" and "visible(x,G)" in entry["detail"]
+    assert rep["atoms"]["visible(x,G)"][entry["trigger_tick"]] is not True
+    assert entry["status"] == "found" and rep["verdict"] == "SATISFIED"
+
+
 def test_a_box_that_leaves_no_plan_stops_the_drone_in_hover() -> None:
     scene = load_scene(SCENE)
     rp, plan = _fresh_planned(scene)

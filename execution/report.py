@@ -12,7 +12,11 @@
 * ``plan_comparison``: for every atom the plan relied upon (certificate labels, ``in`` atoms
   decided by the cells), per tick ``true`` (held as planned), ``false`` (did not) or ``null``
   (not relied upon at that tick), plus ``all_held`` and the ``first_failure``;
-* ``seed``, ``control_hz`` and ``faults`` (``wind``, ``push``).
+* ``seed``, ``control_hz`` and ``faults`` (``wind``, ``push``, ``add_obstacle`` when given);
+* ``replans``: one object per replanning of the closed loop (``execution.closed_loop``):
+  ``tick``, ``trigger``, ``formula`` (the obligation planned for), ``status``, ``steps``,
+  ``labels_reused`` / ``labels_recomputed`` / ``labels_invalidated``, ``planning_s`` ...
+  (``[]`` when nothing triggered one; absent with ``--no-replan`` and in older reports).
 
 >>> rep = RunReport(scene="s", formula="F visible(x,G)", verdict="SATISFIED",
 ...                 violation_tick=None, collisions=[], sim_time_s=0.02, wall_time_s=0.1,
@@ -47,6 +51,7 @@ class StopReason(enum.StrEnum):
     VIOLATION = "violation"
     COLLISION = "collision"
     TIMEOUT = "timeout"
+    INFEASIBLE = "infeasible"  # a replan found no plan: the drones stopped in safe hover
 
 
 STOP_REASONS = tuple(s.value for s in StopReason)
@@ -68,6 +73,7 @@ class RunDetails:
     seed: int
     control_hz: int
     faults: dict[str, Any]
+    replans: list[dict[str, Any]] | None = None  # None (not written): a fixed-plan flight
 
     def __post_init__(self) -> None:
         self.stop_reason = StopReason(self.stop_reason)
@@ -115,7 +121,10 @@ class RunReport:
             doc[f.name] = _plain(getattr(self, f.name))
         if self.details is not None:
             for f in dataclasses.fields(self.details):
-                doc[f.name] = _plain(getattr(self.details, f.name))
+                value = getattr(self.details, f.name)
+                if value is None and f.default is None:  # an optional addition left out
+                    continue
+                doc[f.name] = _plain(value)
         return doc
 
     @classmethod
@@ -126,8 +135,10 @@ class RunReport:
         errs = check_report(doc)
         if errs:
             raise ValueError("; ".join(errs))
-        names = [f.name for f in dataclasses.fields(RunDetails)]
-        details = RunDetails(**{k: doc[k] for k in names}) if all(k in doc for k in names) else None
+        fields = dataclasses.fields(RunDetails)
+        need = [f.name for f in fields if f.default is dataclasses.MISSING]
+        names = [f.name for f in fields if f.name in doc]
+        details = RunDetails(**{k: doc[k] for k in names}) if all(k in doc for k in need) else None
         return cls(**{f.name: doc[f.name] for f in _FIXED}, details=details)
 
 
@@ -249,9 +260,24 @@ def summary_lines(rep: Mapping, *, files: Mapping[str, str] | None = None) -> li
         lines.append(f"violation: tick {rep['violation_tick']} (t = {t:.3f} s), atom {atoms}")
     for c in rep.get("collisions", []):
         lines.append(f"collision: tick {c['tick']}, robot {c['robot']} with {c['with']}")
+    lines += [replan_line(e) for e in rep.get("replans", [])]
     for what, path in (files or {}).items():
         lines.append(f"{what}: {path}")
     return lines
+
+
+def replan_line(entry: Mapping[str, Any]) -> str:
+    """One line about one replanning (stderr of ``parkrangers run``, the summary)."""
+    head = f"replan at tick {entry['tick']} ({entry['trigger']}: {entry.get('detail', '')})"
+    if entry.get("reason"):
+        return f"{head}: {entry['reason']}"
+    if entry.get("status") == "satisfied":
+        return f"{head}: nothing left to satisfy"
+    return (
+        f"{head}: {entry.get('steps')} steps for {entry['formula']!r} in "
+        f"{entry.get('planning_s', 0.0):.2f} s, labels {entry.get('labels_reused', 0)} reused / "
+        f"{entry.get('labels_recomputed', 0)} computed / {entry['labels_invalidated']} invalidated"
+    )
 
 
 def dumps_report(rep: Mapping) -> str:

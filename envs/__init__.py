@@ -104,6 +104,17 @@ def vector_env(
     return gymnasium.vector.SyncVectorEnv([make] * int(n))
 
 
+def pettingzoo_vector_env(
+    n: int, scene: str | Path | Scene | None = None, *, processes: bool = True, **options: Any
+) -> gymnasium.vector.VectorEnv:
+    """``n`` copies of the PettingZoo form as one SuperSuit vector env, one row per agent
+    and copy (:func:`envs.pz_vector.pettingzoo_vector_env`; needs SuperSuit).
+    """
+    from envs.pz_vector import pettingzoo_vector_env as make
+
+    return make(n, scene, processes=processes, **options)
+
+
 def _register() -> None:
     """Register ``GYM_ID``; the default scene is looked up when the env is made, not here.
 
@@ -120,4 +131,12 @@ def _register() -> None:
 
 _register()
 
-__all__ = ["GYM_ID", "ParkRangersParallelEnv", "env", "parallel_env", "raw_env"]
+__all__ = [
+    "GYM_ID",
+    "ParkRangersParallelEnv",
+    "env",
+    "parallel_env",
+    "pettingzoo_vector_env",
+    "raw_env",
+    "vector_env",
+]

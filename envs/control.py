@@ -13,11 +13,9 @@ stays within 10 % after ~1.2 s (the DSL attitude gains are slow for 4 m/s^2 ramp
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
 import numpy as np
 
-from envs.quadrotor import GRAVITY, KF, MASS, MAX_RPM, DroneState
+from envs.quadrotor import GRAVITY, KF, MASS, MAX_RPM
 
 P_FOR = np.array([0.4, 0.4, 1.25])
 I_FOR = np.array([0.05, 0.05, 0.05])
@@ -48,13 +46,20 @@ class TeamPID:
         self.int_pos = np.zeros((n, 3))  # position error integrals
         self.int_rot = np.zeros((n, 3))  # attitude error integrals
 
-    def compute(self, rows: np.ndarray, states: Sequence[DroneState], ref: TeamReference):
+    def compute(
+        self,
+        rows: np.ndarray,
+        ref: TeamReference,
+        *,
+        pos: np.ndarray,
+        vel: np.ndarray,
+        rot: np.ndarray,
+        ang_vel: np.ndarray,
+    ):
         """Rotor speeds (m, 4) float64 in rpm steering drones ``rows`` towards ``ref``'s rows
-        (heading 0; ``states[i]`` is the state of drone ``rows[i]``).
+        (heading 0); ``pos``, ``vel``, ``rot`` (m, 3, 3) and ``ang_vel`` are those drones'
+        states, row i for drone ``rows[i]``.
         """
-        pos = np.array([s.pos for s in states])
-        vel = np.array([s.vel for s in states])
-        rot = np.array([s.rot for s in states])
         pos_e = ref.pos[rows] - pos
         vel_e = ref.vel[rows] - vel
         int_pos = self.int_pos[rows] + pos_e * self.dt
@@ -79,8 +84,7 @@ class TeamPID:
         y_ax /= np.sqrt(_dot(y_ax, y_ax))[:, None]
         x_ax = _cross(y_ax, z_ax)
         target_rot = np.stack([x_ax, y_ax, z_ax], axis=-1)
-        ang = np.array([s.ang_vel for s in states])
-        return self._attitude(rows, rot, ang, base_pwm=base_pwm, target_rot=target_rot)
+        return self._attitude(rows, rot, ang_vel, base_pwm=base_pwm, target_rot=target_rot)
 
     def _attitude(self, rows, cur, ang, *, base_pwm, target_rot):
         e = np.swapaxes(target_rot, 1, 2) @ cur - np.swapaxes(cur, 1, 2) @ target_rot

@@ -26,6 +26,7 @@ from planner.world import World
 
 GUST_TIME = 1.0  # s, correlation time of the Ornstein-Uhlenbeck gusts
 CLEAR = 0.5  # m, half-size of the box around a drone tried as clear of every solid's bounds
+ZERO = np.zeros(3)
 
 
 class TeamEngine:
@@ -53,33 +54,46 @@ class TeamEngine:
         self.obstacles = build_bodies(self.client, world.solids, visual=True)
         self.drones: dict[str, Quadrotor] = {}
         self.bodies: dict[int, str] = {}
-        self.state: dict[str, DroneState] = {}
-        self.rows: dict[str, int] = {}  # agent -> its row in the controller and reference
+        self.rows: dict[str, int] = {}  # agent -> its row in the controller, reference, states
+        self.state = TeamStates(self)
         self.controller = TeamPID(0, config.control_dt)
         self.reference = TeamReference(np.zeros((0, 3)), config.control_dt)
         self.gusts: dict[str, np.ndarray] = {}
         d = self.dims  # solid bounding boxes in scene dims (2D: their x-y footprint)
         self._solid_lo = np.array([s.lo[:d] for s in world.solids]).reshape(-1, d)
         self._solid_hi = np.array([s.hi[:d] for s in world.solids]).reshape(-1, d)
-        self._clear: dict[str, tuple[list[float], list[float]]] = {}
+        self._clear_lo = self._clear_hi = np.zeros((0, d))  # per row; NaN: no clear box
+        self.pos = self.vel = self.ang_vel = np.zeros((0, 3))  # per row, at the last tick
+        self.quat, self.rot = np.zeros((0, 4)), np.zeros((0, 3, 3))
 
     # ------------------------------------------------------------------ episode
     def reset(self, starts: Mapping[str, np.ndarray]) -> None:
         """Remove every drone and place one at rest per agent at its (3,) start position."""
         for drone in self.drones.values():
             drone.remove()
-        self.drones, self.bodies, self.state = {}, {}, {}
-        dt = self.config.control_dt
+        self.drones, self.bodies = {}, {}
+        dt, n = self.config.control_dt, len(starts)
         self.rows = {a: i for i, a in enumerate(starts)}
-        self.controller = TeamPID(len(starts), dt)
+        self.controller = TeamPID(n, dt)
         self.reference = TeamReference([starts[a] for a in starts], dt)
+        self.pos, self.vel, self.ang_vel = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))
+        self.quat, self.rot = np.zeros((n, 4)), np.zeros((n, 3, 3))
         for agent, pos in starts.items():
             drone = Quadrotor(self._client(), pos)
             self.drones[agent] = drone
             self.bodies[drone.body] = agent
-            self.state[agent] = drone.state()
+            self._store(self.rows[agent], drone.state())
         self.gusts = {a: np.zeros(3) for a in starts}
-        self._clear = {}
+        self._clear_lo = np.full((n, self.dims), np.nan)
+        self._clear_hi = np.full((n, self.dims), np.nan)
+
+    def _store(self, row: int, st: DroneState) -> None:
+        self.pos[row], self.vel[row], self.ang_vel[row] = st.pos, st.vel, st.ang_vel
+        self.quat[row], self.rot[row] = st.quat, st.rot
+
+    def rows_of(self, agents: Sequence[str]) -> np.ndarray:
+        """(m,) int64 rows of ``agents``."""
+        return np.array([self.rows[a] for a in agents], dtype=np.int64)
 
     def start_position(self, agent: str, start: object, rng: np.random.Generator) -> np.ndarray:
         """(3,) start of a drone: ``start`` (scene dims) lifted, jittered by ``start_noise``
@@ -123,20 +137,38 @@ class TeamEngine:
             live agent -> what it collided with (``obstacle <i>``, ``drone <name>``, ``bounds``).
         """
         live = list(commands)
-        self._command(commands)
+        rows = self.rows_of(live)
+        self._command(commands, rows)
         forces = self._wind_forces(live, order, rng)
-        prev = {a: self.state[a].pos for a in live}
+        prev = self.pos[rows]
         hits: dict[str, str] = {}
-        drones = [(self.drones[a], forces.get(a)) for a in live]
+        client = self.client
+        calls = [c for a in live for c in self.drones[a].force_calls()]  # rotor forces, yaw
+        winds = [(self.drones[a], forces[a]) for a in live if a in forces]
+        force, torque, step = p.applyExternalForce, p.applyExternalTorque, p.stepSimulation
         for _ in range(self.config.substeps):
-            for drone, force in drones:
-                drone.apply_forces(force)
-            p.stepSimulation(physicsClientId=self.client)
+            for fn, args in calls:
+                (force if fn else torque)(*args, physicsClientId=client)
+            for drone, gust in winds:
+                drone.apply_gust(gust)
+            step(physicsClientId=client)
             self._contacts(hits)
-        for a in live:
-            self.state[a] = self.drones[a].state()
-        self._check_paths(live, prev, hits)
+        self._read_states(live, rows)
+        self._check_paths(live, rows, prev, hits)
         return hits
+
+    def _read_states(self, live: list[str], rows: np.ndarray) -> None:
+        """Read the live drones' states into their rows (a few numpy calls for the team)."""
+        client = self.client
+        pose = [p.getBasePositionAndOrientation(self.drones[a].body, physicsClientId=client)
+                for a in live]
+        speed = [p.getBaseVelocity(self.drones[a].body, physicsClientId=client) for a in live]
+        rot = [p.getMatrixFromQuaternion(q) for _, q in pose]
+        self.pos[rows] = np.array([x for x, _ in pose], dtype=np.float64)
+        self.quat[rows] = np.array([q for _, q in pose], dtype=np.float64)
+        self.vel[rows] = np.array([v for v, _ in speed], dtype=np.float64)
+        self.ang_vel[rows] = np.array([w for _, w in speed], dtype=np.float64)
+        self.rot[rows] = np.array(rot, dtype=np.float64).reshape(-1, 3, 3)
 
     def remove(self, agent: str) -> None:
         """Take a crashed drone's body out (its last state stays in ``state``)."""
@@ -144,7 +176,7 @@ class TeamEngine:
         del self.bodies[drone.body]
         drone.remove()
 
-    def _command(self, commands: Mapping[str, np.ndarray | None]) -> None:
+    def _command(self, commands: Mapping[str, np.ndarray | None], rows: np.ndarray) -> None:
         """Set every live drone's rotor speeds for the coming control step."""
         kind, live = self.config.action_type, list(commands)
         if kind == "rpm":
@@ -152,21 +184,22 @@ class TeamEngine:
                 act = commands[a]
                 self.drones[a].set_rpm(clip_rpm(act) if act is not None else np.full(4, HOVER_RPM))
             return
-        rows, states = self._advance_references(commands)
-        rpm = self.controller.compute(rows, states, self.reference)
+        self._advance_references(commands, rows)
+        rpm = self.controller.compute(
+            rows, self.reference, pos=self.pos[rows], vel=self.vel[rows], rot=self.rot[rows],
+            ang_vel=self.ang_vel[rows],
+        )
         for a, r in zip(live, rpm):
             self.drones[a].set_rpm(r)
 
     def _advance_references(
-        self, commands: Mapping[str, np.ndarray | None]
-    ) -> tuple[np.ndarray, list[DroneState]]:
-        """Move the live drones' references by their velocity or waypoint commands; returns
-        their rows and states.
+        self, commands: Mapping[str, np.ndarray | None], rows: np.ndarray
+    ) -> None:
+        """Move the live drones' references (rows ``rows``) by their velocity or waypoint
+        commands.
         """
         live, kind = list(commands), self.config.action_type
-        rows = np.array([self.rows[a] for a in live], dtype=np.int64)
-        states = [self.state[a] for a in live]
-        here = np.array([s.pos for s in states])
+        here = self.pos[rows]
         ref = self.reference
         if kind == "waypoint":
             way = np.array([commands[a] is not None for a in live])
@@ -176,9 +209,8 @@ class TeamEngine:
             if not way.all():
                 ref.velocity(rows[~way], np.zeros((int((~way).sum()), 3)), here[~way])
         else:
-            vel = [np.zeros(3) if commands[a] is None else commands[a] for a in live]
+            vel = [ZERO if (c := commands[a]) is None else c for a in live]
             ref.velocity(rows, np.array(vel, dtype=np.float64), here)
-        return rows, states
 
     def _wind_forces(
         self, live: list[str], order: Sequence[str], rng: np.random.Generator
@@ -207,54 +239,49 @@ class TeamEngine:
                 elif other in self.bodies:
                     hits[agent] = f"drone {self.bodies[other]}"
 
-    def _check_paths(self, live: list[str], prev: dict[str, np.ndarray], hits: dict) -> None:
-        for a in live:
-            q = self.state[a].pos
-            if a not in hits and ((q < self.bounds_lo).any() or (q > self.bounds_hi).any()):
-                hits[a] = "bounds"
+    def _check_paths(
+        self, live: list[str], rows: np.ndarray, prev: np.ndarray, hits: dict
+    ) -> None:
+        """Bounds and path-crossing checks of this step (``prev``: the rows' positions before
+        it). A path whose both ends lie in the drone's clear box (a box meeting no solid's
+        bounding box) meets no solid, as the exact test would find; it is not tested.
+        """
+        q = self.pos[rows]
+        out = ((q < self.bounds_lo) | (q > self.bounds_hi)).any(axis=1)
+        for i in np.flatnonzero(out):
+            hits.setdefault(live[i], "bounds")
         if not self.world.solids:
             return
         d = self.dims
-        todo = [a for a in live if a not in hits and not self._inside_clear(a, prev[a][:d])]
+        P, Q = prev[:, :d], q[:, :d]
+        lo, hi = self._clear_lo[rows], self._clear_hi[rows]
+        inside = ((P >= lo) & (P <= hi) & (Q >= lo) & (Q <= hi)).all(axis=1)
+        todo = [i for i in np.flatnonzero(~inside).tolist() if live[i] not in hits]
         if not todo:
             return
-        P = np.array([prev[a][:d] for a in todo])
-        Q = np.array([self.state[a].pos[:d] for a in todo])
+        P, Q = P[todo], Q[todo]
         blocked = np.asarray(self.world.segments_blocked(P, Q), dtype=bool)
-        for a, flag, p0, q0 in zip(todo, blocked, P, Q):
+        for i, flag, p0, q0 in zip(todo, blocked, P, Q):
             if flag and self.world.segment_blocked(p0, q0):
                 solid = self.world.solid_at_segment(p0, q0)
-                hits[a] = f"obstacle {solid}" if solid is not None else "obstacle"
+                hits[live[i]] = f"obstacle {solid}" if solid is not None else "obstacle"
             else:
-                self._new_clear(a, q0)
+                self._new_clear(int(rows[i]), q0)
 
-    def _inside_clear(self, agent: str, p0: np.ndarray) -> bool:
-        """Both ends of this step's path lie in the agent's clear box: the segment, inside
-        the box, meets no solid (the box meets no solid's bounding box), as the exact test
-        would find.
-        """
-        box = self._clear.get(agent)
-        if box is None:
-            return False
-        lo, hi = box
-        ends = (*p0.tolist(), *self.state[agent].pos[: self.dims].tolist())
-        return all(low <= v <= high for v, low, high in zip(ends, lo + lo, hi + hi))
-
-    def _new_clear(self, agent: str, q0: np.ndarray) -> None:
+    def _new_clear(self, row: int, q0: np.ndarray) -> None:
         """Remember a box around ``q0`` that meets no solid's bounding box, if there is one."""
         lo, hi = q0 - CLEAR, q0 + CLEAR
         near = np.all(self._solid_lo <= hi, axis=1) & np.all(self._solid_hi >= lo, axis=1)
         if near.any():
-            self._clear.pop(agent, None)
-        else:
-            self._clear[agent] = (lo.tolist(), hi.tolist())
+            lo = hi = np.full(self.dims, np.nan)
+        self._clear_lo[row], self._clear_hi[row] = lo, hi
 
     # ------------------------------------------------------------------ hooks
     def teleport(self, agent: str, pos: np.ndarray) -> None:
         """Move a live drone to (3,) ``pos`` keeping attitude and velocity; the reference follows."""
         self.drones[agent].teleport(pos)
         self.reference.reset(self.rows[agent], pos)
-        self.state[agent] = self.drones[agent].state()
+        self._store(self.rows[agent], self.drones[agent].state())
 
     def image(self, target: np.ndarray, dist: float) -> np.ndarray:
         """An RGB frame (H, W, 3) uint8 looking at ``target`` from ``dist`` m."""
@@ -273,3 +300,26 @@ class TeamEngine:
         if self.client is None:
             raise RuntimeError("the environment is closed")
         return self.client
+
+
+class TeamStates(Mapping[str, DroneState]):
+    """agent -> its :class:`DroneState` at the last control tick (a copy of its rows in the
+    engine's state arrays; a crashed drone keeps its last one).
+    """
+
+    def __init__(self, engine: TeamEngine) -> None:
+        self._engine = engine
+
+    def __getitem__(self, agent: str) -> DroneState:
+        e = self._engine
+        r = e.rows[agent]
+        return DroneState(
+            pos=e.pos[r].copy(), quat=e.quat[r].copy(), vel=e.vel[r].copy(),
+            ang_vel=e.ang_vel[r].copy(), rot=e.rot[r].copy(),
+        )
+
+    def __iter__(self):
+        return iter(self._engine.rows)
+
+    def __len__(self) -> int:
+        return len(self._engine.rows)

@@ -25,13 +25,14 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 import pybullet as p
 
-from envs.engine import TeamEngine
-from envs.quadrotor import COLLISION_RADIUS, GRAVITY, MASS, DroneState
+from envs.engine import ZERO, TeamEngine
+from envs.quadrotor import COLLISION_RADIUS, GRAVITY, MASS
 
 KP = 16.0  # 1/s^2, position gain
 KD = 8.0  # 1/s, velocity gain
 A_MAX = 1.25 * GRAVITY  # m/s^2, acceleration bound
 LEVEL = np.array([0.0, 0.0, 0.0, 1.0])
+_EYE = np.eye(3)
 
 
 class KinematicEngine(TeamEngine):
@@ -54,27 +55,29 @@ class KinematicEngine(TeamEngine):
             live agent -> what it collided with (``obstacle <i>``, ``drone <name>``, ``bounds``).
         """
         live = list(commands)
-        rows, states = self._advance_references(commands)
+        rows = self.rows_of(live)
+        self._advance_references(commands, rows)
         forces = self._wind_forces(live, order, rng)
-        gust = np.array([forces[a] / MASS if a in forces else np.zeros(3) for a in live])
         ref = self.reference
-        pos = np.array([s.pos for s in states])
-        vel = np.array([s.vel for s in states])
-        prev = {a: s.pos for a, s in zip(live, states)}
+        prev = pos = self.pos[rows]
+        vel = self.vel[rows]
         h = self.config.control_dt
-        acc = ref.acc[rows] + KP * (ref.pos[rows] - pos) + KD * (ref.vel[rows] - vel) + gust
+        acc = ref.acc[rows] + KP * (ref.pos[rows] - pos) + KD * (ref.vel[rows] - vel)
+        if forces:
+            acc = acc + np.array([forces[a] / MASS if a in forces else ZERO for a in live])
+        else:
+            acc = acc + 0.0  # the gust term, zero without wind
         norm = np.sqrt(np.einsum("ij,ij->i", acc, acc))
         big = norm > A_MAX
-        acc[big] *= (A_MAX / norm[big])[:, None]
+        if big.any():
+            acc[big] *= (A_MAX / norm[big])[:, None]
         vel = vel + h * acc
         pos = pos + h * vel
         hits: dict[str, str] = {}
         self._touching(live, pos, hits)
-        for a, q, v in zip(live, pos, vel):
-            self.state[a] = DroneState(
-                pos=q, quat=LEVEL.copy(), vel=v, ang_vel=np.zeros(3), rot=np.eye(3)
-            )
-        self._check_paths(live, prev, hits)
+        self.pos[rows], self.vel[rows] = pos, vel
+        self.quat[rows], self.ang_vel[rows], self.rot[rows] = LEVEL, 0.0, _EYE
+        self._check_paths(live, rows, prev, hits)
         return hits
 
     def _touching(self, live: list[str], pos: np.ndarray, hits: dict[str, str]) -> None:
@@ -90,21 +93,14 @@ class KinematicEngine(TeamEngine):
     def teleport(self, agent: str, pos: np.ndarray) -> None:
         """Move a live drone to (3,) ``pos`` keeping its velocity; the reference follows."""
         self.reference.reset(self.rows[agent], pos)
-        st = self.state[agent]
-        self.state[agent] = DroneState(
-            pos=np.array(pos, dtype=np.float64),
-            quat=st.quat,
-            vel=st.vel,
-            ang_vel=st.ang_vel,
-            rot=st.rot,
-        )
+        self.pos[self.rows[agent]] = np.asarray(pos, dtype=np.float64)
 
     def image(self, target: np.ndarray, dist: float) -> np.ndarray:
         """An RGB frame with the bodies moved to the point-mass states first."""
         for agent, drone in self.drones.items():
             p.resetBasePositionAndOrientation(
                 drone.body,
-                self.state[agent].pos.tolist(),
+                self.pos[self.rows[agent]].tolist(),
                 LEVEL.tolist(),
                 physicsClientId=self._client(),
             )

@@ -71,8 +71,7 @@ class Quadrotor:
     def __init__(self, client: int, position, *, yaw: float = 0.0) -> None:
         self.client = client
         self.rpm = np.zeros(4)
-        self._forces: list[list[float]] = [[0.0, 0.0, 0.0]] * 4  # per rotor, from ``rpm``
-        self._yaw = [0.0, 0.0, 0.0]
+        self._calls: list[tuple[bool, tuple]] = []  # one physics step's force calls
         self.body = p.loadURDF(
             str(urdf_path()),
             [float(v) for v in position],
@@ -83,6 +82,7 @@ class Quadrotor:
         p.changeDynamics(
             self.body, -1, linearDamping=0.0, angularDamping=0.0, physicsClientId=client
         )
+        self.set_rpm(np.zeros(4))
 
     def remove(self) -> None:
         """Take the body out of the simulation."""
@@ -124,26 +124,36 @@ class Quadrotor:
         """Hold these rotor speeds (4,) in rpm, clipped to [0, MAX_RPM], until changed."""
         self.rpm = np.minimum(np.maximum(np.asarray(rpm, dtype=np.float64), 0.0), MAX_RPM)
         sq = self.rpm**2
-        self._forces = [[0.0, 0.0, float(f)] for f in sq * KF]
-        self._yaw = [0.0, 0.0, float(np.dot(YAW_SIGNS, sq) * KM)]
+        body, frame = self.body, p.LINK_FRAME
+        yaw = [0.0, 0.0, float(np.dot(YAW_SIGNS, sq) * KM)]
+        self._calls = [
+            (True, (body, -1, [0.0, 0.0, f], at, frame))
+            for f, at in zip((sq * KF).tolist(), ROTOR_POSITIONS)
+        ]
+        self._calls.append((False, (body, -1, yaw, frame)))
+
+    def force_calls(self) -> list[tuple[bool, tuple]]:
+        """The PyBullet calls of one physics step's rotor forces and yaw torque, in order:
+        ``(True, applyExternalForce arguments)`` per rotor, then ``(False,
+        applyExternalTorque arguments)`` (without the client id); computed once per
+        ``set_rpm``. Make them before every ``stepSimulation`` (PyBullet clears external
+        forces each step).
+        """
+        return self._calls
 
     def apply_forces(self, external_force=None) -> None:
-        """Apply rotor forces, yaw torque and an optional world-frame force (3,) in N.
-
-        Call before every ``stepSimulation`` (PyBullet clears external forces each step); the
-        rotor forces and the yaw torque are computed once per ``set_rpm``.
-        """
-        body, client, frame = self.body, self.client, p.LINK_FRAME
-        for force, at in zip(self._forces, ROTOR_POSITIONS):
-            p.applyExternalForce(body, -1, force, at, frame, physicsClientId=client)
-        p.applyExternalTorque(body, -1, self._yaw, frame, physicsClientId=client)
+        """Apply rotor forces, yaw torque and an optional world-frame force (3,) in N."""
+        client = self.client
+        for is_force, args in self._calls:
+            fn = p.applyExternalForce if is_force else p.applyExternalTorque
+            fn(*args, physicsClientId=client)
         if external_force is not None:
-            pos, _ = p.getBasePositionAndOrientation(self.body, physicsClientId=self.client)
-            p.applyExternalForce(
-                self.body,
-                -1,
-                [float(v) for v in external_force],
-                pos,
-                p.WORLD_FRAME,
-                physicsClientId=self.client,
-            )
+            self.apply_gust(external_force)
+
+    def apply_gust(self, force) -> None:
+        """Apply a world-frame force (3,) in N at the centre of mass, for one physics step."""
+        pos, _ = p.getBasePositionAndOrientation(self.body, physicsClientId=self.client)
+        p.applyExternalForce(
+            self.body, -1, [float(v) for v in force], pos, p.WORLD_FRAME,
+            physicsClientId=self.client,
+        )

@@ -45,6 +45,11 @@ CASES = {
         90,
     ),
 }
+# the same two in the point-mass dynamics (recorded on the code before its array rewrite)
+CASES["wild_kinematic"] = (CASES["wild"][0], {**CASES["wild"][1], "dynamics": "kinematic"},
+                           *CASES["wild"][2:])
+CASES["wall_kinematic"] = (CASES["wall"][0], {**CASES["wall"][1], "dynamics": "kinematic"},
+                           *CASES["wall"][2:])
 
 
 def rollout(case: str, **options) -> dict[str, np.ndarray]:
@@ -85,6 +90,10 @@ def rollout(case: str, **options) -> dict[str, np.ndarray]:
 
 
 if __name__ == "__main__":
-    got = {f"{c}_{k}": v for c in CASES for k, v in rollout(c).items()}
+    import sys
+
+    old = dict(np.load(DATA)) if DATA.is_file() else {}
+    keep = sys.argv[1:] or list(CASES)  # the cases to (re)record; the others are kept
+    got = {**old, **{f"{c}_{k}": v for c in keep for k, v in rollout(c).items()}}
     np.savez_compressed(DATA, **got)
     print(DATA, {k: v.shape for k, v in got.items()})

@@ -154,7 +154,7 @@ class TeamEngine:
             step(physicsClientId=client)
             self._contacts(hits)
         self._read_states(live, rows)
-        self._check_paths(live, rows, prev, hits)
+        self._check_paths(live, rows, prev=prev, hits=hits)
         return hits
 
     def _read_states(self, live: list[str], rows: np.ndarray) -> None:
@@ -240,7 +240,7 @@ class TeamEngine:
                     hits[agent] = f"drone {self.bodies[other]}"
 
     def _check_paths(
-        self, live: list[str], rows: np.ndarray, prev: np.ndarray, hits: dict
+        self, live: list[str], rows: np.ndarray, *, prev: np.ndarray, hits: dict
     ) -> None:
         """Bounds and path-crossing checks of this step (``prev``: the rows' positions before
         it). A path whose both ends lie in the drone's clear box (a box meeting no solid's
@@ -253,15 +253,15 @@ class TeamEngine:
         if not self.world.solids:
             return
         d = self.dims
-        P, Q = prev[:, :d], q[:, :d]
+        a, b = prev[:, :d], q[:, :d]
         lo, hi = self._clear_lo[rows], self._clear_hi[rows]
-        inside = ((P >= lo) & (P <= hi) & (Q >= lo) & (Q <= hi)).all(axis=1)
+        inside = ((a >= lo) & (a <= hi) & (b >= lo) & (b <= hi)).all(axis=1)
         todo = [i for i in np.flatnonzero(~inside).tolist() if live[i] not in hits]
         if not todo:
             return
-        P, Q = P[todo], Q[todo]
-        blocked = np.asarray(self.world.segments_blocked(P, Q), dtype=bool)
-        for i, flag, p0, q0 in zip(todo, blocked, P, Q):
+        a, b = a[todo], b[todo]
+        blocked = np.asarray(self.world.segments_blocked(a, b), dtype=bool)
+        for i, flag, p0, q0 in zip(todo, blocked, a, b):
             if flag and self.world.segment_blocked(p0, q0):
                 solid = self.world.solid_at_segment(p0, q0)
                 hits[live[i]] = f"obstacle {solid}" if solid is not None else "obstacle"

@@ -77,7 +77,7 @@ class KinematicEngine(TeamEngine):
         self._touching(live, pos, hits)
         self.pos[rows], self.vel[rows] = pos, vel
         self.quat[rows], self.ang_vel[rows], self.rot[rows] = LEVEL, 0.0, _EYE
-        self._check_paths(live, rows, prev, hits)
+        self._check_paths(live, rows, prev=prev, hits=hits)
         return hits
 
     def _touching(self, live: list[str], pos: np.ndarray, hits: dict[str, str]) -> None:

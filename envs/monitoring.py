@@ -119,6 +119,9 @@ class AtomMonitor:
         self._has_meshes = any(not s.exact_pieces for s in world.solids)
         self.rng = np.random.default_rng(seed)
         self._memo: dict[tuple[str, str], dict] = {}
+        n = len(self.atoms)  # per atom: the box of a remembered whole-box proof, its value
+        self._box_lo, self._box_hi = np.full((n, self.dims), np.nan), np.full((n, self.dims), np.nan)
+        self._box_value: list[bool | None] = [None] * n
         self.reset(seed)
 
     def _inset(self, box: Box) -> np.ndarray:
@@ -137,6 +140,7 @@ class AtomMonitor:
         """Restart the ray sampler from ``seed`` and forget remembered proofs."""
         self.rng = np.random.default_rng(seed)
         self._memo = {}
+        self._box_lo[:], self._box_hi[:] = np.nan, np.nan
 
     def mentions(self, agent: str) -> tuple[int, ...]:
         """Indices (into ``atoms``) of the atoms naming ``agent``."""
@@ -149,17 +153,48 @@ class AtomMonitor:
     def evaluate(self, positions: Mapping[str, np.ndarray]) -> dict[str, bool | None]:
         """Values of every atom, keyed by canonical text.
 
-        Remembered proofs of all ``visible(x, R)`` atoms are re-checked in two batched exact
-        tests; the atoms whose proof fails are evaluated afresh, in atom order.
+        Atoms whose drone is still inside the box of its remembered proof (hidden, free, or
+        a PARTIAL witness pair) keep their value (one containment test for all of them);
+        the other remembered proofs are re-checked in two batched exact tests; the atoms
+        whose proof fails are evaluated afresh, in atom order.
 
         Args:
             positions: robot -> (dims,) float64 position in scene dimensions.
         """
-        out: dict[str, bool | None] = {}
-        pairs, occl, wit, todo = [], [], [], []
         at = {r: np.asarray(q, dtype=np.float64) for r, q in positions.items()}
-        listed = {r: q.tolist() for r, q in at.items()}
-        for atom, text in zip(self.atoms, self.texts):
+        here = np.array([at[a.a] for a in self.atoms]).reshape(len(self.atoms), self.dims)
+        inside = ((here >= self._box_lo) & (here <= self._box_hi)).all(axis=1)
+        out: dict[str, bool | None] = {}
+        for i in np.flatnonzero(inside).tolist():
+            out[self.texts[i]] = self._box_value[i]
+        rest = np.flatnonzero(~inside).tolist()
+        self._check(rest, at, out)
+        for i in rest:
+            self._remember_box(i)
+        return {t: out[t] for t in self.texts}
+
+    def _remember_box(self, i: int) -> None:
+        """Refresh atom i's proof box from its memo (none unless a box proof holds)."""
+        atom = self.atoms[i]
+        memo = self._memo.get((atom.a, atom.b), {}) if atom.pred == "visible" else {}
+        box, value = None, None
+        for kind, key, proved in _BOX_PROOFS:
+            if kind in memo:
+                box, value = memo.get(key), proved
+                break
+        if box is None:
+            self._box_lo[i], self._box_hi[i] = np.nan, np.nan
+        else:
+            self._box_lo[i], self._box_hi[i] = box
+        self._box_value[i] = value
+
+    def _check(
+        self, rest: list[int], at: Mapping[str, np.ndarray], out: dict[str, bool | None]
+    ) -> None:
+        """Values of atoms ``rest`` (indices, in atom order; none inside its proof box)."""
+        pairs, occl, wit, todo = [], [], [], []
+        for i in rest:
+            atom, text = self.atoms[i], self.texts[i]
             p = at[atom.a]
             if atom.pred == "in":
                 out[text] = in_region(p, self._regions[atom.b])
@@ -170,20 +205,9 @@ class AtomMonitor:
             memo = self._memo.setdefault((atom.a, atom.b), {})
             job = (text, p, self._regions[atom.b], memo)
             if "occluder" in memo:
-                if _within(listed[atom.a], memo.get("hidden_box")):
-                    out[text] = False  # the piece blocks every segment from the box to R
-                else:
-                    occl.append(job)
-            elif "free_box" in memo:
-                if _within(listed[atom.a], memo["free_box"]):
-                    out[text] = True  # conv(B u R) free, p in B: proven FULL
-                else:
-                    todo.append(job)
+                occl.append(job)
             elif "witness" in memo:
-                if _within(listed[atom.a], memo.get("witness_box")):
-                    out[text] = None  # from the whole box one witness is free, one blocked
-                else:
-                    wit.append(job)
+                wit.append(job)
             else:
                 todo.append(job)
         if pairs:
@@ -218,7 +242,6 @@ class AtomMonitor:
             was_free = "free_box" in memo
             memo.clear()
             out[text] = self._evaluate_region(p, box, memo, hull_first=was_free)
-        return {t: out[t] for t in self.texts}
 
     def sample_targets(self, region: str) -> np.ndarray:
         """(rays, dims) float64: inset corners of the region, then random points in it."""
@@ -335,6 +358,11 @@ class AtomMonitor:
             return None
         full = np.flatnonzero(self._occluders_block([p] * len(cand), [box] * len(cand), cand))
         return int(cand[full[0]]) if len(full) else None
+
+
+# memo key of a proof, key of its box, the value it proves (checked in this order)
+_BOX_PROOFS = (("occluder", "hidden_box", False), ("free_box", "free_box", True),
+               ("witness", "witness_box", None))
 
 
 def _within(p: list[float], box: tuple[list[float], list[float]] | None) -> bool:

@@ -18,16 +18,11 @@ from pettingzoo import ParallelEnv
 from envs.config import EnvConfig
 from envs.engine import TeamEngine
 from envs.kinematic import KinematicEngine
-from envs.monitoring import AtomMonitor, encode_value
+from envs.monitoring import AtomMonitor
 from envs.quadrotor import DroneState
 from envs.rewards import EpisodeReward
-from envs.spaces import (
-    action_space,
-    checked_action,
-    observation,
-    observation_space,
-    to_command,
-)
+from envs.spaces import action_space, checked_actions, observation_space, to_command
+from envs.team_obs import TeamObserver
 from planner.core.errors import InputError
 from planner.core.geometry import lift_points
 from planner.ltl import Monitor, Verdict, parse
@@ -156,7 +151,9 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         self._state_index = {s: i for i, s in enumerate(self.automaton_states)}
         regions = {r.name: r.box for r in self.scene.regions}
         self.target_regions = tuple(sorted({a.b for a in self.atom_monitor.atoms} & set(regions)))
-        self._centres = {n: regions[n].lifted().center for n in self.target_regions}
+        self._centres = np.array(
+            [regions[n].lifted().center for n in self.target_regions]
+        ).reshape(-1, 3)
         self.possible_agents = [r.name for r in self.scene.robots]
         self.agents: list[str] = []
         engine = KinematicEngine if cfg.dynamics == "kinematic" else TeamEngine
@@ -175,6 +172,11 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
             cfg.action_type, cfg.vmax, lo=lo, hi=hi, normalized=cfg.normalize_actions
         )
         self._act_spaces = {a: act for a in self.possible_agents}
+        extra = len(self.automaton_states) + 1 if cfg.observe_automaton else 0
+        self._observer = TeamObserver(
+            self.possible_agents, self._mentions, n_atoms=len(self.atom_monitor.atoms),
+            obs_spaces=self._obs_spaces, n_extra=extra, n_regions=n_regions,
+        )
         self._np_random: np.random.Generator | None = None
         self.monitor = self._template.copy()
         self.rewards = EpisodeReward(
@@ -233,7 +235,7 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         self.sim_time, self.steps = 0.0, 0
         self._tick()
         self.rewards.reset(self.monitor)
-        return ({a: self._observe(a) for a in self.agents}, {a: self._info(a) for a in self.agents})
+        return self._observe_all(self.agents), self._infos(self.agents)
 
     # ------------------------------------------------------------------- step
     def step(self, actions: dict[str, Any]) -> tuple[
@@ -256,8 +258,7 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         live = list(self.agents)
         if not live:
             return {}, {}, {}, {}, {}
-        checked = {a: self._command(a, actions.get(a)) for a in live}
-        hits = self.engine.step(checked, self.possible_agents, self._rng())
+        hits = self.engine.step(self._commands(live, actions), self.possible_agents, self._rng())
         self.steps += 1
         self.sim_time = self.steps * self.config.control_dt
         self._tick()
@@ -267,26 +268,29 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
             self.monitor.finish()
         self.rewards.tick(self.monitor, closed=truncate and not decided)
         decided = decided and self.config.terminate_on_verdict
-        obs, rew, term, trunc, infos = {}, {}, {}, {}, {}
+        rew, term, trunc = {}, {}, {}
         for a in live:
             self._collision[a] = hits.get(a)
-            obs[a] = self._observe(a)
             term[a] = a in hits or decided
             trunc[a] = truncate and not term[a]
             rew[a] = self.rewards.reward(ended=term[a] or trunc[a], collided=a in hits)
-            infos[a] = self._info(a)
+        obs, infos = self._observe_all(live), self._infos(live)
         for a in hits:
             self.engine.remove(a)
         self.agents = [a for a in live if not (term[a] or trunc[a])]
         return obs, rew, term, trunc, infos
 
-    def _command(self, agent: str, action: object) -> np.ndarray | None:
-        """The checked action in physical units (None: hold)."""
-        got = checked_action(agent, action, self._act_spaces[agent])
-        if got is None or not self.config.normalize_actions:
+    def _commands(self, live: list[str], actions: dict[str, Any]) -> dict:
+        """The checked actions of the live agents in physical units (None: hold)."""
+        got = checked_actions(live, actions, self._act_spaces[live[0]])
+        if not self.config.normalize_actions:
             return got
         lo, hi = self.engine.bounds_lo, self.engine.bounds_hi
-        return to_command(self.config.action_type, got, vmax=self.config.vmax, lo=lo, hi=hi)
+        kind, vmax = self.config.action_type, self.config.vmax
+        return {
+            a: None if c is None else to_command(kind, c, vmax=vmax, lo=lo, hi=hi)
+            for a, c in got.items()
+        }
 
     def _rng(self) -> np.random.Generator:
         if self._np_random is None:
@@ -298,38 +302,45 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         self.atom_values = self.atom_monitor.evaluate(self.positions())
         self.monitor.step(self.atom_values)
 
-    def _observe(self, agent: str) -> np.ndarray:
-        texts = self.atom_monitor.texts
-        vals = [encode_value(self.atom_values[texts[i]]) for i in self._mentions[agent]]
-        state = self.engine.state[agent]
+    def _observe_all(self, live: list[str]) -> dict[str, np.ndarray]:
+        e, mon = self.engine, self.monitor
         extra: list[float] = []
         if self.config.observe_automaton:
             onehot = [0.0] * len(self.automaton_states)
-            i = self._state_index.get(self.monitor.state)
+            i = self._state_index.get(mon.state)
             if i is not None:
                 onehot[i] = 1.0
-            extra += [*onehot, float(self.monitor.presumably)]
+            extra = [*onehot, float(mon.presumably)]
+        offsets = None
         if self.config.observe_regions:
-            for name in self.target_regions:
-                extra.extend(self._centres[name] - state.pos)
-        space = self._obs_spaces[agent]
-        return observation(state, vals, self.monitor.verdict.value, space=space, extra=extra)
+            offsets = self._centres[None, :, :] - e.pos[:, None, :]
+        return self._observer.observe(
+            live, team=(e.pos, e.vel, e.quat, e.ang_vel), values=list(self.atom_values.values()),
+            verdict=mon.verdict.value, extra=extra, offsets=offsets,
+        )
 
-    def _info(self, agent: str) -> dict:
+    def _infos(self, live: list[str]) -> dict[str, dict]:
+        """Every live agent's info (their ``atoms`` dicts are one copy, made per step)."""
+        atoms, mon, rows = dict(self.atom_values), self.monitor, self.engine.rows
+        verdict, presumably, tick = mon.verdict.value, bool(mon.presumably), mon.ticks - 1
+        at = self.engine.pos[:, : self.world.dimensions].tolist()
         return {
-            "atoms": dict(self.atom_values),
-            "verdict": self.monitor.verdict.value,
-            "presumably": bool(self.monitor.presumably),
-            "tick": self.monitor.ticks - 1,
-            "collision": self._collision.get(agent),
-            "position": [float(v) for v in self.engine.state[agent].pos[: self.world.dimensions]],
+            a: {
+                "atoms": atoms,
+                "verdict": verdict,
+                "presumably": presumably,
+                "tick": tick,
+                "collision": self._collision.get(a),
+                "position": at[rows[a]],
+            }
+            for a in live
         }
 
     # ------------------------------------------------- hooks for execution/
     def positions(self) -> dict[str, np.ndarray]:
         """Every robot's position (scene dims, float64); a crashed drone keeps its last one."""
-        dims = self.world.dimensions
-        return {a: self.engine.state[a].pos[:dims].copy() for a in self.possible_agents}
+        at = self.engine.pos[:, : self.world.dimensions].copy()
+        return dict(zip(self.possible_agents, at))
 
     def drone_state(self, agent: str) -> DroneState:
         """Full kinematic state (3D) of a drone at the last control tick."""

@@ -10,7 +10,7 @@ physical units or normalised to [-1, 1] (:func:`to_command`).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 from gymnasium import spaces
@@ -103,6 +103,23 @@ def observation(
         [state.pos, state.vel, state.quat, state.ang_vel, atom_values, onehot, extra]
     )
     return np.minimum(np.maximum(raw.astype(np.float32), space.low), space.high)
+
+
+def checked_actions(
+    agents: Sequence[str], actions: Mapping[str, object], space: spaces.Box
+) -> dict[str, np.ndarray | None]:
+    """:func:`checked_action` of each agent's action (None when it gave none), checked for
+    the whole team in one conversion when every agent gave a well-formed one.
+    """
+    given = [actions.get(a) for a in agents]
+    if all(g is not None for g in given):
+        try:
+            arr = np.asarray(given, dtype=np.float64)
+        except (TypeError, ValueError):
+            arr = None
+        if arr is not None and arr.shape == (len(agents), *space.shape) and np.isfinite(arr).all():
+            return dict(zip(agents, np.minimum(np.maximum(arr, space.low), space.high)))
+    return {a: checked_action(a, g, space) for a, g in zip(agents, given)}
 
 
 def checked_action(agent: str, action: object, space: spaces.Box) -> np.ndarray | None:

@@ -148,14 +148,14 @@ def test_normalised_actions_map_onto_the_physical_ranges():
     space = env.action_space("x")
     assert space.shape == (3,) and space.low.tolist() == [-1] * 3 and space.high.tolist() == [1] * 3
     # a = (-1, 0, 1) names the waypoint (0, 10, 10): the bounds' low x, middle y, top z
-    np.testing.assert_allclose(env._command("x", np.array([-1.0, 0.0, 1.0])), [0, 10, 10])
+    np.testing.assert_allclose(env._commands(["x"], {"x": np.array([-1.0, 0.0, 1.0])})["x"], [0, 10, 10])
     rpm = envs.parallel_env(wall_scene(), action_type="rpm", normalize_actions=True)
     from envs.quadrotor import HOVER_RPM
 
-    np.testing.assert_allclose(rpm._command("x", np.zeros(4)), np.full(4, HOVER_RPM))
-    np.testing.assert_allclose(rpm._command("x", np.ones(4)), np.full(4, 1.05 * HOVER_RPM))
+    np.testing.assert_allclose(rpm._commands(["x"], {"x": np.zeros(4)})["x"], np.full(4, HOVER_RPM))
+    np.testing.assert_allclose(rpm._commands(["x"], {"x": np.ones(4)})["x"], np.full(4, 1.05 * HOVER_RPM))
     vel = envs.parallel_env(wall_scene(), normalize_actions=True, vmax=1.5)
-    np.testing.assert_allclose(vel._command("x", np.array([1.0, -0.5, 0.0])), [1.5, -0.75, 0])
+    np.testing.assert_allclose(vel._commands(["x"], {"x": np.array([1.0, -0.5, 0.0])})["x"], [1.5, -0.75, 0])
     for e in (env, rpm, vel):
         e.close()
 

@@ -1,0 +1,115 @@
+"""Every agent's observation and info in a few numpy calls per step (the layout of
+:mod:`envs.spaces`, the same values as :func:`envs.spaces.observation` agent by agent).
+
+One float64 source vector holds the whole team's state rows, the encoded atom values, the
+verdict one-hot, the optional automaton part and the region offsets; each agent's
+observation is a fixed gather of it, cast to float32 and clipped into its space.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from gymnasium import spaces
+
+from envs.spaces import STATE_SIZE, VERDICTS
+
+_CODE = {True: 1.0, False: 0.0, None: 0.5}  # envs.monitoring.encode_value
+
+
+class TeamObserver:
+    """Observations of a fixed team.
+
+    Args:
+        agents: every agent, in engine row order.
+        mentions: agent -> indices of the atoms naming it (sorted atom order).
+        n_atoms: number of atoms.
+        obs_spaces: agent -> its observation ``Box``.
+        n_extra: length of the automaton part (one-hot plus flag; 0 without it).
+        n_regions: number of region offsets per agent (0 without them).
+    """
+
+    def __init__(
+        self,
+        agents: Sequence[str],
+        mentions: dict[str, tuple[int, ...]],
+        *,
+        n_atoms: int,
+        obs_spaces: dict[str, spaces.Box],
+        n_extra: int = 0,
+        n_regions: int = 0,
+    ) -> None:
+        n = len(agents)
+        self.n_atoms = n_atoms
+        atoms0 = STATE_SIZE * n  # source: pos, vel, quat, ang_vel rows (3, 3, 4, 3 per agent) first
+        verdict0 = atoms0 + n_atoms
+        extra0 = verdict0 + len(VERDICTS)
+        regions0 = extra0 + n_extra
+        self.index: dict[str, np.ndarray] = {}
+        for r, a in enumerate(agents):
+            state = [3 * r + k for k in range(3)]
+            state += [3 * n + 3 * r + k for k in range(3)]
+            state += [6 * n + 4 * r + k for k in range(4)]
+            state += [10 * n + 3 * r + k for k in range(3)]
+            parts = [
+                state,
+                [atoms0 + i for i in mentions[a]],
+                list(range(verdict0, extra0)),
+                list(range(extra0, regions0)),
+                list(range(regions0 + 3 * n_regions * r, regions0 + 3 * n_regions * (r + 1))),
+            ]
+            self.index[a] = np.array([i for part in parts for i in part], dtype=np.int64)
+        self.spaces = obs_spaces
+        self._stacked: dict[tuple[str, ...], tuple | None] = {}
+
+    def observe(
+        self,
+        live: Sequence[str],
+        *,
+        team: Sequence[np.ndarray],
+        values: Sequence[bool | None],
+        verdict: str,
+        extra: Sequence[float] = (),
+        offsets: np.ndarray | None = None,
+    ) -> dict[str, np.ndarray]:
+        """Observations of the ``live`` agents.
+
+        Args:
+            live: the agents to observe.
+            team: the engine's (n, 3) positions, (n, 3) velocities, (n, 4) quaternions and
+                (n, 3) angular velocities.
+            values: every atom's value, atom order.
+            verdict: the monitor verdict's value.
+            extra: the automaton one-hot and flag (empty without them).
+            offsets: (n, m, 3) region centre minus position (None without them).
+        """
+        onehot = [1.0 if verdict == v else 0.0 for v in VERDICTS]
+        codes = [_CODE[v] for v in values]
+        parts = [t.ravel() for t in team]
+        parts += [np.array(codes, dtype=np.float64), np.array([*onehot, *extra])]
+        if offsets is not None:
+            parts.append(offsets.ravel())
+        source = np.concatenate(parts)
+        key = tuple(live)
+        stacked = self._stacked.get(key, False)
+        if stacked is False:
+            stacked = self._stacked[key] = self._stack(key)
+        if stacked is None:  # the agents' observations differ in length
+            out = {}
+            for a in live:
+                box = self.spaces[a]
+                out[a] = np.minimum(np.maximum(source[self.index[a]].astype(np.float32), box.low),
+                                    box.high)
+            return out
+        idx, low, high = stacked
+        obs = np.minimum(np.maximum(source[idx].astype(np.float32), low), high)
+        return dict(zip(live, obs))
+
+    def _stack(self, live: tuple[str, ...]) -> tuple | None:
+        if len({len(self.index[a]) for a in live}) != 1:
+            return None
+        idx = np.stack([self.index[a] for a in live])
+        low = np.stack([self.spaces[a].low for a in live])
+        high = np.stack([self.spaces[a].high for a in live])
+        return idx, low, high

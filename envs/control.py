@@ -74,7 +74,8 @@ class TeamPID:
         horiz = np.hypot(thrust[:, 0], thrust[:, 1])
         max_h = TAN_TILT * thrust[:, 2]
         over = horiz > max_h
-        thrust[over, :2] *= (max_h[over] / horiz[over])[:, None]
+        if over.any():
+            thrust[over, :2] *= (max_h[over] / horiz[over])[:, None]
         scalar = np.maximum(0.0, _dot(thrust, rot[:, :, 2]))
         base_pwm = (np.sqrt(scalar / (4.0 * KF)) - PWM2RPM_CONST) / PWM2RPM_SCALE
         z_ax = thrust / np.sqrt(_dot(thrust, thrust))[:, None]
@@ -136,7 +137,8 @@ class TeamReference:
         step = np.sqrt(_dot(dv, dv))
         limit = self.accel * self.dt
         big = step > limit
-        dv[big] *= (limit / step[big])[:, None]
+        if big.any():
+            dv[big] *= (limit / step[big])[:, None]
         self.acc[rows] = dv / self.dt
         vel = vel + dv
         self.vel[rows] = vel
@@ -144,7 +146,8 @@ class TeamReference:
         off = pos - drone_pos
         dist = np.sqrt(_dot(off, off))
         far = dist > self.leash
-        pos[far] = drone_pos[far] + off[far] * (self.leash / dist[far])[:, None]
+        if far.any():
+            pos[far] = drone_pos[far] + off[far] * (self.leash / dist[far])[:, None]
         self.pos[rows] = pos
 
     def waypoint(

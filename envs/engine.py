@@ -62,7 +62,8 @@ class TeamEngine:
         d = self.dims  # solid bounding boxes in scene dims (2D: their x-y footprint)
         self._solid_lo = np.array([s.lo[:d] for s in world.solids]).reshape(-1, d)
         self._solid_hi = np.array([s.hi[:d] for s in world.solids]).reshape(-1, d)
-        self._clear_lo = self._clear_hi = np.zeros((0, d))  # per row; NaN: no clear box
+        self._clear_lo = self._clear_hi = np.zeros((0, 2 * d))  # per row; NaN: no clear box
+        self._clear_in = np.zeros(0, dtype=bool)
         self.pos = self.vel = self.ang_vel = np.zeros((0, 3))  # per row, at the last tick
         self.quat, self.rot = np.zeros((0, 4)), np.zeros((0, 3, 3))
 
@@ -84,8 +85,9 @@ class TeamEngine:
             self.bodies[drone.body] = agent
             self._store(self.rows[agent], drone.state())
         self.gusts = {a: np.zeros(3) for a in starts}
-        self._clear_lo = np.full((n, self.dims), np.nan)
-        self._clear_hi = np.full((n, self.dims), np.nan)
+        self._clear_lo = np.full((n, 2 * self.dims), np.nan)  # the box twice: both path ends
+        self._clear_hi = np.full((n, 2 * self.dims), np.nan)
+        self._clear_in = np.zeros(n, dtype=bool)  # the clear box lies inside the bounds
 
     def _store(self, row: int, st: DroneState) -> None:
         self.pos[row], self.vel[row], self.ang_vel[row] = st.pos, st.vel, st.ang_vel
@@ -247,19 +249,25 @@ class TeamEngine:
         bounding box) meets no solid, as the exact test would find; it is not tested.
         """
         q = self.pos[rows]
-        out = ((q < self.bounds_lo) | (q > self.bounds_hi)).any(axis=1)
-        for i in np.flatnonzero(out):
-            hits.setdefault(live[i], "bounds")
+        d = self.dims
+        ends = np.concatenate([prev[:, :d], q[:, :d]], axis=1)  # (m, 2 d): both ends
+        lo, hi = self._clear_lo[rows], self._clear_hi[rows]
+        # both ends in the clear box, which lies inside the bounds: free, and in bounds
+        safe = ((ends >= lo) & (ends <= hi)).all(axis=1) & self._clear_in[rows]
+        if safe.all():
+            return
+        rest = np.flatnonzero(~safe).tolist()
+        out = ((q[rest] < self.bounds_lo) | (q[rest] > self.bounds_hi)).any(axis=1)
+        for i, o in zip(rest, out.tolist()):
+            if o:
+                hits.setdefault(live[i], "bounds")
         if not self.world.solids:
             return
-        d = self.dims
-        a, b = prev[:, :d], q[:, :d]
-        lo, hi = self._clear_lo[rows], self._clear_hi[rows]
-        inside = ((a >= lo) & (a <= hi) & (b >= lo) & (b <= hi)).all(axis=1)
-        todo = [i for i in np.flatnonzero(~inside).tolist() if live[i] not in hits]
+        inside = ((ends[rest] >= lo[rest]) & (ends[rest] <= hi[rest])).all(axis=1).tolist()
+        todo = [i for i, ok in zip(rest, inside) if not ok and live[i] not in hits]
         if not todo:
             return
-        a, b = a[todo], b[todo]
+        a, b = ends[todo, :d], ends[todo, d:]
         blocked = np.asarray(self.world.segments_blocked(a, b), dtype=bool)
         for i, flag, p0, q0 in zip(todo, blocked, a, b):
             if flag and self.world.segment_blocked(p0, q0):
@@ -269,13 +277,18 @@ class TeamEngine:
                 self._new_clear(int(rows[i]), q0)
 
     def _new_clear(self, row: int, q0: np.ndarray) -> None:
-        """Remember a box around ``q0`` that meets no solid's bounding box, if there is one."""
+        """Remember a box around ``q0`` that meets no solid's bounding box, if there is one
+        (and whether it lies inside the scene bounds).
+        """
         lo, hi = q0 - CLEAR, q0 + CLEAR
         near = np.all(self._solid_lo <= hi, axis=1) & np.all(self._solid_hi >= lo, axis=1)
         if near.any():
             lo = hi = np.full(self.dims, np.nan)
-        self._clear_lo[row], self._clear_hi[row] = lo, hi
-
+        d = self.dims
+        self._clear_lo[row], self._clear_hi[row] = np.tile(lo, 2), np.tile(hi, 2)
+        self._clear_in[row] = d == 3 and bool(  # 2D: the box says nothing of the height
+            (lo >= self.bounds_lo).all() and (hi <= self.bounds_hi).all()
+        )
     # ------------------------------------------------------------------ hooks
     def teleport(self, agent: str, pos: np.ndarray) -> None:
         """Move a live drone to (3,) ``pos`` keeping attitude and velocity; the reference follows."""

@@ -38,6 +38,8 @@ _EYE = np.eye(3)
 class KinematicEngine(TeamEngine):
     """The team as point masses (same interface as :class:`envs.engine.TeamEngine`)."""
 
+    _pairs: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # n -> the i < j index pairs
+
     def step(
         self,
         commands: Mapping[str, np.ndarray | None],
@@ -82,13 +84,23 @@ class KinematicEngine(TeamEngine):
 
     def _touching(self, live: list[str], pos: np.ndarray, hits: dict[str, str]) -> None:
         """Record drones whose centres are within two body radii of another's."""
-        if len(live) < 2:
+        n = len(live)
+        if n < 2:
             return
-        d = pos[:, None, :] - pos[None, :, :]
-        close = np.einsum("ijk,ijk->ij", d, d) <= (2 * COLLISION_RADIUS) ** 2
-        np.fill_diagonal(close, False)
-        for i, j in zip(*np.nonzero(close)):
-            hits.setdefault(live[i], f"drone {live[j]}")
+        pairs = self._pairs.get(n)
+        if pairs is None:
+            pairs = self._pairs[n] = np.triu_indices(n, 1)
+        d = pos[pairs[0]] - pos[pairs[1]]
+        close = np.flatnonzero(np.einsum("ij,ij->i", d, d) <= (2 * COLLISION_RADIUS) ** 2)
+        if not len(close):
+            return
+        partner: dict[int, int] = {}  # each drone's first close partner in live order
+        for k in close.tolist():
+            i, j = int(pairs[0][k]), int(pairs[1][k])
+            partner[i] = min(partner.get(i, j), j)
+            partner[j] = min(partner.get(j, i), i)
+        for i in sorted(partner):
+            hits.setdefault(live[i], f"drone {live[partner[i]]}")
 
     def teleport(self, agent: str, pos: np.ndarray) -> None:
         """Move a live drone to (3,) ``pos`` keeping its velocity; the reference follows."""

@@ -93,6 +93,10 @@ class AtomMonitor:
         robots = {r.name for r in scene.robots}
         regions = {r.name: r.box for r in scene.regions}
         self._regions = regions
+        self._robot_names = [r.name for r in scene.robots]
+        self._robot_rows = np.array(
+            [self._robot_names.index(a.a) for a in self.atoms if a.a in robots], dtype=np.int64
+        )
         for atom in self.atoms:
             if atom.a not in robots:
                 raise InputError(
@@ -163,15 +167,29 @@ class AtomMonitor:
         """
         at = {r: np.asarray(q, dtype=np.float64) for r, q in positions.items()}
         here = np.array([at[a.a] for a in self.atoms]).reshape(len(self.atoms), self.dims)
+        return self._evaluate(here, at)
+
+    def evaluate_team(self, team: np.ndarray) -> dict[str, bool | None]:
+        """:meth:`evaluate` with every scene robot's position as row i of (robots, dims)
+        ``team``, in scene robot order.
+        """
+        return self._evaluate(team[self._robot_rows], dict(zip(self._robot_names, team)))
+
+    def _evaluate(self, here: np.ndarray, at: Mapping[str, np.ndarray]) -> dict[str, bool | None]:
+        """Values from ``here`` (atom i's robot position in row i) and ``at`` (robot ->
+        position).
+        """
         inside = ((here >= self._box_lo) & (here <= self._box_hi)).all(axis=1)
-        out: dict[str, bool | None] = {}
-        for i in np.flatnonzero(inside).tolist():
-            out[self.texts[i]] = self._box_value[i]
+        if inside.all():
+            return dict(zip(self.texts, self._box_value))
+        vals = list(self._box_value)
         rest = np.flatnonzero(~inside).tolist()
+        out: dict[str, bool | None] = {}
         self._check(rest, at, out)
         for i in rest:
+            vals[i] = out[self.texts[i]]
             self._remember_box(i)
-        return {t: out[t] for t in self.texts}
+        return dict(zip(self.texts, vals))
 
     def _remember_box(self, i: int) -> None:
         """Refresh atom i's proof box from its memo (none unless a box proof holds)."""

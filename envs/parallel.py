@@ -155,6 +155,7 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
             [regions[n].lifted().center for n in self.target_regions]
         ).reshape(-1, 3)
         self.possible_agents = [r.name for r in self.scene.robots]
+        self._agent_set = frozenset(self.possible_agents)
         self.agents: list[str] = []
         engine = KinematicEngine if cfg.dynamics == "kinematic" else TeamEngine
         self.engine = engine(self.world, cfg)
@@ -250,11 +251,11 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         Returns ``(observations, rewards, terminations, truncations, infos)`` keyed by the
         agents live before the step; finished agents leave ``agents``.
         """
-        for name in actions:
-            if name not in self.possible_agents:
-                raise InputError(
-                    f"unknown agent {name!r} (agents: {self.possible_agents})", field="actions"
-                )
+        if not self._agent_set.issuperset(actions):
+            name = next(n for n in actions if n not in self._agent_set)
+            raise InputError(
+                f"unknown agent {name!r} (agents: {self.possible_agents})", field="actions"
+            )
         live = list(self.agents)
         if not live:
             return {}, {}, {}, {}, {}
@@ -299,7 +300,9 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
 
     # ------------------------------------------------------------- monitoring
     def _tick(self) -> None:
-        self.atom_values = self.atom_monitor.evaluate(self.positions())
+        self.atom_values = self.atom_monitor.evaluate_team(
+            self.engine.pos[:, : self.world.dimensions]
+        )
         self.monitor.step(self.atom_values)
 
     def _observe_all(self, live: list[str]) -> dict[str, np.ndarray]:

@@ -59,6 +59,8 @@ class EpisodeReward:
                 self.formula = 1.0
             elif not closed:
                 self.formula = -1.0
+        if self.kind != "automaton":  # the potentials are not paid: not computed
+            return
         phi = potential(monitor)
         self.prev, self.phi = self.phi, self.phi if phi is None else phi
 

@@ -18,7 +18,7 @@ import pybullet as p
 
 from envs.config import EnvConfig
 from envs.control import TeamPID, TeamReference, clip_rpm
-from envs.quadrotor import HOVER_RPM, MASS, DroneState, Quadrotor
+from envs.quadrotor import HOVER_RPM, MASS, DroneState, Quadrotor, set_team_rpm
 from envs.world_bodies import build_bodies, camera_image, connect
 from planner.core.errors import InputError
 from planner.core.geometry import lift_points
@@ -147,10 +147,10 @@ class TeamEngine:
         client = self.client
         calls = [c for a in live for c in self.drones[a].force_calls()]  # rotor forces, yaw
         winds = [(self.drones[a], forces[a]) for a in live if a in forces]
-        force, torque, step = p.applyExternalForce, p.applyExternalTorque, p.stepSimulation
+        step = p.stepSimulation
         for _ in range(self.config.substeps):
-            for fn, args in calls:
-                (force if fn else torque)(*args, physicsClientId=client)
+            for call in calls:
+                call()
             for drone, gust in winds:
                 drone.apply_gust(gust)
             step(physicsClientId=client)
@@ -191,8 +191,7 @@ class TeamEngine:
             rows, self.reference, pos=self.pos[rows], vel=self.vel[rows], rot=self.rot[rows],
             ang_vel=self.ang_vel[rows],
         )
-        for a, r in zip(live, rpm):
-            self.drones[a].set_rpm(r)
+        set_team_rpm([self.drones[a] for a in live], rpm)
 
     def _advance_references(
         self, commands: Mapping[str, np.ndarray | None], rows: np.ndarray

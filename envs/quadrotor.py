@@ -8,6 +8,7 @@ linear/angular damping is switched off. No drag, ground effect or downwash is mo
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -71,7 +72,7 @@ class Quadrotor:
     def __init__(self, client: int, position, *, yaw: float = 0.0) -> None:
         self.client = client
         self.rpm = np.zeros(4)
-        self._calls: list[tuple[bool, tuple]] = []  # one physics step's force calls
+        self._calls: list[functools.partial] = []  # one physics step's force calls
         self.body = p.loadURDF(
             str(urdf_path()),
             [float(v) for v in position],
@@ -122,31 +123,20 @@ class Quadrotor:
 
     def set_rpm(self, rpm) -> None:
         """Hold these rotor speeds (4,) in rpm, clipped to [0, MAX_RPM], until changed."""
-        self.rpm = np.minimum(np.maximum(np.asarray(rpm, dtype=np.float64), 0.0), MAX_RPM)
-        sq = self.rpm**2
-        body, frame = self.body, p.LINK_FRAME
-        yaw = [0.0, 0.0, float(np.dot(YAW_SIGNS, sq) * KM)]
-        self._calls = [
-            (True, (body, -1, [0.0, 0.0, f], at, frame))
-            for f, at in zip((sq * KF).tolist(), ROTOR_POSITIONS)
-        ]
-        self._calls.append((False, (body, -1, yaw, frame)))
+        set_team_rpm([self], np.asarray(rpm, dtype=np.float64)[None, :])
 
-    def force_calls(self) -> list[tuple[bool, tuple]]:
-        """The PyBullet calls of one physics step's rotor forces and yaw torque, in order:
-        ``(True, applyExternalForce arguments)`` per rotor, then ``(False,
-        applyExternalTorque arguments)`` (without the client id); computed once per
-        ``set_rpm``. Make them before every ``stepSimulation`` (PyBullet clears external
+    def force_calls(self) -> list[functools.partial]:
+        """The PyBullet calls of one physics step's rotor forces and yaw torque, in order
+        (``applyExternalForce`` per rotor, then ``applyExternalTorque``), made once per
+        ``set_rpm``. Call them before every ``stepSimulation`` (PyBullet clears external
         forces each step).
         """
         return self._calls
 
     def apply_forces(self, external_force=None) -> None:
         """Apply rotor forces, yaw torque and an optional world-frame force (3,) in N."""
-        client = self.client
-        for is_force, args in self._calls:
-            fn = p.applyExternalForce if is_force else p.applyExternalTorque
-            fn(*args, physicsClientId=client)
+        for call in self._calls:
+            call()
         if external_force is not None:
             self.apply_gust(external_force)
 
@@ -157,3 +147,23 @@ class Quadrotor:
             self.body, -1, [float(v) for v in force], pos, p.WORLD_FRAME,
             physicsClientId=self.client,
         )
+
+
+def set_team_rpm(drones: list[Quadrotor], rpm: np.ndarray) -> None:
+    """Hold rotor speeds ``rpm[i]`` (m, 4) rpm, clipped to [0, MAX_RPM], on ``drones[i]``:
+    the rotor forces ``rpm**2 * KF`` and the yaw torque for the whole team in numpy.
+    """
+    rpm = np.minimum(np.maximum(rpm, 0.0), MAX_RPM)
+    sq = rpm**2
+    forces = (sq * KF).tolist()
+    frame, force, torque = p.LINK_FRAME, p.applyExternalForce, p.applyExternalTorque
+    for drone, r, s, f in zip(drones, rpm, sq, forces):
+        drone.rpm = r
+        body, client = drone.body, drone.client
+        yaw = [0.0, 0.0, float(np.dot(YAW_SIGNS, s) * KM)]
+        calls = [
+            functools.partial(force, body, -1, [0.0, 0.0, fi], at, frame, physicsClientId=client)
+            for fi, at in zip(f, ROTOR_POSITIONS)
+        ]
+        calls.append(functools.partial(torque, body, -1, yaw, frame, physicsClientId=client))
+        drone._calls = calls

@@ -29,6 +29,10 @@ MIN_PWM = 20000.0
 MAX_PWM = 65535.0
 # rows: rotors 0..3; columns: roll, pitch, yaw torque commands (PWM units)
 MIXER = np.array([[-0.5, -0.5, -1.0], [-0.5, 0.5, 1.0], [0.5, 0.5, -1.0], [0.5, -0.5, 1.0]])
+INT_POS_LIMIT = np.array([2.0, 2.0, 0.15])  # position integral clip per axis
+INT_ROT_LIMIT = np.array([1.0, 1.0, 1500.0])  # attitude integral clip per axis
+X_AXIS = np.array([1.0, 0.0, 0.0])
+_VEE = [7, 2, 3]  # flat indices of (2, 1), (0, 2), (1, 0) in a 3 x 3 matrix
 MAX_TILT = np.radians(35.0)
 TAN_TILT = np.tan(MAX_TILT)
 
@@ -63,8 +67,7 @@ class TeamPID:
         pos_e = ref.pos[rows] - pos
         vel_e = ref.vel[rows] - vel
         int_pos = self.int_pos[rows] + pos_e * self.dt
-        int_pos = np.minimum(np.maximum(int_pos, -2.0), 2.0)
-        int_pos[:, 2] = np.minimum(np.maximum(int_pos[:, 2], -0.15), 0.15)
+        int_pos = np.minimum(np.maximum(int_pos, -INT_POS_LIMIT), INT_POS_LIMIT)
         self.int_pos[rows] = int_pos
         thrust = P_FOR * pos_e + I_FOR * int_pos + D_FOR * vel_e
         thrust[:, 2] += GRAVITY * MASS
@@ -79,21 +82,19 @@ class TeamPID:
         scalar = np.maximum(0.0, _dot(thrust, rot[:, :, 2]))
         base_pwm = (np.sqrt(scalar / (4.0 * KF)) - PWM2RPM_CONST) / PWM2RPM_SCALE
         z_ax = thrust / np.sqrt(_dot(thrust, thrust))[:, None]
-        x_c = np.zeros_like(z_ax)
-        x_c[:, 0] = 1.0
-        y_ax = _cross(z_ax, x_c)
+        y_ax = _cross(z_ax, np.broadcast_to(X_AXIS, z_ax.shape))
         y_ax /= np.sqrt(_dot(y_ax, y_ax))[:, None]
         x_ax = _cross(y_ax, z_ax)
-        target_rot = np.stack([x_ax, y_ax, z_ax], axis=-1)
+        target_rot = np.empty((len(z_ax), 3, 3))  # columns x, y, z (C order, as np.stack)
+        target_rot[:, :, 0], target_rot[:, :, 1], target_rot[:, :, 2] = x_ax, y_ax, z_ax
         return self._attitude(rows, rot, ang_vel, base_pwm=base_pwm, target_rot=target_rot)
 
     def _attitude(self, rows, cur, ang, *, base_pwm, target_rot):
         e = np.swapaxes(target_rot, 1, 2) @ cur - np.swapaxes(cur, 1, 2) @ target_rot
-        rot_e = np.stack([e[:, 2, 1], e[:, 0, 2], e[:, 1, 0]], axis=-1)
+        rot_e = e.reshape(-1, 9)[:, _VEE]  # (e[2, 1], e[0, 2], e[1, 0])
         rate_e = -(np.swapaxes(cur, 1, 2) @ ang[:, :, None])[:, :, 0]  # target rates are zero
         int_rot = self.int_rot[rows] - rot_e * self.dt
-        int_rot = np.minimum(np.maximum(int_rot, -1500.0), 1500.0)
-        int_rot[:, :2] = np.minimum(np.maximum(int_rot[:, :2], -1.0), 1.0)
+        int_rot = np.minimum(np.maximum(int_rot, -INT_ROT_LIMIT), INT_ROT_LIMIT)
         self.int_rot[rows] = int_rot
         torques = -P_TOR * rot_e + D_TOR * rate_e + I_TOR * int_rot
         torques = np.minimum(np.maximum(torques, -3200.0), 3200.0)
@@ -137,7 +138,9 @@ class TeamReference:
         step = np.sqrt(_dot(dv, dv))
         limit = self.accel * self.dt
         big = step > limit
-        if big.any():
+        if big.all():
+            dv *= (limit / step)[:, None]
+        elif big.any():
             dv[big] *= (limit / step[big])[:, None]
         self.acc[rows] = dv / self.dt
         vel = vel + dv

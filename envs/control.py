@@ -52,7 +52,7 @@ class TeamPID:
 
     def compute(
         self,
-        rows: np.ndarray,
+        rows: np.ndarray | slice,
         ref: TeamReference,
         *,
         pos: np.ndarray,
@@ -129,7 +129,7 @@ class TeamReference:
         self.vel[row] = 0.0
         self.acc[row] = 0.0
 
-    def velocity(self, rows: np.ndarray, v: np.ndarray, drone_pos: np.ndarray) -> None:
+    def velocity(self, rows: np.ndarray | slice, v: np.ndarray, drone_pos: np.ndarray) -> None:
         """Advance rows ``rows`` towards velocities ``v`` (m, 3) m/s (acceleration-limited);
         ``drone_pos`` (m, 3) are their drones' positions.
         """

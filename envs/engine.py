@@ -27,6 +27,8 @@ from planner.world import World
 GUST_TIME = 1.0  # s, correlation time of the Ornstein-Uhlenbeck gusts
 CLEAR = 0.5  # m, half-size of the box around a drone tried as clear of every solid's bounds
 ZERO = np.zeros(3)
+ALL = slice(None)  # the rows of the whole team, in order
+Rows = np.ndarray | slice  # row numbers, or ALL
 
 
 class TeamEngine:
@@ -55,6 +57,7 @@ class TeamEngine:
         self.drones: dict[str, Quadrotor] = {}
         self.bodies: dict[int, str] = {}
         self.rows: dict[str, int] = {}  # agent -> its row in the controller, reference, states
+        self._order: list[str] = []  # the agents in row order
         self.state = TeamStates(self)
         self.controller = TeamPID(0, config.control_dt)
         self.reference = TeamReference(np.zeros((0, 3)), config.control_dt)
@@ -75,6 +78,7 @@ class TeamEngine:
         self.drones, self.bodies = {}, {}
         dt, n = self.config.control_dt, len(starts)
         self.rows = {a: i for i, a in enumerate(starts)}
+        self._order = list(starts)
         self.controller = TeamPID(n, dt)
         self.reference = TeamReference([starts[a] for a in starts], dt)
         self.pos, self.vel, self.ang_vel = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))
@@ -93,9 +97,17 @@ class TeamEngine:
         self.pos[row], self.vel[row], self.ang_vel[row] = st.pos, st.vel, st.ang_vel
         self.quat[row], self.rot[row] = st.quat, st.rot
 
-    def rows_of(self, agents: Sequence[str]) -> np.ndarray:
-        """(m,) int64 rows of ``agents``."""
+    def rows_of(self, agents: Sequence[str]) -> Rows:
+        """The rows of ``agents``: (m,) int64, or ``slice(None)`` when they are every row in
+        order (the team arrays are then used whole: no gathers).
+        """
+        if list(agents) == self._order:
+            return ALL
         return np.array([self.rows[a] for a in agents], dtype=np.int64)
+
+    def row_indices(self, rows: Rows) -> np.ndarray:
+        """(m,) int64 row numbers of ``rows``."""
+        return np.arange(len(self.pos))[rows] if isinstance(rows, slice) else rows
 
     def start_position(self, agent: str, start: object, rng: np.random.Generator) -> np.ndarray:
         """(3,) start of a drone: ``start`` (scene dims) lifted, jittered by ``start_noise``
@@ -142,7 +154,7 @@ class TeamEngine:
         rows = self.rows_of(live)
         self._command(commands, rows)
         forces = self._wind_forces(live, order, rng)
-        prev = self.pos[rows]
+        prev = self.pos[rows].copy()
         hits: dict[str, str] = {}
         client = self.client
         calls = [c for a in live for c in self.drones[a].force_calls()]  # rotor forces, yaw
@@ -159,7 +171,7 @@ class TeamEngine:
         self._check_paths(live, rows, prev=prev, hits=hits)
         return hits
 
-    def _read_states(self, live: list[str], rows: np.ndarray) -> None:
+    def _read_states(self, live: list[str], rows: Rows) -> None:
         """Read the live drones' states into their rows (a few numpy calls for the team)."""
         client = self.client
         pose = [p.getBasePositionAndOrientation(self.drones[a].body, physicsClientId=client)
@@ -178,7 +190,7 @@ class TeamEngine:
         del self.bodies[drone.body]
         drone.remove()
 
-    def _command(self, commands: Mapping[str, np.ndarray | None], rows: np.ndarray) -> None:
+    def _command(self, commands: Mapping[str, np.ndarray | None], rows: Rows) -> None:
         """Set every live drone's rotor speeds for the coming control step."""
         kind, live = self.config.action_type, list(commands)
         if kind == "rpm":
@@ -194,7 +206,7 @@ class TeamEngine:
         set_team_rpm([self.drones[a] for a in live], rpm)
 
     def _advance_references(
-        self, commands: Mapping[str, np.ndarray | None], rows: np.ndarray
+        self, commands: Mapping[str, np.ndarray | None], rows: Rows
     ) -> None:
         """Move the live drones' references (rows ``rows``) by their velocity or waypoint
         commands.
@@ -206,9 +218,11 @@ class TeamEngine:
             way = np.array([commands[a] is not None for a in live])
             if way.any():
                 targets = np.array([commands[a] for a in live if commands[a] is not None])
-                ref.waypoint(rows[way], targets, here[way], vmax=self.config.vmax)
+                idx = self.row_indices(rows)
+                ref.waypoint(idx[way], targets, here[way], vmax=self.config.vmax)
             if not way.all():
-                ref.velocity(rows[~way], np.zeros((int((~way).sum()), 3)), here[~way])
+                idx = self.row_indices(rows)
+                ref.velocity(idx[~way], np.zeros((int((~way).sum()), 3)), here[~way])
         else:
             vel = [ZERO if (c := commands[a]) is None else c for a in live]
             ref.velocity(rows, np.array(vel, dtype=np.float64), here)
@@ -241,7 +255,7 @@ class TeamEngine:
                     hits[agent] = f"drone {self.bodies[other]}"
 
     def _check_paths(
-        self, live: list[str], rows: np.ndarray, *, prev: np.ndarray, hits: dict
+        self, live: list[str], rows: Rows, *, prev: np.ndarray, hits: dict
     ) -> None:
         """Bounds and path-crossing checks of this step (``prev``: the rows' positions before
         it). A path whose both ends lie in the drone's clear box (a box meeting no solid's
@@ -256,14 +270,14 @@ class TeamEngine:
         if safe.all():
             return
         rest = np.flatnonzero(~safe).tolist()
-        out = ((q[rest] < self.bounds_lo) | (q[rest] > self.bounds_hi)).any(axis=1)
+        out = np.asarray(((q[rest] < self.bounds_lo) | (q[rest] > self.bounds_hi)).any(axis=1))
         for i, o in zip(rest, out.tolist()):
             if o:
                 hits.setdefault(live[i], "bounds")
         if not self.world.solids:
             return
-        inside = ((ends[rest] >= lo[rest]) & (ends[rest] <= hi[rest])).all(axis=1).tolist()
-        todo = [i for i, ok in zip(rest, inside) if not ok and live[i] not in hits]
+        inside = np.asarray(((ends[rest] >= lo[rest]) & (ends[rest] <= hi[rest])).all(axis=1))
+        todo = [i for i, ok in zip(rest, inside.tolist()) if not ok and live[i] not in hits]
         if not todo:
             return
         a, b = ends[todo, :d], ends[todo, d:]
@@ -273,7 +287,7 @@ class TeamEngine:
                 solid = self.world.solid_at_segment(p0, q0)
                 hits[live[i]] = f"obstacle {solid}" if solid is not None else "obstacle"
             else:
-                self._new_clear(int(rows[i]), q0)
+                self._new_clear(int(self.row_indices(rows)[i]), q0)
 
     def _new_clear(self, row: int, q0: np.ndarray) -> None:
         """Remember a box around ``q0`` that meets no solid's bounding box, if there is one

@@ -61,7 +61,7 @@ class KinematicEngine(TeamEngine):
         self._advance_references(commands, rows)
         forces = self._wind_forces(live, order, rng)
         ref = self.reference
-        prev = pos = self.pos[rows]
+        prev = pos = self.pos[rows].copy()
         vel = self.vel[rows]
         h = self.config.control_dt
         acc = ref.acc[rows] + KP * (ref.pos[rows] - pos) + KD * (ref.vel[rows] - vel)

@@ -92,9 +92,9 @@ class TeamObserver:
             parts.append(offsets.ravel())
         source = np.concatenate(parts)
         key = tuple(live)
-        stacked = self._stacked.get(key, False)
-        if stacked is False:
-            stacked = self._stacked[key] = self._stack(key)
+        if key not in self._stacked:
+            self._stacked[key] = self._stack(key)
+        stacked = self._stacked[key]
         if stacked is None:  # the agents' observations differ in length
             out = {}
             for a in live:

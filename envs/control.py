@@ -82,7 +82,7 @@ class TeamPID:
         scalar = np.maximum(0.0, _dot(thrust, rot[:, :, 2]))
         base_pwm = (np.sqrt(scalar / (4.0 * KF)) - PWM2RPM_CONST) / PWM2RPM_SCALE
         z_ax = thrust / np.sqrt(_dot(thrust, thrust))[:, None]
-        y_ax = _cross(z_ax, np.broadcast_to(X_AXIS, z_ax.shape))
+        y_ax = _cross(z_ax, X_AXIS[None, :])
         y_ax /= np.sqrt(_dot(y_ax, y_ax))[:, None]
         x_ax = _cross(y_ax, z_ax)
         target_rot = np.empty((len(z_ax), 3, 3))  # columns x, y, z (C order, as np.stack)
@@ -177,11 +177,13 @@ def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return (a * b).sum(axis=1)  # three terms: summed left to right, like the explicit sum
 
 
-_NEXT, _PREV = [1, 2, 0], [2, 0, 1]
+_NEXT, _PREV = np.array([1, 2, 0]), np.array([2, 0, 1])
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise cross products of (m, 3) arrays (component k: a[k+1] b[k+2] - a[k+2] b[k+1])."""
+    """Row-wise cross products of (m, 3) arrays, or of (m, 3) and (1, 3) (component k:
+    a[k+1] b[k+2] - a[k+2] b[k+1]).
+    """
     return a[:, _NEXT] * b[:, _PREV] - a[:, _PREV] * b[:, _NEXT]
 
 

@@ -269,7 +269,7 @@ class TeamEngine:
         safe = ((ends >= lo) & (ends <= hi)).all(axis=1) & self._clear_in[rows]
         if safe.all():
             return
-        rest = np.flatnonzero(~safe).tolist()
+        rest = (~safe).nonzero()[0].tolist()
         out = np.asarray(((q[rest] < self.bounds_lo) | (q[rest] > self.bounds_hi)).any(axis=1))
         for i, o in zip(rest, out.tolist()):
             if o:

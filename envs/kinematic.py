@@ -77,8 +77,7 @@ class KinematicEngine(TeamEngine):
         pos = pos + h * vel
         hits: dict[str, str] = {}
         self._touching(live, pos, hits)
-        self.pos[rows], self.vel[rows] = pos, vel
-        self.quat[rows], self.ang_vel[rows], self.rot[rows] = LEVEL, 0.0, _EYE
+        self.pos[rows], self.vel[rows] = pos, vel  # attitude: level since reset
         self._check_paths(live, rows, prev=prev, hits=hits)
         return hits
 
@@ -91,9 +90,10 @@ class KinematicEngine(TeamEngine):
         if pairs is None:
             pairs = self._pairs[n] = np.triu_indices(n, 1)
         d = pos[pairs[0]] - pos[pairs[1]]
-        close = np.flatnonzero(np.einsum("ij,ij->i", d, d) <= (2 * COLLISION_RADIUS) ** 2)
-        if not len(close):
+        near = np.einsum("ij,ij->i", d, d) <= (2 * COLLISION_RADIUS) ** 2
+        if not near.any():
             return
+        close = near.nonzero()[0]
         partner: dict[int, int] = {}  # each drone's first close partner in live order
         for k in close.tolist():
             i, j = int(pairs[0][k]), int(pairs[1][k])
@@ -101,6 +101,11 @@ class KinematicEngine(TeamEngine):
             partner[j] = min(partner.get(j, i), i)
         for i in sorted(partner):
             hits.setdefault(live[i], f"drone {live[partner[i]]}")
+
+    def reset(self, starts: Mapping[str, np.ndarray]) -> None:
+        """The team at rest at its starts, level (quaternion (0, 0, 0, 1), no rotation)."""
+        super().reset(starts)
+        self.quat[:], self.ang_vel[:], self.rot[:] = LEVEL, 0.0, _EYE
 
     def teleport(self, agent: str, pos: np.ndarray) -> None:
         """Move a live drone to (3,) ``pos`` keeping its velocity; the reference follows."""

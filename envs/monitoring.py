@@ -183,7 +183,7 @@ class AtomMonitor:
         if inside.all():
             return dict(zip(self.texts, self._box_value))
         vals = list(self._box_value)
-        rest = np.flatnonzero(~inside).tolist()
+        rest = (~inside).nonzero()[0].tolist()
         out: dict[str, bool | None] = {}
         self._check(rest, at, out)
         for i in rest:

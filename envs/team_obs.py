@@ -85,12 +85,11 @@ class TeamObserver:
             offsets: (n, m, 3) region centre minus position (None without them).
         """
         onehot = [1.0 if verdict == v else 0.0 for v in VERDICTS]
-        codes = [_CODE[v] for v in values]
-        parts = [t.ravel() for t in team]
-        parts += [np.array(codes, dtype=np.float64), np.array([*onehot, *extra])]
+        flags = [*(_CODE[v] for v in values), *onehot, *extra]
+        parts = [*team, np.array(flags, dtype=np.float64)]
         if offsets is not None:
-            parts.append(offsets.ravel())
-        source = np.concatenate(parts)
+            parts.append(offsets)
+        source = np.concatenate(parts, axis=None)  # each part flattened
         key = tuple(live)
         if key not in self._stacked:
             self._stacked[key] = self._stack(key)

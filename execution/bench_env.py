@@ -125,15 +125,17 @@ def measure_raw(scene: Scene, n: int, steps: int) -> tuple[float, float]:
     return steps / max(cpu, 1e-9), steps / max(wall, 1e-9)
 
 
-def measure_vector(scene: Scene, n: int, steps: int) -> float:
+def measure_vector(scene: Scene, n: int, steps: int, *, form: str = "gymnasium") -> float:
     """Env steps (copies x control steps) per wall second of ``envs.vector_env(n, scene)``
-    (one process per copy, every atom monitored) over ``steps`` steps after 10.
+    (``form="pettingzoo"``: ``envs.pettingzoo_vector_env``, one row per agent and copy), one
+    process per copy, every atom monitored, over ``steps`` steps after 10.
     """
-    vec = envs.vector_env(n, scene, max_steps=steps + 20)
+    make = envs.vector_env if form == "gymnasium" else envs.pettingzoo_vector_env
+    vec = make(n, scene, max_steps=steps + 20)
     try:
         vec.reset(seed=0)
         rng = np.random.default_rng(0)
-        shape = vec.action_space.shape
+        shape = vec.action_space.shape if form == "gymnasium" else (vec.num_envs, 3)
 
         def run(k: int) -> None:
             for _ in range(k):
@@ -168,9 +170,9 @@ def run(ns: Any) -> int:
     print("# each pair: steps/s CPU (wall) | x real time CPU (wall)")
     print(
         "| scene | drones | atoms | PyBullet, monitored | | PyBullet, no monitor | "
-        "| kinematic, monitored | | kinematic, no monitor | | raw PyBullet | |"
+        "| kinematic, monitored | | kinematic, no monitor | | raw PyBullet | | monitored / raw |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for path in paths:
         scene = load_scene(path)
         for n in getattr(ns, "drones", None) or TEAMS:
@@ -178,20 +180,34 @@ def run(ns: Any) -> int:
             probe = envs.parallel_env(team, dynamics="kinematic")
             atoms = len(probe.atom_monitor.atoms)
             probe.close()
-            cells = [
-                _cell(*measure_env(s, steps, dynamics=d), CONTROL_HZ)
-                for d in ("pybullet", "kinematic")
+            rates = [
+                measure_env(s, steps, dynamics=d) for d in ("pybullet", "kinematic")
                 for s in (team, bare)
             ]
-            raw = _cell(*measure_raw(scene, n, steps * PHYSICS_HZ // CONTROL_HZ), PHYSICS_HZ)
+            raw = measure_raw(scene, n, steps * PHYSICS_HZ // CONTROL_HZ)
+            cells = [_cell(*r, CONTROL_HZ) for r in rates] + [_cell(*raw, PHYSICS_HZ)]
+            share = (rates[0][0] / CONTROL_HZ) / (raw[0] / PHYSICS_HZ)  # CPU time, x real time
             print(
-                f"| {scene.name} | {n} | {atoms} | " + " | ".join([*cells, raw]) + " |", flush=True
+                f"| {scene.name} | {n} | {atoms} | " + " | ".join(cells) + f" | {100 * share:.1f} % |",
+                flush=True,
             )
-    print("\n# vectorised: envs.vector_env(N) (AsyncVectorEnv, one process per copy), scene team")
-    print("| scene | N | env steps/s wall | x real time (all copies) |\n|---|---|---|---|")
+    print(
+        "\n# vectorised, one process per copy, the scene's own team: envs.vector_env(N)"
+        " (Gymnasium, AsyncVectorEnv), envs.pettingzoo_vector_env(N) (PettingZoo, SuperSuit)"
+    )
+    print("| scene | form | N | env steps/s wall | x real time (all copies) |")
+    print("|---|---|---|---|---|")
     for path in paths:
         scene = load_scene(path)
-        for copies in (1, 2):
-            rate = measure_vector(scene, copies, steps)
-            print(f"| {scene.name} | {copies} | {rate:.0f} | {rate / CONTROL_HZ:.1f} |", flush=True)
+        for form in ("gymnasium", "pettingzoo"):
+            for copies in (1, 2):
+                try:
+                    rate = measure_vector(scene, copies, steps, form=form)
+                except InputError as exc:  # e.g. SuperSuit missing
+                    print(f"| {scene.name} | {form} | {copies} | - ({exc.what}) | - |")
+                    continue
+                print(
+                    f"| {scene.name} | {form} | {copies} | {rate:.0f} | {rate / CONTROL_HZ:.1f} |",
+                    flush=True,
+                )
     return 0

@@ -32,7 +32,8 @@ MIXER = np.array([[-0.5, -0.5, -1.0], [-0.5, 0.5, 1.0], [0.5, 0.5, -1.0], [0.5, 
 INT_POS_LIMIT = np.array([2.0, 2.0, 0.15])  # position integral clip per axis
 INT_ROT_LIMIT = np.array([1.0, 1.0, 1500.0])  # attitude integral clip per axis
 X_AXIS = np.array([1.0, 0.0, 0.0])
-_VEE = [7, 2, 3]  # flat indices of (2, 1), (0, 2), (1, 0) in a 3 x 3 matrix
+_NEG_INT_POS, _NEG_INT_ROT, _NEG_P_TOR = -INT_POS_LIMIT, -INT_ROT_LIMIT, -P_TOR
+_VEE = np.array([7, 2, 3])  # flat indices of (2, 1), (0, 2), (1, 0) in a 3 x 3 matrix
 MAX_TILT = np.radians(35.0)
 TAN_TILT = np.tan(MAX_TILT)
 
@@ -67,7 +68,7 @@ class TeamPID:
         pos_e = ref.pos[rows] - pos
         vel_e = ref.vel[rows] - vel
         int_pos = self.int_pos[rows] + pos_e * self.dt
-        int_pos = np.minimum(np.maximum(int_pos, -INT_POS_LIMIT), INT_POS_LIMIT)
+        int_pos = np.minimum(np.maximum(int_pos, _NEG_INT_POS), INT_POS_LIMIT)
         self.int_pos[rows] = int_pos
         thrust = P_FOR * pos_e + I_FOR * int_pos + D_FOR * vel_e
         thrust[:, 2] += GRAVITY * MASS
@@ -94,9 +95,9 @@ class TeamPID:
         rot_e = e.reshape(-1, 9)[:, _VEE]  # (e[2, 1], e[0, 2], e[1, 0])
         rate_e = -(np.swapaxes(cur, 1, 2) @ ang[:, :, None])[:, :, 0]  # target rates are zero
         int_rot = self.int_rot[rows] - rot_e * self.dt
-        int_rot = np.minimum(np.maximum(int_rot, -INT_ROT_LIMIT), INT_ROT_LIMIT)
+        int_rot = np.minimum(np.maximum(int_rot, _NEG_INT_ROT), INT_ROT_LIMIT)
         self.int_rot[rows] = int_rot
-        torques = -P_TOR * rot_e + D_TOR * rate_e + I_TOR * int_rot
+        torques = _NEG_P_TOR * rot_e + D_TOR * rate_e + I_TOR * int_rot
         torques = np.minimum(np.maximum(torques, -3200.0), 3200.0)
         mixed = (MIXER @ torques[:, :, None])[:, :, 0]
         pwm = np.minimum(np.maximum(base_pwm[:, None] + mixed, MIN_PWM), MAX_PWM)
@@ -174,7 +175,7 @@ class TeamReference:
 
 def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Row-wise dot products of (m, 3) arrays, summed in index order like ``np.dot``."""
-    return (a * b).sum(axis=1)  # three terms: summed left to right, like the explicit sum
+    return np.add.reduce(a * b, axis=1)  # ndarray.sum: three terms summed left to right
 
 
 _NEXT, _PREV = np.array([1, 2, 0]), np.array([2, 0, 1])

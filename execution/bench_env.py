@@ -4,7 +4,9 @@ For 1, 2, 4, 8 and 16 drones on both paper scenes: ``envs.parallel_env`` at the 
 (240 Hz physics, 48 Hz control, velocity actions, 64 monitor rays) with every spec atom
 monitored and with the formula ``true`` (no monitor), in PyBullet and in the point-mass
 ``kinematic`` dynamics, beside raw PyBullet stepping of as many Crazyflie bodies in the same
-world (no env, no forces, gravity off) measured in the same run. Teams: the scene's robots,
+world (no env, no forces, gravity off) measured in the same run, and the same bodies hovering
+(gravity on, each drone's hover rotor forces and yaw torque applied before every step: the
+PyBullet calls the env makes, without its Python control, monitor or observations). Teams: the scene's robots,
 then extra drones on a 2 m grid ring around the first one; the wildlife count monitors
 ``G !visible(d,R) & F visible(d,G)`` per drone, the industrial survey ``F (every region
 fully seen by some drone)`` (one ``visible(d, G)`` atom per drone and region). Gentle random
@@ -27,7 +29,7 @@ import numpy as np
 import pybullet as p
 
 import envs
-from envs.quadrotor import Quadrotor
+from envs.quadrotor import GRAVITY, HOVER_RPM, Quadrotor, set_team_rpm
 from envs.world_bodies import build_bodies, connect
 from planner.core.errors import InputError
 from planner.scene import Robot, Scene, load_scene
@@ -103,22 +105,37 @@ def measure_env(scene: Scene, steps: int, *, dynamics: str = "pybullet") -> tupl
     return done / max(cpu, 1e-9), done / max(wall, 1e-9)
 
 
-def measure_raw(scene: Scene, n: int, steps: int) -> tuple[float, float]:
+def measure_raw(
+    scene: Scene, n: int, steps: int, *, flying: bool = False
+) -> tuple[float, float]:
     """(physics steps per CPU second, per wall second) of bare ``stepSimulation`` with n
-    drone bodies in the scene's world (gravity off, so nothing falls or collides).
+    drone bodies in the scene's world (gravity off, so nothing falls or collides); with
+    ``flying``, under gravity with every drone's hover rotor forces and yaw torque applied
+    before each step (the env's PyBullet calls without its Python control or monitor).
     """
     client = connect(gui=False)
     try:
         p.setTimeStep(1.0 / PHYSICS_HZ, physicsClientId=client)
+        if flying:
+            p.setGravity(0.0, 0.0, -GRAVITY, physicsClientId=client)
         build_bodies(client, World(scene).solids, visual=False)
+        drones = []
         for r in team_scene(scene, n, monitored=False).robots:
             start = list(r.start) + [0.5] * (3 - len(r.start))
-            Quadrotor(client, start)
-        for _ in range(10):
+            drones.append(Quadrotor(client, start))
+        set_team_rpm(drones, np.full((len(drones), 4), HOVER_RPM))
+        calls = [c for d in drones for c in d.force_calls()] if flying else []
+
+        def physics_step() -> None:
+            for call in calls:
+                call()
             p.stepSimulation(physicsClientId=client)
+
+        for _ in range(10):
+            physics_step()
         c0, t0 = time.process_time(), time.perf_counter()
         for _ in range(steps):
-            p.stepSimulation(physicsClientId=client)
+            physics_step()
         cpu, wall = time.process_time() - c0, time.perf_counter() - t0
     finally:
         p.disconnect(physicsClientId=client)
@@ -170,9 +187,10 @@ def run(ns: Any) -> int:
     print("# each pair: steps/s CPU (wall) | x real time CPU (wall)")
     print(
         "| scene | drones | atoms | PyBullet, monitored | | PyBullet, no monitor | "
-        "| kinematic, monitored | | kinematic, no monitor | | raw PyBullet | | monitored / raw |"
+        "| kinematic, monitored | | kinematic, no monitor | | raw PyBullet | "
+        "| raw PyBullet, hovering | | monitored / raw |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for path in paths:
         scene = load_scene(path)
         for n in getattr(ns, "drones", None) or TEAMS:
@@ -185,7 +203,9 @@ def run(ns: Any) -> int:
                 for s in (team, bare)
             ]
             raw = measure_raw(scene, n, steps * PHYSICS_HZ // CONTROL_HZ)
-            cells = [_cell(*r, CONTROL_HZ) for r in rates] + [_cell(*raw, PHYSICS_HZ)]
+            hover = measure_raw(scene, n, steps * PHYSICS_HZ // CONTROL_HZ, flying=True)
+            cells = [_cell(*r, CONTROL_HZ) for r in rates]
+            cells += [_cell(*raw, PHYSICS_HZ), _cell(*hover, PHYSICS_HZ)]
             share = (rates[0][0] / CONTROL_HZ) / (raw[0] / PHYSICS_HZ)  # CPU time, x real time
             print(
                 f"| {scene.name} | {n} | {atoms} | " + " | ".join(cells) + f" | {100 * share:.1f} % |",

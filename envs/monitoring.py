@@ -39,6 +39,7 @@ INSET = 1e-3
 SMALL_PIECE = 8.0  # m, pieces at most this wide in x are found through the sorted index
 FREE_BOX = 0.15  # m, half-size of the box around a drone whose hull to R is tried first
 HIDDEN_BOX = 0.25  # m, half-size of the box around a hidden drone tried for a whole-box proof
+WITNESS_BOXES = (0.6, FREE_BOX)  # m, half-sizes tried for a PARTIAL witness pair's box
 
 
 def atom_text(atom: Atom) -> str:
@@ -344,16 +345,25 @@ class AtomMonitor:
     def _witness_box(self, p: np.ndarray, memo: dict) -> None:
         """Remember a box around p from whose every point the free witness is free (the hull
         of the box and the witness point is) and the blocked one blocked (one convex piece
-        meets the segments from every box corner to it), if the box of half-size
-        ``FREE_BOX`` is such a box; else do not try again inside that box.
+        meets the segments from every box corner to it), trying the half-sizes
+        ``WITNESS_BOXES`` largest first; else do not try again inside the smallest box. The
+        box only saves the two witness tests (inside it they would pass), so the values and
+        the ray sampler's stream do not depend on which box is found.
         """
-        free, blocked = memo["witness"]
-        grown = Box.of(p - FREE_BOX, p + FREE_BOX)
-        box = (grown.lo_arr.tolist(), grown.hi_arr.tolist())
         memo.pop("witness_box", None)
-        memo["witness_tried"] = box
+        for half in WITNESS_BOXES:
+            grown = Box.of(p - half, p + half)
+            box = (grown.lo_arr.tolist(), grown.hi_arr.tolist())
+            memo["witness_tried"] = box
+            if self._witness_holds(grown, memo["witness"]):
+                memo["witness_box"] = box
+                return
+
+    def _witness_holds(self, grown: Box, witness: tuple[np.ndarray, np.ndarray]) -> bool:
+        """From every point of ``grown`` the free witness is free and the blocked one blocked."""
+        free, blocked = witness
         if not self.world.hull_free(grown, Box.point(free)):
-            return
+            return False
         starts = lift_points(grown.corners())
         end = lift_points(np.asarray(blocked, dtype=np.float64)[None, :])[0]
         cand = self._pieces.near(np.minimum(starts.min(0), end), np.maximum(starts.max(0), end))
@@ -364,8 +374,8 @@ class AtomMonitor:
             P = np.tile(starts, (len(chunk), 1))
             Q = np.repeat(end[None, :], len(P), axis=0)
             if segment_hits(P, Q, planes).reshape(-1, k).all(axis=1).any():
-                memo["witness_box"] = box
-                return
+                return True
+        return False
 
     def _find_occluder(self, p: np.ndarray, box: Box) -> int | None:
         """A convex piece blocking every segment from p to ``box`` (exact), or None."""

@@ -95,7 +95,8 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
     (its last position stays in ``positions()`` and the monitor). With
     ``terminate_on_verdict=True`` every agent terminates once the verdict is permanent. Every
     agent is truncated after ``max_steps`` control steps. Finished agents leave ``agents`` in
-    the same step. ``infos[agent]``: ``{"atoms": {text: True|False|None} (every spec atom),
+    the same step. ``infos[agent]``: ``{"atoms": {text: True|False|None} (every spec atom; one
+    dict shared by the step's infos),
     "verdict": str, "presumably": bool (the LTLf value if the run ended now), "tick": int,
     "collision": str | None, "position": [..] (scene dims)}``.
 

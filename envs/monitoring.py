@@ -180,7 +180,7 @@ class AtomMonitor:
         """Values from ``here`` (atom i's robot position in row i) and ``at`` (robot ->
         position).
         """
-        inside = ((here >= self._box_lo) & (here <= self._box_hi)).all(axis=1)
+        inside = np.asarray(((here >= self._box_lo) & (here <= self._box_hi)).all(axis=1))
         if inside.all():
             return dict(zip(self.texts, self._box_value))
         vals = list(self._box_value)

@@ -302,6 +302,7 @@ class TeamEngine:
         self._clear_in[row] = d == 3 and bool(  # 2D: the box says nothing of the height
             (lo >= self.bounds_lo).all() and (hi <= self.bounds_hi).all()
         )
+
     # ------------------------------------------------------------------ hooks
     def teleport(self, agent: str, pos: np.ndarray) -> None:
         """Move a live drone to (3,) ``pos`` keeping attitude and velocity; the reference follows."""

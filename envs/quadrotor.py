@@ -133,13 +133,6 @@ class Quadrotor:
         """
         return self._calls
 
-    def apply_forces(self, external_force=None) -> None:
-        """Apply rotor forces, yaw torque and an optional world-frame force (3,) in N."""
-        for call in self._calls:
-            call()
-        if external_force is not None:
-            self.apply_gust(external_force)
-
     def apply_gust(self, force) -> None:
         """Apply a world-frame force (3,) in N at the centre of mass, for one physics step."""
         pos, _ = p.getBasePositionAndOrientation(self.body, physicsClientId=self.client)

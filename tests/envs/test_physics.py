@@ -5,9 +5,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from gymnasium import spaces
 
 import envs
 from envs.quadrotor import HOVER_RPM, MAX_RPM
+from envs.spaces import checked_action, checked_actions
 from planner.core.errors import InputError
 from tests.envs.scenes import REPO, real_scene, wall_scene
 
@@ -231,3 +233,20 @@ def test_terrain_and_turbines_are_collision_bodies():
             break
     assert infos["x"]["collision"] == "obstacle 1"  # the first turbine's tower
     assert env.agents == ["y"]
+
+
+def test_team_actions_are_checked_like_each_agent_alone():
+    space = spaces.Box(-2.0, 2.0, (3,), dtype=np.float32)
+    given = {"a": [0.5, -3.0, 1e-8], "b": np.array([2.5, 0.1, -0.1], np.float32), "c": (0, 0, 1)}
+    got = checked_actions(list(given), given, space)
+    for agent, action in given.items():  # the batched path gives each agent's own result
+        np.testing.assert_array_equal(got[agent], checked_action(agent, action, space))
+        assert got[agent].dtype == np.float64
+    assert got["a"].tolist() == [0.5, -2.0, 1e-8]  # clipped into the box, float64 kept
+    held = checked_actions(["a", "b"], {"a": [1.0, 1.0, 1.0]}, space)
+    assert held["b"] is None and held["a"].tolist() == [1.0, 1.0, 1.0]
+    # one bad action among good ones: the per-agent check names it
+    with pytest.raises(InputError, match="'b'.*finite"):
+        checked_actions(["a", "b"], {"a": [0, 0, 0], "b": [0, np.inf, 0]}, space)
+    with pytest.raises(InputError, match="'a'.*shape"):
+        checked_actions(["a", "b"], {"a": [0, 0], "b": [0, 0, 0]}, space)

@@ -13,11 +13,9 @@ stays within 10 % after ~1.2 s (the DSL attitude gains are slow for 4 m/s^2 ramp
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
 import numpy as np
 
-from envs.quadrotor import GRAVITY, KF, MASS, MAX_RPM, DroneState
+from envs.quadrotor import GRAVITY, KF, MASS, MAX_RPM
 
 P_FOR = np.array([0.4, 0.4, 1.25])
 I_FOR = np.array([0.05, 0.05, 0.05])
@@ -31,6 +29,11 @@ MIN_PWM = 20000.0
 MAX_PWM = 65535.0
 # rows: rotors 0..3; columns: roll, pitch, yaw torque commands (PWM units)
 MIXER = np.array([[-0.5, -0.5, -1.0], [-0.5, 0.5, 1.0], [0.5, 0.5, -1.0], [0.5, -0.5, 1.0]])
+INT_POS_LIMIT = np.array([2.0, 2.0, 0.15])  # position integral clip per axis
+INT_ROT_LIMIT = np.array([1.0, 1.0, 1500.0])  # attitude integral clip per axis
+X_AXIS = np.array([1.0, 0.0, 0.0])
+_NEG_INT_POS, _NEG_INT_ROT, _NEG_P_TOR = -INT_POS_LIMIT, -INT_ROT_LIMIT, -P_TOR
+_VEE = np.array([7, 2, 3])  # flat indices of (2, 1), (0, 2), (1, 0) in a 3 x 3 matrix
 MAX_TILT = np.radians(35.0)
 TAN_TILT = np.tan(MAX_TILT)
 
@@ -48,18 +51,24 @@ class TeamPID:
         self.int_pos = np.zeros((n, 3))  # position error integrals
         self.int_rot = np.zeros((n, 3))  # attitude error integrals
 
-    def compute(self, rows: np.ndarray, states: Sequence[DroneState], ref: TeamReference):
+    def compute(
+        self,
+        rows: np.ndarray | slice,
+        ref: TeamReference,
+        *,
+        pos: np.ndarray,
+        vel: np.ndarray,
+        rot: np.ndarray,
+        ang_vel: np.ndarray,
+    ):
         """Rotor speeds (m, 4) float64 in rpm steering drones ``rows`` towards ``ref``'s rows
-        (heading 0; ``states[i]`` is the state of drone ``rows[i]``).
+        (heading 0); ``pos``, ``vel``, ``rot`` (m, 3, 3) and ``ang_vel`` are those drones'
+        states, row i for drone ``rows[i]``.
         """
-        pos = np.array([s.pos for s in states])
-        vel = np.array([s.vel for s in states])
-        rot = np.array([s.rot for s in states])
         pos_e = ref.pos[rows] - pos
         vel_e = ref.vel[rows] - vel
         int_pos = self.int_pos[rows] + pos_e * self.dt
-        int_pos = np.minimum(np.maximum(int_pos, -2.0), 2.0)
-        int_pos[:, 2] = np.minimum(np.maximum(int_pos[:, 2], -0.15), 0.15)
+        int_pos = np.minimum(np.maximum(int_pos, _NEG_INT_POS), INT_POS_LIMIT)
         self.int_pos[rows] = int_pos
         thrust = P_FOR * pos_e + I_FOR * int_pos + D_FOR * vel_e
         thrust[:, 2] += GRAVITY * MASS
@@ -69,28 +78,26 @@ class TeamPID:
         horiz = np.hypot(thrust[:, 0], thrust[:, 1])
         max_h = TAN_TILT * thrust[:, 2]
         over = horiz > max_h
-        thrust[over, :2] *= (max_h[over] / horiz[over])[:, None]
+        if over.any():
+            thrust[over, :2] *= (max_h[over] / horiz[over])[:, None]
         scalar = np.maximum(0.0, _dot(thrust, rot[:, :, 2]))
         base_pwm = (np.sqrt(scalar / (4.0 * KF)) - PWM2RPM_CONST) / PWM2RPM_SCALE
         z_ax = thrust / np.sqrt(_dot(thrust, thrust))[:, None]
-        x_c = np.zeros_like(z_ax)
-        x_c[:, 0] = 1.0
-        y_ax = _cross(z_ax, x_c)
+        y_ax = _cross(z_ax, X_AXIS[None, :])
         y_ax /= np.sqrt(_dot(y_ax, y_ax))[:, None]
         x_ax = _cross(y_ax, z_ax)
-        target_rot = np.stack([x_ax, y_ax, z_ax], axis=-1)
-        ang = np.array([s.ang_vel for s in states])
-        return self._attitude(rows, rot, ang, base_pwm=base_pwm, target_rot=target_rot)
+        target_rot = np.empty((len(z_ax), 3, 3))  # columns x, y, z (C order, as np.stack)
+        target_rot[:, :, 0], target_rot[:, :, 1], target_rot[:, :, 2] = x_ax, y_ax, z_ax
+        return self._attitude(rows, rot, ang_vel, base_pwm=base_pwm, target_rot=target_rot)
 
     def _attitude(self, rows, cur, ang, *, base_pwm, target_rot):
         e = np.swapaxes(target_rot, 1, 2) @ cur - np.swapaxes(cur, 1, 2) @ target_rot
-        rot_e = np.stack([e[:, 2, 1], e[:, 0, 2], e[:, 1, 0]], axis=-1)
+        rot_e = e.reshape(-1, 9)[:, _VEE]  # (e[2, 1], e[0, 2], e[1, 0])
         rate_e = -(np.swapaxes(cur, 1, 2) @ ang[:, :, None])[:, :, 0]  # target rates are zero
         int_rot = self.int_rot[rows] - rot_e * self.dt
-        int_rot = np.minimum(np.maximum(int_rot, -1500.0), 1500.0)
-        int_rot[:, :2] = np.minimum(np.maximum(int_rot[:, :2], -1.0), 1.0)
+        int_rot = np.minimum(np.maximum(int_rot, _NEG_INT_ROT), INT_ROT_LIMIT)
         self.int_rot[rows] = int_rot
-        torques = -P_TOR * rot_e + D_TOR * rate_e + I_TOR * int_rot
+        torques = _NEG_P_TOR * rot_e + D_TOR * rate_e + I_TOR * int_rot
         torques = np.minimum(np.maximum(torques, -3200.0), 3200.0)
         mixed = (MIXER @ torques[:, :, None])[:, :, 0]
         pwm = np.minimum(np.maximum(base_pwm[:, None] + mixed, MIN_PWM), MAX_PWM)
@@ -123,7 +130,7 @@ class TeamReference:
         self.vel[row] = 0.0
         self.acc[row] = 0.0
 
-    def velocity(self, rows: np.ndarray, v: np.ndarray, drone_pos: np.ndarray) -> None:
+    def velocity(self, rows: np.ndarray | slice, v: np.ndarray, drone_pos: np.ndarray) -> None:
         """Advance rows ``rows`` towards velocities ``v`` (m, 3) m/s (acceleration-limited);
         ``drone_pos`` (m, 3) are their drones' positions.
         """
@@ -132,7 +139,10 @@ class TeamReference:
         step = np.sqrt(_dot(dv, dv))
         limit = self.accel * self.dt
         big = step > limit
-        dv[big] *= (limit / step[big])[:, None]
+        if big.all():
+            dv *= (limit / step)[:, None]
+        elif big.any():
+            dv[big] *= (limit / step[big])[:, None]
         self.acc[rows] = dv / self.dt
         vel = vel + dv
         self.vel[rows] = vel
@@ -140,7 +150,8 @@ class TeamReference:
         off = pos - drone_pos
         dist = np.sqrt(_dot(off, off))
         far = dist > self.leash
-        pos[far] = drone_pos[far] + off[far] * (self.leash / dist[far])[:, None]
+        if far.any():
+            pos[far] = drone_pos[far] + off[far] * (self.leash / dist[far])[:, None]
         self.pos[rows] = pos
 
     def waypoint(
@@ -164,14 +175,16 @@ class TeamReference:
 
 def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Row-wise dot products of (m, 3) arrays, summed in index order like ``np.dot``."""
-    return (a * b).sum(axis=1)  # three terms: summed left to right, like the explicit sum
+    return np.add.reduce(a * b, axis=1)  # ndarray.sum: three terms summed left to right
 
 
-_NEXT, _PREV = [1, 2, 0], [2, 0, 1]
+_NEXT, _PREV = np.array([1, 2, 0]), np.array([2, 0, 1])
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise cross products of (m, 3) arrays (component k: a[k+1] b[k+2] - a[k+2] b[k+1])."""
+    """Row-wise cross products of (m, 3) arrays, or of (m, 3) and (1, 3) (component k:
+    a[k+1] b[k+2] - a[k+2] b[k+1]).
+    """
     return a[:, _NEXT] * b[:, _PREV] - a[:, _PREV] * b[:, _NEXT]
 
 

@@ -39,6 +39,7 @@ INSET = 1e-3
 SMALL_PIECE = 8.0  # m, pieces at most this wide in x are found through the sorted index
 FREE_BOX = 0.15  # m, half-size of the box around a drone whose hull to R is tried first
 HIDDEN_BOX = 0.25  # m, half-size of the box around a hidden drone tried for a whole-box proof
+WITNESS_BOXES = (0.6, FREE_BOX)  # m, half-sizes tried for a PARTIAL witness pair's box
 
 
 def atom_text(atom: Atom) -> str:
@@ -93,6 +94,10 @@ class AtomMonitor:
         robots = {r.name for r in scene.robots}
         regions = {r.name: r.box for r in scene.regions}
         self._regions = regions
+        self._robot_names = [r.name for r in scene.robots]
+        self._robot_rows = np.array(
+            [self._robot_names.index(a.a) for a in self.atoms if a.a in robots], dtype=np.int64
+        )
         for atom in self.atoms:
             if atom.a not in robots:
                 raise InputError(
@@ -119,6 +124,9 @@ class AtomMonitor:
         self._has_meshes = any(not s.exact_pieces for s in world.solids)
         self.rng = np.random.default_rng(seed)
         self._memo: dict[tuple[str, str], dict] = {}
+        n = len(self.atoms)  # per atom: the box of a remembered whole-box proof, its value
+        self._box_lo, self._box_hi = np.full((n, self.dims), np.nan), np.full((n, self.dims), np.nan)
+        self._box_value: list[bool | None] = [None] * n
         self.reset(seed)
 
     def _inset(self, box: Box) -> np.ndarray:
@@ -137,6 +145,7 @@ class AtomMonitor:
         """Restart the ray sampler from ``seed`` and forget remembered proofs."""
         self.rng = np.random.default_rng(seed)
         self._memo = {}
+        self._box_lo[:], self._box_hi[:] = np.nan, np.nan
 
     def mentions(self, agent: str) -> tuple[int, ...]:
         """Indices (into ``atoms``) of the atoms naming ``agent``."""
@@ -149,17 +158,62 @@ class AtomMonitor:
     def evaluate(self, positions: Mapping[str, np.ndarray]) -> dict[str, bool | None]:
         """Values of every atom, keyed by canonical text.
 
-        Remembered proofs of all ``visible(x, R)`` atoms are re-checked in two batched exact
-        tests; the atoms whose proof fails are evaluated afresh, in atom order.
+        Atoms whose drone is still inside the box of its remembered proof (hidden, free, or
+        a PARTIAL witness pair) keep their value (one containment test for all of them);
+        the other remembered proofs are re-checked in two batched exact tests; the atoms
+        whose proof fails are evaluated afresh, in atom order.
 
         Args:
             positions: robot -> (dims,) float64 position in scene dimensions.
         """
-        out: dict[str, bool | None] = {}
-        pairs, occl, wit, todo = [], [], [], []
         at = {r: np.asarray(q, dtype=np.float64) for r, q in positions.items()}
-        listed = {r: q.tolist() for r, q in at.items()}
-        for atom, text in zip(self.atoms, self.texts):
+        here = np.array([at[a.a] for a in self.atoms]).reshape(len(self.atoms), self.dims)
+        return self._evaluate(here, at)
+
+    def evaluate_team(self, team: np.ndarray) -> dict[str, bool | None]:
+        """:meth:`evaluate` with every scene robot's position as row i of (robots, dims)
+        ``team``, in scene robot order.
+        """
+        return self._evaluate(team[self._robot_rows], dict(zip(self._robot_names, team)))
+
+    def _evaluate(self, here: np.ndarray, at: Mapping[str, np.ndarray]) -> dict[str, bool | None]:
+        """Values from ``here`` (atom i's robot position in row i) and ``at`` (robot ->
+        position).
+        """
+        inside = np.asarray(((here >= self._box_lo) & (here <= self._box_hi)).all(axis=1))
+        if inside.all():
+            return dict(zip(self.texts, self._box_value))
+        vals = list(self._box_value)
+        rest = (~inside).nonzero()[0].tolist()
+        out: dict[str, bool | None] = {}
+        self._check(rest, at, out)
+        for i in rest:
+            vals[i] = out[self.texts[i]]
+            self._remember_box(i)
+        return dict(zip(self.texts, vals))
+
+    def _remember_box(self, i: int) -> None:
+        """Refresh atom i's proof box from its memo (none unless a box proof holds)."""
+        atom = self.atoms[i]
+        memo = self._memo.get((atom.a, atom.b), {}) if atom.pred == "visible" else {}
+        box, value = None, None
+        for kind, key, proved in _BOX_PROOFS:
+            if kind in memo:
+                box, value = memo.get(key), proved
+                break
+        if box is None:
+            self._box_lo[i], self._box_hi[i] = np.nan, np.nan
+        else:
+            self._box_lo[i], self._box_hi[i] = box
+        self._box_value[i] = value
+
+    def _check(
+        self, rest: list[int], at: Mapping[str, np.ndarray], out: dict[str, bool | None]
+    ) -> None:
+        """Values of atoms ``rest`` (indices, in atom order; none inside its proof box)."""
+        pairs, occl, wit, todo = [], [], [], []
+        for i in rest:
+            atom, text = self.atoms[i], self.texts[i]
             p = at[atom.a]
             if atom.pred == "in":
                 out[text] = in_region(p, self._regions[atom.b])
@@ -170,20 +224,9 @@ class AtomMonitor:
             memo = self._memo.setdefault((atom.a, atom.b), {})
             job = (text, p, self._regions[atom.b], memo)
             if "occluder" in memo:
-                if _within(listed[atom.a], memo.get("hidden_box")):
-                    out[text] = False  # the piece blocks every segment from the box to R
-                else:
-                    occl.append(job)
-            elif "free_box" in memo:
-                if _within(listed[atom.a], memo["free_box"]):
-                    out[text] = True  # conv(B u R) free, p in B: proven FULL
-                else:
-                    todo.append(job)
+                occl.append(job)
             elif "witness" in memo:
-                if _within(listed[atom.a], memo.get("witness_box")):
-                    out[text] = None  # from the whole box one witness is free, one blocked
-                else:
-                    wit.append(job)
+                wit.append(job)
             else:
                 todo.append(job)
         if pairs:
@@ -218,7 +261,6 @@ class AtomMonitor:
             was_free = "free_box" in memo
             memo.clear()
             out[text] = self._evaluate_region(p, box, memo, hull_first=was_free)
-        return {t: out[t] for t in self.texts}
 
     def sample_targets(self, region: str) -> np.ndarray:
         """(rays, dims) float64: inset corners of the region, then random points in it."""
@@ -303,16 +345,25 @@ class AtomMonitor:
     def _witness_box(self, p: np.ndarray, memo: dict) -> None:
         """Remember a box around p from whose every point the free witness is free (the hull
         of the box and the witness point is) and the blocked one blocked (one convex piece
-        meets the segments from every box corner to it), if the box of half-size
-        ``FREE_BOX`` is such a box; else do not try again inside that box.
+        meets the segments from every box corner to it), trying the half-sizes
+        ``WITNESS_BOXES`` largest first; else do not try again inside the smallest box. The
+        box only saves the two witness tests (inside it they would pass), so the values and
+        the ray sampler's stream do not depend on which box is found.
         """
-        free, blocked = memo["witness"]
-        grown = Box.of(p - FREE_BOX, p + FREE_BOX)
-        box = (grown.lo_arr.tolist(), grown.hi_arr.tolist())
         memo.pop("witness_box", None)
-        memo["witness_tried"] = box
+        for half in WITNESS_BOXES:
+            grown = Box.of(p - half, p + half)
+            box = (grown.lo_arr.tolist(), grown.hi_arr.tolist())
+            memo["witness_tried"] = box
+            if self._witness_holds(grown, memo["witness"]):
+                memo["witness_box"] = box
+                return
+
+    def _witness_holds(self, grown: Box, witness: tuple[np.ndarray, np.ndarray]) -> bool:
+        """From every point of ``grown`` the free witness is free and the blocked one blocked."""
+        free, blocked = witness
         if not self.world.hull_free(grown, Box.point(free)):
-            return
+            return False
         starts = lift_points(grown.corners())
         end = lift_points(np.asarray(blocked, dtype=np.float64)[None, :])[0]
         cand = self._pieces.near(np.minimum(starts.min(0), end), np.maximum(starts.max(0), end))
@@ -323,8 +374,8 @@ class AtomMonitor:
             P = np.tile(starts, (len(chunk), 1))
             Q = np.repeat(end[None, :], len(P), axis=0)
             if segment_hits(P, Q, planes).reshape(-1, k).all(axis=1).any():
-                memo["witness_box"] = box
-                return
+                return True
+        return False
 
     def _find_occluder(self, p: np.ndarray, box: Box) -> int | None:
         """A convex piece blocking every segment from p to ``box`` (exact), or None."""
@@ -335,6 +386,11 @@ class AtomMonitor:
             return None
         full = np.flatnonzero(self._occluders_block([p] * len(cand), [box] * len(cand), cand))
         return int(cand[full[0]]) if len(full) else None
+
+
+# memo key of a proof, key of its box, the value it proves (checked in this order)
+_BOX_PROOFS = (("occluder", "hidden_box", False), ("free_box", "free_box", True),
+               ("witness", "witness_box", None))
 
 
 def _within(p: list[float], box: tuple[list[float], list[float]] | None) -> bool:

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 from typing import Any
 
-import numpy as np
 import pybullet as p
 
 from envs.monitoring import AtomMonitor
@@ -51,16 +50,22 @@ def insert_box(env: Any, box: Box) -> None:
     env.added_bodies.extend(new)
 
 
-def restore(env: Any, scene: Scene) -> None:
-    """Take every added box out again: back to ``scene``'s own obstacles."""
+def restore(env: Any, scene: Scene, options: dict | None = None) -> dict[int, list[Box]]:
+    """Take every added box out again (back to ``scene``'s own obstacles) and return the
+    boxes ``options["add_obstacles"]`` (``[(tick, box), ...]``) schedules, by tick.
+    """
+    scheduled: dict[int, list[Box]] = {}
+    for tick, box in (options or {}).get("add_obstacles", ()):
+        scheduled.setdefault(int(tick), []).append(check_box(scene, box))
     if not env.added_bodies:
-        return
+        return scheduled
     for body in env.added_bodies:
         p.removeBody(body, physicsClientId=env.engine._client())  # noqa: SLF001
         env.engine.obstacles.pop(body, None)
     env.added_bodies.clear()
     env.scene = scene
     _use_world(env, World(scene))
+    return scheduled
 
 
 def _use_world(env: Any, world: World) -> None:
@@ -69,9 +74,4 @@ def _use_world(env: Any, world: World) -> None:
     env.world = world
     env.atom_monitor = AtomMonitor(world, old.atoms, rays=old.rays)
     env.atom_monitor.rng = old.rng  # the ray stream goes on as it would have
-    engine = env.engine
-    engine.world = world
-    d = engine.dims
-    engine._solid_lo = np.array([s.lo[:d] for s in world.solids]).reshape(-1, d)  # noqa: SLF001
-    engine._solid_hi = np.array([s.hi[:d] for s in world.solids]).reshape(-1, d)  # noqa: SLF001
-    engine._clear.clear()  # noqa: SLF001 - clear boxes were checked against the old solids
+    env.engine.use_world(world)  # clear boxes were checked against the old solids

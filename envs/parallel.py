@@ -18,22 +18,23 @@ from pettingzoo import ParallelEnv
 from envs.config import EnvConfig
 from envs.engine import TeamEngine
 from envs.kinematic import KinematicEngine
-from envs.monitoring import AtomMonitor, encode_value
-from envs.obstacles import check_box, insert_box, restore
+from envs.monitoring import AtomMonitor
+from envs.obstacles import insert_box, restore
 from envs.quadrotor import DroneState
 from envs.rewards import EpisodeReward
 from envs.spaces import (
     action_space,
-    checked_action,
-    observation,
+    automaton_features,
+    checked_actions,
     observation_space,
+    one_hot_states,
     to_command,
 )
+from envs.team_obs import TeamObserver
 from planner.core.errors import InputError
 from planner.core.geometry import lift_points
 from planner.ltl import Monitor, Verdict, parse
 from planner.ltl.ast import atoms as formula_atoms
-from planner.ltl.progress import reachable_states
 from planner.scene import Scene, load_scene
 from planner.world import World
 
@@ -101,7 +102,8 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
     (its last position stays in ``positions()`` and the monitor). With
     ``terminate_on_verdict=True`` every agent terminates once the verdict is permanent. Every
     agent is truncated after ``max_steps`` control steps. Finished agents leave ``agents`` in
-    the same step. ``infos[agent]``: ``{"atoms": {text: True|False|None} (every spec atom),
+    the same step. ``infos[agent]``: ``{"atoms": {text: True|False|None} (every spec atom; one
+    dict shared by the step's infos),
     "verdict": str, "presumably": bool (the LTLf value if the run ended now), "tick": int,
     "collision": str | None, "position": [..] (scene dims)}``.
 
@@ -159,12 +161,19 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
             self.world, formula_atoms(self.formula), rays=cfg.monitor_rays
         )
         self._template = Monitor(self.formula)  # reset copies it: the automaton is built once
-        self.automaton_states = self._enumerate_states() if cfg.observe_automaton else ()
+        self.automaton_states = (
+            one_hot_states(self._template.automaton, file=self.scene.path)
+            if cfg.observe_automaton
+            else ()
+        )
         self._state_index = {s: i for i, s in enumerate(self.automaton_states)}
         regions = {r.name: r.box for r in self.scene.regions}
         self.target_regions = tuple(sorted({a.b for a in self.atom_monitor.atoms} & set(regions)))
-        self._centres = {n: regions[n].lifted().center for n in self.target_regions}
+        self._centres = np.array(
+            [regions[n].lifted().center for n in self.target_regions]
+        ).reshape(-1, 3)
         self.possible_agents = [r.name for r in self.scene.robots]
+        self._agent_set = frozenset(self.possible_agents)
         self.agents: list[str] = []
         engine = KinematicEngine if cfg.dynamics == "kinematic" else TeamEngine
         self.engine = engine(self.world, cfg)
@@ -182,6 +191,11 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
             cfg.action_type, cfg.vmax, lo=lo, hi=hi, normalized=cfg.normalize_actions
         )
         self._act_spaces = {a: act for a in self.possible_agents}
+        extra = len(self.automaton_states) + 1 if cfg.observe_automaton else 0
+        self._observer = TeamObserver(
+            self.possible_agents, self._mentions, n_atoms=len(self.atom_monitor.atoms),
+            obs_spaces=self._obs_spaces, n_extra=extra, n_regions=n_regions,
+        )
         self._np_random: np.random.Generator | None = None
         self.monitor = self._template.copy()
         self.rewards = EpisodeReward(
@@ -191,17 +205,6 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         self.sim_time = 0.0
         self.steps = 0
         self._collision: dict[str, str | None] = {}
-
-    def _enumerate_states(self) -> tuple[int, ...]:
-        states = reachable_states(self._template.automaton)
-        if states is None:
-            raise InputError(
-                "the formula's automaton has too many reachable states (over 64) for a "
-                "one-hot observation",
-                file=self.scene.path,
-                field="observe_automaton",
-            )
-        return states
 
     # ----------------------------------------------------------------- spaces
     def observation_space(self, agent: str) -> spaces.Box:
@@ -225,10 +228,7 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
                 ``(min, max)``, scene dims) before the control step that produces ``tick``
                 (:meth:`add_obstacle`); boxes added in an earlier episode are taken out.
         """
-        restore(self, self._scene0)
-        self._scheduled = {}
-        for tick, box in (options or {}).get("add_obstacles", ()):
-            self._scheduled.setdefault(int(tick), []).append(check_box(self.scene, box))
+        self._scheduled = restore(self, self._scene0, options)
         if seed is None and self._np_random is None:
             seed = self.config.seed
         if seed is not None or self._np_random is None:
@@ -247,7 +247,7 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         self.sim_time, self.steps = 0.0, 0
         self._tick()
         self.rewards.reset(self.monitor)
-        return ({a: self._observe(a) for a in self.agents}, {a: self._info(a) for a in self.agents})
+        return self._observe_all(self.agents), self._infos(self.agents)
 
     # ------------------------------------------------------------------- step
     def step(self, actions: dict[str, Any]) -> tuple[
@@ -262,18 +262,17 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         Returns ``(observations, rewards, terminations, truncations, infos)`` keyed by the
         agents live before the step; finished agents leave ``agents``.
         """
-        for name in actions:
-            if name not in self.possible_agents:
-                raise InputError(
-                    f"unknown agent {name!r} (agents: {self.possible_agents})", field="actions"
-                )
+        if not self._agent_set.issuperset(actions):
+            name = next(n for n in actions if n not in self._agent_set)
+            raise InputError(
+                f"unknown agent {name!r} (agents: {self.possible_agents})", field="actions"
+            )
         live = list(self.agents)
         if not live:
             return {}, {}, {}, {}, {}
         for box in self._scheduled.pop(self.steps + 1, ()):
             self.add_obstacle(box)
-        checked = {a: self._command(a, actions.get(a)) for a in live}
-        hits = self.engine.step(checked, self.possible_agents, self._rng())
+        hits = self.engine.step(self._commands(live, actions), self.possible_agents, self._rng())
         self.steps += 1
         self.sim_time = self.steps * self.config.control_dt
         self._tick()
@@ -283,26 +282,29 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
             self.monitor.finish()
         self.rewards.tick(self.monitor, closed=truncate and not decided)
         decided = decided and self.config.terminate_on_verdict
-        obs, rew, term, trunc, infos = {}, {}, {}, {}, {}
+        rew, term, trunc = {}, {}, {}
         for a in live:
             self._collision[a] = hits.get(a)
-            obs[a] = self._observe(a)
             term[a] = a in hits or decided
             trunc[a] = truncate and not term[a]
             rew[a] = self.rewards.reward(ended=term[a] or trunc[a], collided=a in hits)
-            infos[a] = self._info(a)
+        obs, infos = self._observe_all(live), self._infos(live)
         for a in hits:
             self.engine.remove(a)
         self.agents = [a for a in live if not (term[a] or trunc[a])]
         return obs, rew, term, trunc, infos
 
-    def _command(self, agent: str, action: object) -> np.ndarray | None:
-        """The checked action in physical units (None: hold)."""
-        got = checked_action(agent, action, self._act_spaces[agent])
-        if got is None or not self.config.normalize_actions:
+    def _commands(self, live: list[str], actions: dict[str, Any]) -> dict:
+        """The checked actions of the live agents in physical units (None: hold)."""
+        got = checked_actions(live, actions, self._act_spaces[live[0]])
+        if not self.config.normalize_actions:
             return got
         lo, hi = self.engine.bounds_lo, self.engine.bounds_hi
-        return to_command(self.config.action_type, got, vmax=self.config.vmax, lo=lo, hi=hi)
+        kind, vmax = self.config.action_type, self.config.vmax
+        return {
+            a: None if c is None else to_command(kind, c, vmax=vmax, lo=lo, hi=hi)
+            for a, c in got.items()
+        }
 
     def _rng(self) -> np.random.Generator:
         if self._np_random is None:
@@ -311,41 +313,44 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
 
     # ------------------------------------------------------------- monitoring
     def _tick(self) -> None:
-        self.atom_values = self.atom_monitor.evaluate(self.positions())
+        self.atom_values = self.atom_monitor.evaluate_team(
+            self.engine.pos[:, : self.world.dimensions]
+        )
         self.monitor.step(self.atom_values)
 
-    def _observe(self, agent: str) -> np.ndarray:
-        texts = self.atom_monitor.texts
-        vals = [encode_value(self.atom_values[texts[i]]) for i in self._mentions[agent]]
-        state = self.engine.state[agent]
-        extra: list[float] = []
-        if self.config.observe_automaton:
-            onehot = [0.0] * len(self.automaton_states)
-            i = self._state_index.get(self.monitor.state)
-            if i is not None:
-                onehot[i] = 1.0
-            extra += [*onehot, float(self.monitor.presumably)]
+    def _observe_all(self, live: list[str]) -> dict[str, np.ndarray]:
+        e, mon = self.engine, self.monitor
+        extra = automaton_features(self._state_index, mon) if self.config.observe_automaton else []
+        offsets = None
         if self.config.observe_regions:
-            for name in self.target_regions:
-                extra.extend(self._centres[name] - state.pos)
-        space = self._obs_spaces[agent]
-        return observation(state, vals, self.monitor.verdict.value, space=space, extra=extra)
+            offsets = self._centres[None, :, :] - e.pos[:, None, :]
+        return self._observer.observe(
+            live, team=(e.pos, e.vel, e.quat, e.ang_vel), values=list(self.atom_values.values()),
+            verdict=mon.verdict.value, extra=extra, offsets=offsets,
+        )
 
-    def _info(self, agent: str) -> dict:
+    def _infos(self, live: list[str]) -> dict[str, dict]:
+        """Every live agent's info (their ``atoms`` dicts are one copy, made per step)."""
+        atoms, mon, rows = dict(self.atom_values), self.monitor, self.engine.rows
+        verdict, presumably, tick = mon.verdict.value, bool(mon.presumably), mon.ticks - 1
+        at = self.engine.pos[:, : self.world.dimensions].tolist()
         return {
-            "atoms": dict(self.atom_values),
-            "verdict": self.monitor.verdict.value,
-            "presumably": bool(self.monitor.presumably),
-            "tick": self.monitor.ticks - 1,
-            "collision": self._collision.get(agent),
-            "position": [float(v) for v in self.engine.state[agent].pos[: self.world.dimensions]],
+            a: {
+                "atoms": atoms,
+                "verdict": verdict,
+                "presumably": presumably,
+                "tick": tick,
+                "collision": self._collision.get(a),
+                "position": at[rows[a]],
+            }
+            for a in live
         }
 
     # ------------------------------------------------- hooks for execution/
     def positions(self) -> dict[str, np.ndarray]:
         """Every robot's position (scene dims, float64); a crashed drone keeps its last one."""
-        dims = self.world.dimensions
-        return {a: self.engine.state[a].pos[:dims].copy() for a in self.possible_agents}
+        at = self.engine.pos[:, : self.world.dimensions].copy()
+        return dict(zip(self.possible_agents, at))
 
     def drone_state(self, agent: str) -> DroneState:
         """Full kinematic state (3D) of a drone at the last control tick."""
@@ -367,9 +372,7 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         self.engine.teleport(agent, lift_points(q[None, :])[0] if dims == 2 else q)
 
     def add_obstacle(self, box: object) -> None:
-        """Insert a solid box (``Box`` or ``(min, max)``, scene dims) now: the drones collide
-        with it and lines of sight from the next tick on see it (:mod:`envs.obstacles`).
-        """
+        """Insert a solid box (``Box`` or ``(min, max)``, scene dims) now (:mod:`envs.obstacles`)."""
         insert_box(self, box)  # type: ignore[arg-type]
 
     def push(self, agent: str, displacement: object) -> None:

@@ -8,6 +8,7 @@ linear/angular damping is switched off. No drag, ground effect or downwash is mo
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -71,8 +72,7 @@ class Quadrotor:
     def __init__(self, client: int, position, *, yaw: float = 0.0) -> None:
         self.client = client
         self.rpm = np.zeros(4)
-        self._forces: list[list[float]] = [[0.0, 0.0, 0.0]] * 4  # per rotor, from ``rpm``
-        self._yaw = [0.0, 0.0, 0.0]
+        self._calls: list[functools.partial] = []  # one physics step's force calls
         self.body = p.loadURDF(
             str(urdf_path()),
             [float(v) for v in position],
@@ -83,6 +83,7 @@ class Quadrotor:
         p.changeDynamics(
             self.body, -1, linearDamping=0.0, angularDamping=0.0, physicsClientId=client
         )
+        self.set_rpm(np.zeros(4))
 
     def remove(self) -> None:
         """Take the body out of the simulation."""
@@ -122,28 +123,40 @@ class Quadrotor:
 
     def set_rpm(self, rpm) -> None:
         """Hold these rotor speeds (4,) in rpm, clipped to [0, MAX_RPM], until changed."""
-        self.rpm = np.minimum(np.maximum(np.asarray(rpm, dtype=np.float64), 0.0), MAX_RPM)
-        sq = self.rpm**2
-        self._forces = [[0.0, 0.0, float(f)] for f in sq * KF]
-        self._yaw = [0.0, 0.0, float(np.dot(YAW_SIGNS, sq) * KM)]
+        set_team_rpm([self], np.asarray(rpm, dtype=np.float64)[None, :])
 
-    def apply_forces(self, external_force=None) -> None:
-        """Apply rotor forces, yaw torque and an optional world-frame force (3,) in N.
-
-        Call before every ``stepSimulation`` (PyBullet clears external forces each step); the
-        rotor forces and the yaw torque are computed once per ``set_rpm``.
+    def force_calls(self) -> list[functools.partial]:
+        """The PyBullet calls of one physics step's rotor forces and yaw torque, in order
+        (``applyExternalForce`` per rotor, then ``applyExternalTorque``), made once per
+        ``set_rpm``. Call them before every ``stepSimulation`` (PyBullet clears external
+        forces each step).
         """
-        body, client, frame = self.body, self.client, p.LINK_FRAME
-        for force, at in zip(self._forces, ROTOR_POSITIONS):
-            p.applyExternalForce(body, -1, force, at, frame, physicsClientId=client)
-        p.applyExternalTorque(body, -1, self._yaw, frame, physicsClientId=client)
-        if external_force is not None:
-            pos, _ = p.getBasePositionAndOrientation(self.body, physicsClientId=self.client)
-            p.applyExternalForce(
-                self.body,
-                -1,
-                [float(v) for v in external_force],
-                pos,
-                p.WORLD_FRAME,
-                physicsClientId=self.client,
-            )
+        return self._calls
+
+    def apply_gust(self, force) -> None:
+        """Apply a world-frame force (3,) in N at the centre of mass, for one physics step."""
+        pos, _ = p.getBasePositionAndOrientation(self.body, physicsClientId=self.client)
+        p.applyExternalForce(
+            self.body, -1, [float(v) for v in force], pos, p.WORLD_FRAME,
+            physicsClientId=self.client,
+        )
+
+
+def set_team_rpm(drones: list[Quadrotor], rpm: np.ndarray) -> None:
+    """Hold rotor speeds ``rpm[i]`` (m, 4) rpm, clipped to [0, MAX_RPM], on ``drones[i]``:
+    the rotor forces ``rpm**2 * KF`` and the yaw torque for the whole team in numpy.
+    """
+    rpm = np.minimum(np.maximum(rpm, 0.0), MAX_RPM)
+    sq = rpm**2
+    forces = (sq * KF).tolist()
+    frame, force, torque = p.LINK_FRAME, p.applyExternalForce, p.applyExternalTorque
+    for drone, r, s, f in zip(drones, rpm, sq, forces):
+        drone.rpm = r
+        body, client = drone.body, drone.client
+        yaw = [0.0, 0.0, float(np.dot(YAW_SIGNS, s) * KM)]
+        calls = [
+            functools.partial(force, body, -1, [0.0, 0.0, fi], at, frame, physicsClientId=client)
+            for fi, at in zip(f, ROTOR_POSITIONS)
+        ]
+        calls.append(functools.partial(torque, body, -1, yaw, frame, physicsClientId=client))
+        drone._calls = calls

@@ -10,13 +10,16 @@ physical units or normalised to [-1, 1] (:func:`to_command`).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 from gymnasium import spaces
 
 from envs.quadrotor import HOVER_RPM, MAX_RPM, DroneState
 from planner.core.errors import InputError
+from planner.ltl import Monitor
+from planner.ltl.automaton import Automaton
+from planner.ltl.progress import reachable_states
 
 VERDICTS = ("SATISFIED", "VIOLATED", "INCONCLUSIVE")
 VEL_LIMIT = 20.0  # m/s, observation bound
@@ -105,6 +108,23 @@ def observation(
     return np.minimum(np.maximum(raw.astype(np.float32), space.low), space.high)
 
 
+def checked_actions(
+    agents: Sequence[str], actions: Mapping[str, object], space: spaces.Box
+) -> dict[str, np.ndarray | None]:
+    """:func:`checked_action` of each agent's action (None when it gave none), checked for
+    the whole team in one conversion when every agent gave a well-formed one.
+    """
+    given = [actions.get(a) for a in agents]
+    if all(g is not None for g in given):
+        try:
+            arr = np.asarray(given, dtype=np.float64)
+        except (TypeError, ValueError):
+            arr = None
+        if arr is not None and arr.shape == (len(agents), *space.shape) and np.isfinite(arr).all():
+            return dict(zip(agents, np.minimum(np.maximum(arr, space.low), space.high)))
+    return {a: checked_action(a, g, space) for a, g in zip(agents, given)}
+
+
 def checked_action(agent: str, action: object, space: spaces.Box) -> np.ndarray | None:
     """The action as float64, clipped into ``space``; None when the agent gave none.
 
@@ -128,3 +148,31 @@ def checked_action(agent: str, action: object, space: spaces.Box) -> np.ndarray 
     return np.minimum(
         np.maximum(arr, space.low), space.high
     )  # float64: float32 bounds widen exactly
+
+
+def one_hot_states(automaton: Automaton, *, file: str) -> tuple[int, ...]:
+    """The automaton states the one-hot observation lists (``observe_automaton``), in order.
+
+    Raises:
+        InputError: the formula's automaton has over 64 reachable states (``file``: the scene).
+    """
+    states = reachable_states(automaton)
+    if states is None:
+        raise InputError(
+            "the formula's automaton has too many reachable states (over 64) for a "
+            "one-hot observation",
+            file=file,
+            field="observe_automaton",
+        )
+    return states
+
+
+def automaton_features(index: Mapping[int, int], monitor: Monitor) -> list[float]:
+    """The automaton part of an observation: ``monitor``'s state one-hot over the states of
+    ``index`` (state -> position), then whether the trace so far is presumably accepted.
+    """
+    onehot = [0.0] * len(index)
+    i = index.get(monitor.state)
+    if i is not None:
+        onehot[i] = 1.0
+    return [*onehot, float(monitor.presumably)]

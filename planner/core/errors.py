@@ -31,6 +31,13 @@ class InputError(ParkRangersError, ValueError):
         return ": ".join(part for part in (self.file, self.field, self.what) if part)
 
 
+class ExecutorError(ParkRangersError):
+    """Labels that could not be computed: a batch lost on a Ray cluster after its retries.
+
+    No label is made up for it: the planning stops with this error (docs/scaling.md).
+    """
+
+
 class SceneError(InputError):
     """A scene file (or an asset it names) is malformed or inconsistent."""
 

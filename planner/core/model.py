@@ -16,6 +16,7 @@ from planner.core.geometry import Box
 FORMAT_VERSION = 1
 METHODS = ("fast", "paper")
 ENCODINGS = ("linear", "paper")
+EXECUTORS = ("local", "ray")  # labelling engines: the local process pool, Ray tasks
 HORIZON_CAP = 128  # plan steps tried at most when the scene gives no spec.horizon
 
 
@@ -55,7 +56,7 @@ class Spec:
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class PlannerOptions:
-    """The ``[planner]`` table: visibility method, encoding, depths, budget, workers."""
+    """The ``[planner]`` table: visibility method, encoding, depths, budget, workers, executor."""
 
     method: str = "fast"  # "fast" | "paper"
     encoding: str = "linear"  # "linear" | "paper"
@@ -64,6 +65,8 @@ class PlannerOptions:
     fixed_horizon: bool = False  # plans of exactly spec.horizon steps (the paper's N)
     time_limit_s: float = 600.0
     workers: int = 0  # 0 = one per core
+    executor: str = "local"  # "local" (process pool) | "ray" (Ray tasks; docs/scaling.md)
+    ray_address: str = ""  # executor "ray": the cluster to join; "" = start a local Ray
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

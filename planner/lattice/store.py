@@ -11,9 +11,10 @@ missing labels in three passes (Algorithm 3):
    and a PARTIAL child makes it PARTIAL with the child's verified witnesses (every segment
    from a child is a segment from the parent); proof ``"children"``, no test spent. (One FULL
    and one OCCLUDED child cannot occur: all siblings share the parent's centre point.)
-3. The rest through ``planner.visibility.label_pair`` (Algorithm 1), over a
-   ``planner.visibility.pool.LabelPool`` that lives until ``close()``; identical to one worker
-   (each pair's random stream derives from the pair and the seed, never from the batch).
+3. The rest through ``planner.visibility.label_pair`` (Algorithm 1), over the scene's executor
+   (``planner.visibility.executor.open_pool``: the local process pool or Ray tasks) that lives
+   until ``close()``; identical to one worker (each pair's random stream derives from the pair
+   and the seed, never from the batch, the worker or the executor).
 
 ``ensure(requests, need="full")`` asks only whether pairs are FULL (an atom that occurs only
 positively in the NNF needs no more to plan pessimistically): it runs the hull test alone
@@ -33,8 +34,9 @@ from typing import Any
 from planner.core.geometry import Box
 from planner.lattice.octree import Lattice
 from planner.visibility import Label, Status, context, label_pair
+from planner.visibility.executor import Pool, open_pool, pool_pays
 from planner.visibility.fast import single_occluder
-from planner.visibility.pool import LabelPool, pool_usable, resolve_workers
+from planner.visibility.pool import resolve_workers
 
 DECIDED = (Status.FULL, Status.OCCLUDED)
 DEFERRED = "deferred"  # proof of a label that only knows it is not FULL
@@ -60,7 +62,7 @@ class LabelStore:
     Args:
         lattice: the cells.
         method: ``"fast"`` or ``"paper"`` (``planner.visibility.label_pair``).
-        workers: processes for labelling; 0 = one per core, 1 = in-process.
+        workers: processes for labelling; 0 = one per core, 1 = in-process (local executor).
         seed, budget: passed to ``label_pair`` for every pair.
 
     Attributes:
@@ -93,7 +95,7 @@ class LabelStore:
         self.carried = 0
         self._region: dict[tuple[int, Box], Label] = {}
         self._pair: dict[tuple[int, int], Label] = {}  # (low id, high id), oriented low -> high
-        self._pool: LabelPool | None = None
+        self._pool: Pool | None = None
         self._finalizer: weakref.finalize | None = None
 
     # ------------------------------------------------------------------ lifecycle
@@ -291,13 +293,13 @@ class LabelStore:
     def _compute(self, pairs: list[tuple[Box, Box]]) -> list[Label]:
         if not pairs:
             return []
-        if self.workers == 1 or len(pairs) < MIN_POOL_BATCH or not pool_usable():
+        if not pool_pays(self.world.scene, len(pairs), workers=self.workers, least=MIN_POOL_BATCH):
             return [
                 label_pair(self.world, a, b, method=self.method, seed=self.seed, budget=self.budget)
                 for a, b in pairs
             ]
         if self._pool is None:
-            pool = LabelPool(
+            pool = open_pool(
                 self.world.scene,
                 workers=self.workers,
                 method=self.method,

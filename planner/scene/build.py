@@ -188,7 +188,7 @@ def scene_to_dict(
     planner = {
         k: getattr(p, k)
         for k in ("method", "encoding", "max_depth", "base_depth", "fixed_horizon")
-        + ("time_limit_s", "workers")
+        + ("time_limit_s", "workers", "executor", "ray_address")
         if getattr(p, k) != getattr(d, k)
     }
     doc: dict[str, Any] = {"version": 1, "name": scene.name}

@@ -21,6 +21,7 @@ from planner.core.files import read_text
 from planner.core.geometry import Box
 from planner.core.model import (
     ENCODINGS,
+    EXECUTORS,
     FORMAT_VERSION,
     HORIZON_CAP,
     METHODS,
@@ -196,7 +197,21 @@ class Loader(HeightmapFields):
                 t.get("time_limit_s", d.time_limit_s), "planner.time_limit_s", positive=True
             ),
             workers=self.integer(t.get("workers", d.workers), "planner.workers", lo=0),
+            **self.executor(t),
         )
+
+    def executor(self, t: Mapping) -> dict[str, str]:
+        """``executor`` and ``ray_address`` of the ``[planner]`` table (an address needs Ray)."""
+        executor = self.choice(t.get("executor", "local"), "planner.executor", EXECUTORS)
+        address = self.string(t.get("ray_address", ""), "planner.ray_address")
+        if address and executor != "ray":
+            raise self.err(
+                f'needs executor = "ray", got {toml_repr(address)} with executor {executor!r}',
+                "planner.ray_address",
+            )
+        if any(c.isspace() for c in address):
+            raise self.err(f"must be host:port, got {toml_repr(address)}", "planner.ray_address")
+        return {"executor": executor, "ray_address": address}
 
     def robot(self, t: Mapping, where: str, bounds: Box) -> Robot:
         self.table(t, where, required=("name", "start"), optional=("radius",))

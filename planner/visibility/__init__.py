@@ -4,7 +4,8 @@ Two methods: ``fast`` (default; :mod:`planner.visibility.fast`) and ``paper`` (A
 written; :mod:`planner.visibility.paper`). Both are sound: FULL only with conv(A ∪ B) proven
 free, OCCLUDED only with a proof, PARTIAL only with a verified free and a verified blocked
 segment; everything else is UNKNOWN. Entry points: :mod:`planner.visibility.labelling` (one
-pair, re-verification) and :mod:`planner.visibility.pool` (many pairs over processes).
+pair, re-verification) and :mod:`planner.visibility.executor` (many pairs over the local process
+pool, :mod:`planner.visibility.pool`, or Ray tasks, :mod:`planner.visibility.ray_pool`).
 
 >>> from planner.visibility import Status
 >>> Status("FULL") is Status.FULL
@@ -12,9 +13,9 @@ True
 """
 
 from planner.visibility.context import Context, context
+from planner.visibility.executor import label_pairs
 from planner.visibility.labelling import METHODS, label_pair, verify_label
 from planner.visibility.labels import Label, Status
-from planner.visibility.pool import label_pairs
 
 __all__ = [
     "METHODS",

@@ -3,7 +3,7 @@
 ``label_pair`` runs the ``fast`` (:mod:`planner.visibility.fast`) or the ``paper``
 (:mod:`planner.visibility.paper`) method on the world's :class:`~planner.visibility.context.Context`
 (built once per World, kept in the World); ``verify_label`` re-derives a label's claim with
-fresh proofs (used by ``planner.validate``). Many pairs over processes: :mod:`planner.visibility.pool`.
+fresh proofs (used by ``planner.validate``). Many pairs: :mod:`planner.visibility.executor`.
 """
 
 from __future__ import annotations

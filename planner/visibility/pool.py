@@ -100,6 +100,14 @@ def _work(job: tuple) -> list[Label]:
     return [label_pair(w, a, b, method=method, seed=seed, budget=budget) for a, b in chunk]
 
 
+def batches(pairs: list[tuple[Box, Box]], workers: int) -> list[list[tuple[Box, Box]]]:
+    """``pairs`` cut into consecutive batches: about four per worker, at most 64 pairs each
+    (the labels do not depend on the cut: each pair's random stream derives from the pair).
+    """
+    size = max(1, min(64, -(-len(pairs) // (4 * workers))))
+    return [pairs[i : i + size] for i in range(0, len(pairs), size)]
+
+
 def resolve_workers(workers: int) -> int:
     """0 = one per core; negative is an error."""
     if workers < 0:
@@ -126,11 +134,7 @@ class LabelPool:
         pairs = list(pairs)
         if not pairs:
             return []
-        size = max(1, min(64, -(-len(pairs) // (4 * self.workers))))
-        jobs = [
-            (pairs[i : i + size], self.method, self.seed, self.budget)
-            for i in range(0, len(pairs), size)
-        ]
+        jobs = [(chunk, self.method, self.seed, self.budget) for chunk in batches(pairs, self.workers)]
         out: list[Label] = []
         for labels in self._ex.map(_work, jobs):
             out.extend(labels)
@@ -145,27 +149,3 @@ class LabelPool:
     def __exit__(self, *exc) -> None:
         self.close()
 
-
-def label_pairs(
-    world: World,
-    pairs: Sequence[tuple[Box, Box]],
-    *,
-    method: str = "fast",
-    workers: int = 0,
-    seed: int = 0,
-    budget: int = 64,
-) -> list[Label]:
-    """Label many pairs over a process pool (``workers`` processes, 0 = one per core).
-
-    Results are identical for any number of workers: each pair's randomness derives from the
-    pair itself. In this process when one worker suffices, the job is small (fewer than
-    ``MIN_POOL_PAIRS`` pairs) or worker processes cannot start here (:func:`pool_usable`),
-    else over a :class:`LabelPool`, whose workers rebuild the World from ``world.scene`` once
-    per process.
-    """
-    pairs = list(pairs)
-    n = min(resolve_workers(workers), len(pairs))
-    if n <= 1 or len(pairs) < MIN_POOL_PAIRS or not pool_usable():
-        return [label_pair(world, a, b, method=method, seed=seed, budget=budget) for a, b in pairs]
-    with LabelPool(world.scene, workers=n, method=method, seed=seed, budget=budget) as pool:
-        return pool.map(pairs)

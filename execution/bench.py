@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from execution.cliutil import check_output, info, write_json
+from execution.executors import executor_choice
 from planner.scene import load_scene, scene_from_dict
 from planner.scene.generate import windfarm
 from planner.solve import Ingredients, solve_scene
@@ -114,6 +115,7 @@ class Job:
     generated: tuple[int, int, bool] | None  # (turbines, drones, team) for --scale
     pipeline: str  # a key of PIPELINES or ABLATION
     time_limit_s: float
+    executor: tuple[str, str] | None = None  # (executor, ray address) from the command line
 
 
 def _child(job: Job, conn: Any) -> None:
@@ -130,6 +132,13 @@ def _child(job: Job, conn: Any) -> None:
             scene = scene_from_dict(doc)
         else:
             scene = load_scene(job.scene_path)
+        if job.executor is not None:
+            scene = dataclasses.replace(
+                scene,
+                planner=dataclasses.replace(
+                    scene.planner, executor=job.executor[0], ray_address=job.executor[1]
+                ),
+            )
         pipe = {**PIPELINES, **ABLATION}[job.pipeline]
         if pipe.fixed_n is not None:
             scene = dataclasses.replace(
@@ -339,6 +348,9 @@ def run(ns: Any) -> int:
                 )
                 for pipe in others
             ]
+    if getattr(ns, "executor", None) or getattr(ns, "ray_address", None):  # every row
+        ex = executor_choice(ns, executor="local", address="", file="")
+        jobs = [dataclasses.replace(j, executor=ex) for j in jobs]
     rows = []
     for i, job in enumerate(jobs, 1):
         info(f"bench [{i}/{len(jobs)}] {job.label} {job.pipeline} (cap {job.time_limit_s:.0f} s)")

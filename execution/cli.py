@@ -14,7 +14,7 @@ from collections.abc import Sequence
 from typing import Any, NoReturn
 
 from execution.cliutil import stderr_is_tty
-from planner.core.errors import InputError, SpecSyntaxError
+from planner.core.errors import ExecutorError, InputError, SpecSyntaxError
 
 PROG = "parkrangers"
 
@@ -22,7 +22,7 @@ PROG = "parkrangers"
 EXIT_CODES = """exit codes:
   0  success (validate: valid; plan: plan found; check: plan valid; run: formula satisfied)
   1  no success (plan: infeasible or budget exhausted; check: plan invalid;
-     run: violated, inconclusive, collision or no plan)
+     run: violated, inconclusive, collision or no plan; labels lost on a Ray cluster)
   2  bad input: one line 'parkrangers: error: <file>: <where>: <what>' on stderr, before any
      work, and no output file; also a bare 'parkrangers' (prints this usage)
   130  interrupted (Ctrl-C)"""
@@ -81,6 +81,21 @@ def build_parser() -> argparse.ArgumentParser:
         "help": "labelling processes, 0 = one per core (default: the scene's [planner] workers)",
     }
 
+    def executor(s: argparse.ArgumentParser) -> None:
+        s.add_argument(
+            "--executor",
+            choices=["local", "ray"],
+            help="labelling engine: local process pool or Ray tasks, docs/scaling.md "
+            "(default: the scene's [planner] executor)",
+        )
+        s.add_argument(
+            "--ray-address",
+            dest="ray_address",
+            metavar="HOST:PORT",
+            help="with --executor ray: join this Ray cluster (default: the scene's "
+            "[planner] ray_address, else RAY_ADDRESS, else a local Ray started on demand)",
+        )
+
     s = command("validate", "load and check a scene, print a summary")
     s.add_argument("scene", help=scene_help)
     s.add_argument("--json", action="store_true", help="print the summary as one JSON object")
@@ -103,6 +118,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="SMT encoding (default: the scene's [planner] encoding)",
     )
     s.add_argument("--workers", **workers)
+    executor(s)
     s.add_argument(
         "--time-limit",
         type=float,
@@ -121,6 +137,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     s.add_argument("--method", **method)
     s.add_argument("--workers", **workers)
+    executor(s)
 
     s = command("check", "independent plan validation")
     s.add_argument("scene", help=scene_help)
@@ -158,6 +175,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="displace the drones by (DX,DY,DZ) m at control tick STEP (repeatable)",
     )
     s.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    executor(s)
 
     s = command("survey", "write a survey scene from a DEM and a turbines CSV")
     s.add_argument("dem", help="GeoTIFF (.tif/.tiff) or .npy heights")
@@ -198,6 +216,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="budget of each paper-faithful run in seconds",
     )
     s.add_argument("--scale", action="store_true", help="generated wind farms instead of --scenes")
+    executor(s)
     s.add_argument(
         "--ablation",
         action="store_true",
@@ -276,6 +295,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except InputError as exc:
         print(f"{PROG}: error: {exc.one_line()}", file=sys.stderr)
         return 2
+    except ExecutorError as exc:  # labels lost on a Ray cluster: none was made up
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return 1
     except OSError as exc:  # an output that failed while being written (nothing was published)
         where = exc.filename or "output"
         print(f"{PROG}: error: {where}: write: {exc.strerror or exc}", file=sys.stderr)

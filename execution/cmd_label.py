@@ -1,4 +1,5 @@
-"""``parkrangers label SCENE --pairs PAIRS.json [--out LABELS.json] [--method] [--workers]``.
+"""``parkrangers label SCENE --pairs PAIRS.json [--out LABELS.json] [--method] [--workers]
+[--executor] [--ray-address]``.
 
 PAIRS.json: ``[{"a": {"min": [...], "max": [...]}, "b": {...}}, ...]`` in scene dimensions.
 LABELS.json: the same entries, each with ``status``, ``proof`` and, for PARTIAL,
@@ -16,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from execution.cliutil import check_output, read_json, write_json
+from execution.executors import apply_executor, executor_session
 from execution.progress import Progress
 from planner.core.errors import InputError, PlanFileError
 from planner.core.geometry import Box
@@ -96,7 +98,7 @@ def run(ns: argparse.Namespace) -> int:
     """Label the pairs; 0 on success (bad input raises an InputError: exit 2 in the CLI)."""
     if ns.out:
         check_output(ns.out, field="--out")
-    scene = load_scene(ns.scene)
+    scene = apply_executor(ns, load_scene(ns.scene))
     entries, pairs = read_pairs(ns.pairs, scene.dimensions)
     method = ns.method or scene.planner.method
     workers = scene.planner.workers if getattr(ns, "workers", None) is None else ns.workers
@@ -105,8 +107,8 @@ def run(ns: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     prog = Progress()
     prog.stage(f"labelling {len(pairs)} pairs ({method})")
-    world = World(scene)
-    labels = label_pairs(world, pairs, method=method, workers=workers)
+    with executor_session(ns, scene, workers=workers):
+        labels = label_pairs(World(scene), pairs, method=method, workers=workers)
     out = []
     for entry, lab in zip(entries, labels):
         item = {"a": entry["a"], "b": entry["b"]}

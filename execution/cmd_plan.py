@@ -1,6 +1,7 @@
 """``parkrangers plan`` and ``parkrangers check``.
 
-``plan SCENE [--out PLAN.json] [--method] [--encoding] [--workers] [--time-limit]``: exit 0 when
+``plan SCENE [--out PLAN.json] [--method] [--encoding] [--workers] [--executor] [--ray-address]
+[--time-limit]``: exit 0 when
 a plan is found, 1 when none (infeasible or budget exhausted; the file is still written, with
 that status and no cells), 2 on bad input. Without ``--out`` the JSON goes to stdout; with it,
 stdout gets the path written. ``--plot PNG`` adds a picture of the scene and the planned cells.
@@ -20,6 +21,7 @@ import json
 import sys
 
 from execution.cliutil import OutputSet, check_output, info, read_json
+from execution.executors import apply_executor, executor_session
 from execution.preview import check_png, save_scene_plot
 from execution.progress import Progress
 from planner.core.errors import InputError, PlanFileError
@@ -38,14 +40,15 @@ def run_plan(ns: argparse.Namespace) -> int:
     limit = getattr(ns, "time_limit", None)
     if limit is not None and not limit > 0:
         raise InputError(f"must be > 0 seconds, got {limit}", field="--time-limit")
-    scene = load_scene(ns.scene)
+    scene = apply_executor(ns, load_scene(ns.scene))
     out = getattr(ns, "out", None)
     plot = getattr(ns, "plot", None)
     if out:
         check_output(out, field="--out")
     if plot:
         check_png(plot, field="--plot")
-    with Progress() as prog:
+    n = scene.planner.workers if workers is None else workers
+    with executor_session(ns, scene, workers=n), Progress() as prog:
         prog.stage(f"planning {scene.name}")
         result = solve_scene(
             scene,

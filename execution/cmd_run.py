@@ -28,6 +28,7 @@ from pathlib import Path
 from execution.analysis import region_roles
 from execution.cliutil import OutputSet, check_output, info
 from execution.cmd_plan import plan_line, read_plan_file
+from execution.executors import apply_executor, executor_session
 from execution.faults import Push, parse_push
 from execution.plot import plot_run, save_plot
 from execution.progress import Progress
@@ -60,7 +61,7 @@ class RunRequest:
 
 def run(ns: argparse.Namespace) -> int:
     """Run the ``run`` subcommand; returns the exit code (see the module docstring)."""
-    scene = load_scene(ns.scene)
+    scene = apply_executor(ns, load_scene(ns.scene))
     req = _request(ns, scene)
     t0 = time.perf_counter()
     plan, plan_path = _get_plan(ns, scene, req)
@@ -230,7 +231,7 @@ def _get_plan(
                 info(f"  {r}")
             return None, None
         return plan, Path(given)
-    with Progress() as prog:
+    with executor_session(ns, scene, workers=scene.planner.workers), Progress() as prog:
         prog.stage(f"planning {scene.name}")
         result = solve_scene(scene, progress=prog.update)
         prog.done(plan_line(result))

@@ -68,10 +68,17 @@ class RayRuntime:
     Args:
         address: ``host:port`` of a running cluster's head (``ray start --head``); "" = none.
         workers: CPUs of a local Ray started here (0 = one per core).
-        field: the option or scene field to name in an error (``--ray-address``).
+        file, field: the scene file and field (or the option) to name in an error.
     """
 
-    def __init__(self, *, address: str = "", workers: int = 0, field: str = "planner.ray_address"):
+    def __init__(
+        self,
+        *,
+        address: str = "",
+        workers: int = 0,
+        file: str = "",
+        field: str = "planner.ray_address",
+    ) -> None:
         self.ray = import_ray()
         self.started = False
         self._tmp: str | None = None
@@ -80,17 +87,19 @@ class RayRuntime:
             return
         address = address or os.environ.get("RAY_ADDRESS", "")
         if address:
-            self._join(address, field)
+            self._join(address, file=file, field=field)
         else:
             self._start_local(resolve_workers(workers))
         self.started = True
 
-    def _join(self, address: str, field: str) -> None:
+    def _join(self, address: str, *, file: str, field: str) -> None:
         try:
             self.ray.init(address=address, log_to_driver=False, logging_level="warning")
         except (ConnectionError, ValueError, RuntimeError, self.ray.exceptions.RayError) as exc:
             first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-            raise InputError(f"cannot join the Ray cluster at {address}: {first}", field=field) from None
+            raise InputError(
+                f"cannot join the Ray cluster at {address}: {first}", file=file, field=field
+            ) from None
 
     def _start_local(self, cpus: int) -> None:
         self._tmp = tempfile.mkdtemp(prefix="parkrangers-ray-")  # short: sockets live inside

@@ -10,9 +10,12 @@ from __future__ import annotations
 
 import hashlib
 from dataclasses import dataclass, field
+from functools import cache
+from typing import Any
 
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
+from threadpoolctl import ThreadpoolController
 
 from planner.core.geometry import Box
 from planner.world.segments import PAD_D, clip_interval
@@ -20,6 +23,22 @@ from planner.world.segments import PAD_D, clip_interval
 # Absolute geometric margin in metres: far above float64 round-off for coordinates up to ~1e4 m,
 # far below any feature that matters.
 EPS = 1e-6
+
+
+@cache
+def _blas() -> ThreadpoolController:
+    return ThreadpoolController()  # finds this process's BLAS libraries once (a few ms)
+
+
+def one_blas_thread() -> Any:
+    """A context in which BLAS runs on one thread (about 20 µs to enter and leave).
+
+    Labels are computed inside it: SLSQP's iterates (the paper method's NLP witnesses) round
+    differently with another BLAS thread count, and Ray runs its tasks with
+    ``OMP_NUM_THREADS=1``. One thread gives the same labels, bit for bit, in this process, in
+    any pool worker and on any executor.
+    """
+    return _blas().limit(limits=1, user_api="blas")
 
 
 def lift_box(box: Box) -> tuple[np.ndarray, np.ndarray]:

@@ -12,6 +12,7 @@ from planner.core.geometry import Box
 from planner.visibility import recheck, witness
 from planner.visibility.context import context
 from planner.visibility.fast import label_fast
+from planner.visibility.geom import one_blas_thread
 from planner.visibility.labels import Label, Status
 from planner.visibility.paper import label_paper
 from planner.world import World
@@ -46,9 +47,9 @@ def label_pair(
         the Label; ``tests`` counts the elementary tests spent.
     """
     _check(world, a, b, method=method)
-    if method == "fast":
-        return label_fast(context(world), a, b, seed=seed, budget=budget)
-    return label_paper(context(world), a, b, seed=seed, budget=budget)
+    label = label_fast if method == "fast" else label_paper
+    with one_blas_thread():  # the same rounding with any thread count (geom.one_blas_thread)
+        return label(context(world), a, b, seed=seed, budget=budget)
 
 
 def verify_label(world: World, a: Box, b: Box, *, label: Label) -> bool:

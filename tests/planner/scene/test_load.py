@@ -116,6 +116,10 @@ def test_defaults_and_planner_options() -> None:
         (lambda d: d.update(planner={"time_limit_s": -1}), "planner.time_limit_s"),
         (lambda d: d.update(planner={"workers": 1.0}), "planner.workers"),
         (lambda d: d.update(planner={"speed": 1}), "planner.speed"),
+        (lambda d: d.update(planner={"executor": "spark"}), "planner.executor"),
+        (lambda d: d.update(planner={"executor": 1}), "planner.executor"),
+        (lambda d: d.update(planner={"ray_address": "10.0.0.1:6379"}), "planner.ray_address"),
+        (lambda d: d.update(planner={"executor": "ray", "ray_address": "a b"}), "planner.ray_address"),
         (lambda d: d["obstacles"].append({"type": "box", "min": [1, 1, 1]}), "obstacles[1].max"),
         (
             lambda d: d["obstacles"].append({"min": [1, 1, 1], "max": [2, 2, 2]}),

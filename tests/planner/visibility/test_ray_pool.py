@@ -1,0 +1,157 @@
+"""Labels as Ray tasks equal the local process pool's, bit for bit (status, proof, witnesses,
+test counts); a lost task is retried, a batch lost for good raises and yields no label; the
+local Ray started here leaves no process and no file behind.
+
+One local Ray (2 CPUs) serves the whole module: starting one costs seconds.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from pathlib import Path
+
+import pytest
+
+from execution.cli import main
+from planner.core.errors import ExecutorError
+from planner.visibility import Status, label_pair
+from planner.visibility import ray_pool as rp
+from planner.visibility.pool import MIN_POOL_PAIRS, LabelPool
+from tests.planner.visibility.test_pool import _pairs
+from tests.planner.visibility.worlds import B, world
+
+RAY_MARKS = ("ray::", "raylet", "gcs_server", "/site-packages/ray/")  # Ray's processes
+WALL_ONE = Path(__file__).parents[2] / "execution" / "data" / "wall_one.toml"
+
+
+def _ray_descendants() -> dict[int, str]:
+    """Live (non-zombie) descendants of this process that belong to Ray, pid -> command."""
+    parent, info = {}, {}
+    for d in Path("/proc").iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            stat = (d / "stat").read_text()
+            argv = (d / "cmdline").read_bytes().decode(errors="replace").split("\0")
+            cmd = " ".join(argv[:2])  # the program (or Ray's process title) and its script
+        except OSError:
+            continue
+        rest = stat[stat.rindex(")") + 2 :].split()
+        parent[int(d.name)] = int(rest[1])
+        info[int(d.name)] = (rest[0], cmd)
+    me, out = os.getpid(), {}
+    for pid, (state, cmd) in info.items():
+        p = pid
+        while p > 1 and p != me:
+            p = parent.get(p, 0)
+        if p == me and state != "Z" and any(m in cmd for m in RAY_MARKS):
+            out[pid] = cmd
+    return out
+
+
+def _alive(pids) -> list[int]:
+    live = []
+    for pid in pids:
+        try:
+            state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+        except OSError:
+            continue
+        if state != "Z":
+            live.append(pid)
+    return live
+
+
+@pytest.fixture(scope="module")
+def runtime():
+    rt = rp.RayRuntime(workers=2)
+    assert rt.started and rt.cpus() == 2
+    tmp = rt._tmp
+    assert tmp is not None and os.path.isfile(os.path.join(tmp, "auth_token"))
+    yield rt
+    seen = _ray_descendants()
+    assert seen, "the local Ray's processes should be this process's descendants"
+    rt.close()
+    deadline = time.monotonic() + 20
+    while _alive(seen) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert not _alive(seen), f"left running: {[seen[p] for p in _alive(seen)]}"
+    assert not os.path.exists(tmp)  # sessions, logs, sockets and token all under it
+    assert rp.TOKEN_ENV not in os.environ or os.environ[rp.TOKEN_ENV] != os.path.join(
+        tmp, "auth_token"
+    )
+
+
+@pytest.fixture(scope="module")
+def mixed_world():
+    return world(
+        [
+            B([19.9, 0, 0], [20.1, 11.8, 20]),
+            B([19.9, 12.2, 0], [20.1, 40, 20]),
+            B([8, 20, 0], [12, 30, 14]),
+            ("heights", [0, 0], [40, 40], [[0, 1, 0], [1, 3, 1], [0, 1, 0]]),
+        ]
+    )
+
+
+@pytest.mark.parametrize(("method", "n"), [("fast", MIN_POOL_PAIRS + 8), ("paper", 8)])
+def test_ray_labels_equal_the_local_pool(runtime, mixed_world, method, n):
+    pairs = _pairs(n, 3)
+    with LabelPool(mixed_world.scene, workers=2, method=method) as pool:
+        local = pool.map(pairs)
+    with rp.RayLabelPool(mixed_world.scene, workers=2, method=method) as pool:
+        assert pool.workers == 2
+        remote = pool.map(pairs)
+        assert pool.map(pairs[::-1]) == remote[::-1]  # order kept, worlds reused
+    assert remote == local  # every field: status, proof, both witnesses, tests
+    assert [label_pair(mixed_world, a, b, method=method) for a, b in pairs] == local
+    statuses = {lab.status for lab in local}
+    assert len(statuses) >= 2
+    if method == "fast":
+        assert Status.PARTIAL in statuses and len(statuses) >= 3
+
+
+def test_a_lost_task_is_retried_with_the_same_labels(runtime, mixed_world, tmp_path):
+    pairs = _pairs(24, 7)
+    marker = tmp_path / "crashed"
+    with rp.RayLabelPool(mixed_world.scene, fault=str(marker)) as pool:
+        got = pool.map(pairs)
+    assert marker.exists()  # one worker process did die mid-batch
+    assert got == [label_pair(mixed_world, a, b) for a, b in pairs]
+
+
+def test_a_batch_lost_for_good_raises_and_yields_no_label(runtime, mixed_world, tmp_path):
+    pairs = _pairs(24, 7)
+    with (
+        rp.RayLabelPool(mixed_world.scene, fault=str(tmp_path / "x"), max_retries=0) as pool,
+        pytest.raises(ExecutorError, match="lost after 0 retries"),
+    ):
+        pool.map(pairs)
+    with rp.RayLabelPool(mixed_world.scene) as pool:  # the runtime is still usable
+        assert pool.map(pairs[:3]) == [label_pair(mixed_world, a, b) for a, b in pairs[:3]]
+
+
+def test_plan_with_executor_ray_is_the_local_plan(runtime, tmp_path, monkeypatch, capsys):
+    """The CLI end to end: ``plan --executor ray`` writes the plan ``--executor local`` writes
+    (cells, waypoints and the certificate of every label it relies on), with Ray doing the work.
+    """
+    calls = []
+    real_map = rp.RayLabelPool.map
+
+    def counting_map(self, pairs):
+        calls.append(len(pairs))
+        return real_map(self, pairs)
+
+    monkeypatch.setattr(rp.RayLabelPool, "map", counting_map)
+    docs = {}
+    for executor in ("local", "ray"):
+        out = tmp_path / f"{executor}.json"
+        argv = ["plan", str(WALL_ONE), "--workers", "2", "--executor", executor, "--out", str(out)]
+        assert main(argv) == 0
+        docs[executor] = json.loads(out.read_text())
+        docs[executor].pop("stats")  # timings
+    assert docs["ray"] == docs["local"]
+    assert docs["ray"]["status"] == "found"
+    assert calls and sum(calls) >= 8  # the labels did go through Ray
+    capsys.readouterr()

@@ -28,6 +28,7 @@ import secrets
 import shutil
 import tempfile
 from collections.abc import Sequence
+from functools import cache
 from typing import Any
 
 from planner.core.errors import ExecutorError, InputError
@@ -44,6 +45,14 @@ TOKEN_ENV = "RAY_AUTH_TOKEN_PATH"  # where a local Ray finds its token (else ~/.
 # In a Ray worker process: the World of the last scene object it labelled for (key: the
 # object's id). One entry: a worker serves one pool at a time, and a World can be large.
 _WORLDS: dict[str, World] = {}
+
+
+@cache
+def _token() -> str:
+    """This process's token for the local Rays it starts: Ray keeps the first token it reads
+    for the life of the process, so a second local Ray must be given the same one.
+    """
+    return secrets.token_hex(32)
 
 
 def import_ray(field: str = "planner.executor") -> Any:
@@ -106,7 +115,7 @@ class RayRuntime:
         token = os.path.join(self._tmp, "auth_token")
         fd = os.open(token, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
         with os.fdopen(fd, "w") as fh:
-            fh.write(secrets.token_hex(32))
+            fh.write(_token())
         self._token_env = os.environ.get(TOKEN_ENV)
         os.environ[TOKEN_ENV] = token
         try:

@@ -81,6 +81,11 @@ def runtime():
     assert rp.TOKEN_ENV not in os.environ or os.environ[rp.TOKEN_ENV] != os.path.join(
         tmp, "auth_token"
     )
+    # a second local Ray in the same process starts too (Ray keeps its first token)
+    w = world([B([8, 20, 0], [12, 30, 14])])
+    pairs = _pairs(3, 1)
+    with rp.RayLabelPool(w.scene, workers=1) as pool:
+        assert pool.map(pairs) == [label_pair(w, a, b) for a, b in pairs]
 
 
 @pytest.fixture(scope="module")

@@ -5,10 +5,11 @@ Usage:
         [--workers 1 2] [--ray-address HOST:PORT] [--json OUT]
 
 Labels a seeded sample of the (free depth-``depth`` cell, user region) pairs of the scene
-(default: the industrial survey) with ``LabelPool`` and with ``RayLabelPool`` for each worker
-count, checks that every label (status, proof, witnesses, test count) is the same, and prints
-per run: the start-up time (pool or Ray), the labelling wall time, labels/s, and the driver's
-serialised payload (the scene once, the batches). Without ``--ray-address`` each Ray run starts
+(default: the industrial survey) in this process (CPU ms per label), then with ``LabelPool``
+and with ``RayLabelPool`` for each worker count, checks that every label (status, proof, witnesses, test count) is the same, and prints
+per run: the start-up time (pool or Ray), the first map (worker start and one World build per
+worker included), the second map on the same pool (steady state: labels/s) and the serialised
+payload (the scene once, one batch). Without ``--ray-address`` each Ray run starts
 a local Ray with ``num_cpus`` = workers; with it, the runs use that cluster (all its CPUs).
 """
 
@@ -25,7 +26,7 @@ import numpy as np
 
 from planner.lattice import Lattice
 from planner.scene import load_scene
-from planner.visibility import context
+from planner.visibility import context, label_pair
 from planner.visibility.pool import LabelPool, batches
 from planner.visibility.ray_pool import RayLabelPool, RayRuntime
 from planner.world import World
@@ -44,15 +45,20 @@ def _pairs(scene, depth: int, n: int, seed: int = 0) -> list:
     return [pairs[i] for i in sorted(pick)]
 
 
-def _time(make, pairs) -> tuple[float, float, list]:
+def _time(make, pairs) -> tuple[float, float, float, list]:
+    """(pool start s, first map s incl. worker start and World builds, second map s, labels)."""
     t0 = time.perf_counter()
     pool = make()
     t1 = time.perf_counter()
     try:
         labels = pool.map(pairs)
+        t2 = time.perf_counter()
+        again = pool.map(pairs)
+        t3 = time.perf_counter()
     finally:
         pool.close()
-    return t1 - t0, time.perf_counter() - t1, labels
+    assert again == labels
+    return t1 - t0, t2 - t1, t3 - t2, labels
 
 
 def run(args: argparse.Namespace) -> dict:
@@ -61,6 +67,7 @@ def run(args: argparse.Namespace) -> dict:
     context(World(scene))  # what each worker process builds once
     world_s = time.perf_counter() - t0
     pairs = _pairs(scene, args.depth, args.pairs)
+    print(f"{len(pairs)} pairs; World + Context build {world_s:.2f} s", flush=True)
     out: dict = {
         "world_build_s": world_s,
         "scene": str(args.scene),
@@ -70,26 +77,35 @@ def run(args: argparse.Namespace) -> dict:
         "scene_pickle_bytes": len(pickle.dumps(scene)),
         "rows": [],
     }
-    ref = None
+    world = World(scene)
+    label_pair(world, *pairs[0])
+    c0, t0 = time.process_time(), time.perf_counter()
+    ref = [label_pair(world, a, b) for a, b in pairs]
+    cpu, wall = time.process_time() - c0, time.perf_counter() - t0
+    out["rows"].append(
+        {"engine": "in-process", "workers": 1, "wall_s": wall, "labels_per_s": len(pairs) / wall,
+         "cpu_ms_per_label": 1e3 * cpu / len(pairs)}
+    )
+    print(out["rows"][-1], flush=True)
     for w in args.workers:
         size = len(pickle.dumps(batches(pairs, w)[0]))
-        start, wall, labels = _time(lambda w=w: LabelPool(scene, workers=w), pairs)
-        ref = labels if ref is None else ref
+        start, first, wall, labels = _time(lambda w=w: LabelPool(scene, workers=w), pairs)
         out["rows"].append(
-            {"engine": "local pool", "workers": w, "start_s": start, "wall_s": wall,
-             "labels_per_s": len(pairs) / wall, "same": labels == ref, "batch_bytes": size}
+            {"engine": "local pool", "workers": w, "start_s": start, "first_map_s": first,
+             "wall_s": wall, "labels_per_s": len(pairs) / wall, "same": labels == ref,
+             "batch_bytes": size}
         )
         print(out["rows"][-1], flush=True)
         t0 = time.perf_counter()
         with RayRuntime(address=args.ray_address, workers=w) as rt:
             up = time.perf_counter() - t0
             cpus = rt.cpus()
-            start, wall, labels = _time(
+            start, first, wall, labels = _time(
                 lambda w=w: RayLabelPool(scene, workers=w, address=args.ray_address), pairs
             )
         out["rows"].append(
             {"engine": "ray", "workers": cpus, "ray_start_s": up, "start_s": start,
-             "wall_s": wall, "labels_per_s": len(pairs) / wall, "same": labels == ref,
+             "first_map_s": first, "wall_s": wall, "labels_per_s": len(pairs) / wall, "same": labels == ref,
              "batch_bytes": len(pickle.dumps(batches(pairs, cpus)[0]))}
         )
         print(out["rows"][-1], flush=True)

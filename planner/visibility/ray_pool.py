@@ -100,6 +100,7 @@ class RayRuntime:
         else:
             self._start_local(resolve_workers(workers))
         self.started = True
+        self._errors_to_stderr()
 
     def _join(self, address: str, *, file: str, field: str) -> None:
         try:
@@ -131,6 +132,22 @@ class RayRuntime:
         except BaseException:
             self._cleanup()
             raise
+
+    def _errors_to_stderr(self) -> None:
+        """Ray prints its raylet's messages (a worker lost, a task retried) on the driver's
+        stdout, from a background thread; stdout carries results here (a plan, labels), so
+        they go to stderr instead (worker output itself is not forwarded at all).
+        """
+        mod: Any = getattr(getattr(self.ray, "_private", None), "worker", None)
+        emit = getattr(mod, "print_to_stdstream", None)
+        if emit is None or getattr(emit, "to_stderr", False):
+            return  # another Ray version: its messages stay where it puts them
+
+        def to_stderr(data: dict, *args: Any, **kw: Any) -> Any:
+            return emit({**data, "is_err": True}, *args, **kw)
+
+        to_stderr.to_stderr = True  # type: ignore[attr-defined]
+        mod.print_to_stdstream = to_stderr
 
     def cpus(self) -> int:
         """CPUs of the cluster (every node), at least 1."""

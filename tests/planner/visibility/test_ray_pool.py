@@ -126,6 +126,19 @@ def test_a_lost_task_is_retried_with_the_same_labels(runtime, mixed_world, tmp_p
     assert got == [label_pair(mixed_world, a, b) for a, b in pairs]
 
 
+def test_ray_messages_go_to_stderr(runtime, capsys):
+    """Ray's raylet messages (a worker lost, a task retried) would land on stdout, where the
+    plan or the labels go: the runtime sends them to stderr.
+    """
+    import ray._private.worker as rw
+
+    rw.print_to_stdstream(
+        {"lines": ["a worker died"], "pid": "raylet", "is_err": False}, ignore_prefix=False
+    )
+    out = capsys.readouterr()
+    assert "a worker died" in out.err and "a worker died" not in out.out
+
+
 def test_a_batch_lost_for_good_raises_and_yields_no_label(runtime, mixed_world, tmp_path):
     pairs = _pairs(24, 7)
     with (

@@ -9,16 +9,22 @@ from __future__ import annotations
 
 import json
 import os
+import subprocess
+import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from execution.cli import main
 from planner.core.errors import ExecutorError
+from planner.scene import load_scene
 from planner.visibility import Status, label_pair
 from planner.visibility import ray_pool as rp
-from planner.visibility.pool import MIN_POOL_PAIRS, LabelPool
+from planner.visibility.pool import LabelPool
+from planner.world import World
+from tests.paths import HANG_S
 from tests.planner.visibility.test_pool import _pairs
 from tests.planner.visibility.worlds import B, world
 
@@ -65,6 +71,8 @@ def _alive(pids) -> list[int]:
 
 @pytest.fixture(scope="module")
 def runtime():
+    home_token = Path.home() / ".ray" / "auth_token"
+    had_token = home_token.exists()
     rt = rp.RayRuntime(workers=2)
     assert rt.started and rt.cpus() == 2
     tmp = rt._tmp
@@ -78,6 +86,7 @@ def runtime():
         time.sleep(0.2)
     assert not _alive(seen), f"left running: {[seen[p] for p in _alive(seen)]}"
     assert not os.path.exists(tmp)  # sessions, logs, sockets and token all under it
+    assert home_token.exists() == had_token  # Ray's default token file was not written
     assert rp.TOKEN_ENV not in os.environ or os.environ[rp.TOKEN_ENV] != os.path.join(
         tmp, "auth_token"
     )
@@ -100,7 +109,7 @@ def mixed_world():
     )
 
 
-@pytest.mark.parametrize(("method", "n"), [("fast", MIN_POOL_PAIRS + 8), ("paper", 8)])
+@pytest.mark.parametrize(("method", "n"), [("fast", 24), ("paper", 8)])
 def test_ray_labels_equal_the_local_pool(runtime, mixed_world, method, n):
     pairs = _pairs(n, 3)
     with LabelPool(mixed_world.scene, workers=2, method=method) as pool:
@@ -173,3 +182,40 @@ def test_plan_with_executor_ray_is_the_local_plan(runtime, tmp_path, monkeypatch
     assert docs["ray"]["status"] == "found"
     assert calls and sum(calls) >= 8  # the labels did go through Ray
     capsys.readouterr()
+
+
+def test_the_cli_joins_a_running_cluster(runtime, tmp_path):
+    """``parkrangers label --executor ray --ray-address ADDR`` in another process joins the
+    running Ray as a second driver and writes the labels computed here.
+    """
+    address = runtime.ray.get_runtime_context().gcs_address
+    scene = load_scene(WALL_ONE)
+    pairs = _wall_pairs(40, 11)
+    doc = [{"a": _box(a), "b": _box(b)} for a, b in pairs]
+    (tmp_path / "pairs.json").write_text(json.dumps(doc))
+    env = {**os.environ, rp.TOKEN_ENV: os.path.join(runtime._tmp, "auth_token")}
+    env.pop("RAY_ADDRESS", None)
+    exe = Path(sys.executable).with_name("parkrangers")
+    out = tmp_path / "labels.json"
+    argv = [exe, "label", WALL_ONE, "--pairs", tmp_path / "pairs.json", "--executor", "ray"]
+    argv += ["--ray-address", address, "--out", out]
+    r = subprocess.run(
+        [str(a) for a in argv], capture_output=True, text=True, env=env, timeout=HANG_S
+    )
+    assert r.returncode == 0, r.stderr
+    w = World(scene)
+    want = [{**d, **label_pair(w, a, b).to_json()} for d, (a, b) in zip(doc, pairs)]
+    assert json.loads(out.read_text()) == json.loads(json.dumps(want))
+
+
+
+def _wall_pairs(n: int, seed: int) -> list:
+    """Random box pairs inside wall_one's 16 x 16 x 12 world."""
+    rng = np.random.default_rng(seed)
+    lo = rng.uniform([0, 0, 0], [14, 14, 10], (n, 2, 3))
+    size = rng.uniform(0.3, 2.0, (n, 2, 3))
+    return [(B(lo[k, 0], lo[k, 0] + size[k, 0]), B(lo[k, 1], lo[k, 1] + size[k, 1])) for k in range(n)]
+
+
+def _box(b):
+    return {"min": list(b.lo), "max": list(b.hi)}

@@ -34,6 +34,7 @@ from execution.analysis import region_roles
 from execution.cliutil import OutputSet, check_output, info
 from execution.closed_loop import Executor
 from execution.cmd_plan import plan_line, read_plan_file
+from execution.executors import apply_executor, executor_session
 from execution.faults import Push, parse_obstacle, parse_push
 from execution.plot import plot_run, save_plot
 from execution.progress import Progress
@@ -70,19 +71,21 @@ class RunRequest:
 
 def run(ns: argparse.Namespace) -> int:
     """Run the ``run`` subcommand; returns the exit code (see the module docstring)."""
-    scene = load_scene(ns.scene)
+    scene = apply_executor(ns, load_scene(ns.scene))
     req = _request(ns, scene)
     t0 = time.perf_counter()
     replanner = Replanner(scene) if req.replan else None
-    try:
-        plan, plan_path = _get_plan(ns, scene, req, replanner=replanner)
-        if plan is None:
-            return 1
-        plan_s = time.perf_counter() - t0
-        res = _fly(scene, plan, req, replanner=replanner)
-    finally:
-        if replanner is not None:
-            replanner.close()
+    # one Ray (when the executor is ray) for the first planning and every replan in flight
+    with executor_session(ns, scene, workers=scene.planner.workers):
+        try:
+            plan, plan_path = _get_plan(ns, scene, req, replanner=replanner)
+            if plan is None:
+                return 1
+            plan_s = time.perf_counter() - t0
+            res = _fly(scene, plan, req, replanner=replanner)
+        finally:
+            if replanner is not None:
+                replanner.close()
     with OutputSet() as outs:
         if plan_path is None:  # planned here: keep the plan next to the report
             plan_path = req.paths["plan"]

@@ -23,11 +23,21 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from execution.bench_scale import (
+    SCALE_TIME_LIMIT_S,
+    check_scale_args,
+    check_seconds,
+    growth,
+    memory_figures,
+    plot_scale,
+    scale_label,
+    select_rows,
+    stage_memory,
+)
 from execution.cliutil import check_output, info, write_json
 from planner.scene import load_scene, scene_from_dict
 from planner.scene.generate import windfarm
 from planner.solve import Ingredients, solve_scene
-from planner.validate import validate_plan
 from scenes import SURVEY, WILDLIFE, shipped
 
 # The paper's Table 1 (24-thread Ryzen 9, CGAL + Z3, 14 labelling threads); plans of 10 steps.
@@ -95,18 +105,10 @@ ABLATION = {
         method="fast", encoding="linear", ingredients=Ingredients(prune=False)
     ),
     "fast / fixed N = 10": Pipeline(method="fast", encoding="linear", fixed_n=PAPER_N),
+    "fast / one plan per round": Pipeline(
+        method="fast", encoding="linear", ingredients=Ingredients(alternatives=0)
+    ),
 }
-# (turbines, drones, team): team adds "G visible(buddy, buddy)" for consecutive drone pairs
-SCALE_FAMILY = (
-    (16, 2, False),
-    (32, 2, False),
-    (64, 2, False),
-    (16, 4, False),
-    (16, 8, False),
-    (16, 8, True),
-)
-
-
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Job:
     label: str  # scene name as shown in the table
@@ -122,6 +124,7 @@ def _child(job: Job, conn: Any) -> None:
     try:
         if job.generated is not None:
             turbines, drones, team = job.generated
+            out.update(turbines=turbines, drones=drones, team=team)
             doc = windfarm(n_turbines=turbines, n_drones=drones, seed=0)
             if team:
                 doc["spec"]["formula"] = with_team(
@@ -138,14 +141,15 @@ def _child(job: Job, conn: Any) -> None:
                 planner=dataclasses.replace(scene.planner, fixed_horizon=True),
             )
         t0 = time.perf_counter()
-        result = solve_scene(
-            scene,
-            method=pipe.method,
-            encoding=pipe.encoding,
-            workers=None,
-            time_limit_s=job.time_limit_s,
-            ingredients=pipe.ingredients,
-        )
+        with stage_memory() as grown:
+            result = solve_scene(
+                scene,
+                method=pipe.method,
+                encoding=pipe.encoding,
+                workers=None,
+                time_limit_s=job.time_limit_s,
+                ingredients=pipe.ingredients,
+            )
         wall = time.perf_counter() - t0
         plan = result.to_json()
         out.update(
@@ -153,9 +157,10 @@ def _child(job: Job, conn: Any) -> None:
             stats=plan["stats"],
             wall_s=wall,
             plan_steps=(len(plan["cells"]) - 1) if plan.get("cells") else None,
+            **memory_figures(grown),
         )
         if plan["status"] == "found":
-            reasons = validate_plan(scene, plan)
+            reasons, out["check_s"] = check_seconds(scene, plan)
             out["validated"] = not reasons
             out["validation_reasons"] = reasons[:3]
     except Exception as exc:  # reported in the table, never hidden
@@ -215,6 +220,19 @@ def _speedup(fast: dict[str, Any], paper: dict[str, Any]) -> tuple[float | None,
     return tp / tf, capped
 
 
+def _total_cell(row: dict[str, Any]) -> str:
+    """Total seconds, or the cap for a run that hit it (its time is not a result)."""
+    if row.get("status") in ("budget_exhausted", "killed") and row.get("time_limit_s"):
+        return f"cap {row['time_limit_s']:.0f}"
+    return _fmt(_total(row), ".2f")
+
+
+def _ratio(row: dict[str, Any]) -> str:
+    """Plan time over check time (finding a plan over verifying it)."""
+    total, check = _total(row), row.get("check_s")
+    return f"{total / check:.1f}" if total and check else "-"
+
+
 def _fmt(v: Any, spec: str = "") -> str:
     if v is None:
         return "-"
@@ -237,6 +255,7 @@ def render_table(rows: list[dict[str, Any]]) -> str:
         "peak MB",
         "valid",
         "speed-up",
+        "plan/check",
     )
     lines = [head]
     by_scene: dict[str, dict[str, dict[str, Any]]] = {}
@@ -259,10 +278,11 @@ def render_table(rows: list[dict[str, Any]]) -> str:
                 _fmt(st.get("label_tests")),
                 _fmt(st.get("refinements")),
                 _fmt(st.get("planning_s"), ".2f"),
-                _fmt(_total(row), ".2f"),
+                _total_cell(row),
                 _fmt(row.get("peak_rss_mb"), ".0f"),
                 ("yes" if row["validated"] else "NO") if row.get("validated") is not None else "-",
                 speed,
+                _ratio(row),
             )
         )
     for name, ref in PAPER_TABLE_1.items():
@@ -281,6 +301,7 @@ def render_table(rows: list[dict[str, Any]]) -> str:
                     f"{ref['total_s']:.2f}",
                     "-",
                     "-",
+                    "",
                     "",
                 )
             )
@@ -302,17 +323,18 @@ def machine() -> dict[str, Any]:
 def run(ns: Any) -> int:
     if ns.json_out:
         check_output(ns.json_out, field="--json")  # before hours of benchmarks
+    check_scale_args(ns)
     jobs: list[Job] = []
     if ns.scale:
-        for turbines, drones, team in SCALE_FAMILY:
-            label = f"farm-{turbines}t-{drones}d" + ("-team" if team else "")
+        cap = ns.row_time_limit if ns.row_time_limit is not None else SCALE_TIME_LIMIT_S
+        for turbines, drones, team in select_rows(ns.scale_rows):
             jobs.append(
                 Job(
-                    label=label,
+                    label=scale_label(turbines, drones, team),
                     scene_path="",
                     generated=(turbines, drones, team),
                     pipeline="fast",
-                    time_limit_s=600.0,
+                    time_limit_s=cap,
                 )
             )
     else:
@@ -325,7 +347,7 @@ def run(ns: Any) -> int:
                     scene_path=str(Path(path)),
                     generated=None,
                     pipeline="fast",
-                    time_limit_s=600.0,
+                    time_limit_s=ns.row_time_limit or 600.0,
                 )
             )
             others = ["paper", *(ABLATION if getattr(ns, "ablation", False) else ())]
@@ -350,6 +372,13 @@ def run(ns: Any) -> int:
         rows.append(row)
     table = render_table(rows)
     print(table)
+    fits = growth(rows) if ns.scale else {}
+    if ns.scale:
+        info("growth exponents against turbines (2 drones): " + ", ".join(
+            f"{k} {v:.2f}" if v is not None else f"{k} -" for k, v in fits.items()))
+    if ns.scale and getattr(ns, "plot", None):
+        plot_scale(rows, ns.plot)
+        info(f"wrote {ns.plot}")
     if ns.json_out:
         write_json(
             ns.json_out,
@@ -359,6 +388,7 @@ def run(ns: Any) -> int:
                 "paper_table_1": PAPER_TABLE_1,
                 "rows": rows,
                 "table": table,
+                **({"growth": fits} if fits else {}),
             },
         )
     sys.stdout.flush()

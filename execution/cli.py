@@ -199,6 +199,21 @@ def build_parser() -> argparse.ArgumentParser:
     )
     s.add_argument("--scale", action="store_true", help="generated wind farms instead of --scenes")
     s.add_argument(
+        "--scale-rows",
+        nargs="*",
+        dest="scale_rows",
+        metavar="ROW",
+        help="with --scale: only these rows (names as in the table, e.g. farm-64t-2d)",
+    )
+    s.add_argument(
+        "--row-time-limit",
+        type=float,
+        dest="row_time_limit",
+        metavar="S",
+        help="budget of each fast row in seconds (default: 1800 with --scale, else 600)",
+    )
+    s.add_argument("--plot", metavar="PNG", help="with --scale: log-log plot of time and memory")
+    s.add_argument(
         "--ablation",
         action="store_true",
         help="also run the fast pipeline with one ingredient switched back per row",

@@ -17,7 +17,7 @@ import numpy as np
 from planner.core.geometry import Box
 from planner.world import Occupancy, World
 
-DRONE_NAMES = ("x", "y", "z", "w", "v", "u", "s", "t")
+DRONE_NAMES = ("x", "y", "z", "w", "v", "u", "s", "t", "p", "q", "r", "m", "n", "o", "j", "k")
 # drones' start spots as fractions of the world's x and y extent, in the order drones get them
 DRONE_SPOTS = (
     (0.25, 0.05),
@@ -28,6 +28,15 @@ DRONE_SPOTS = (
     (0.95, 0.5),
     (0.5, 0.05),
     (0.5, 0.95),
+    # drones 9-16: the corners, then the quarter points of the west and east edges
+    (0.05, 0.05),
+    (0.95, 0.05),
+    (0.05, 0.95),
+    (0.95, 0.95),
+    (0.05, 0.25),
+    (0.95, 0.25),
+    (0.05, 0.75),
+    (0.95, 0.75),
 )
 
 
@@ -117,11 +126,12 @@ def windfarm(
     of every part. The formula asks for one step at which every region is fully seen by some
     drone (paper eq. 10). Drones start above the turbines at ``start_altitude``: x and y over
     the south edge at a quarter and three quarters of its length, further drones over the
-    north edge, then the west/east/south/north edge middles.
+    north edge, then the west/east/south/north edge middles, the corners and the quarter points
+    of the west and east edges.
 
     Args:
         n_turbines: number of turbines (>= 1).
-        n_drones: number of drones (1..8).
+        n_drones: number of drones (1..16).
         seed: seed of the ``np.random.Generator`` for jitter, turbine angles and terrain.
         spacing, hub_height, rotor_radius, tower_radius, jitter, relief: sizes in metres
             (``relief``: terrain height range, ``waves``: range of its wavelengths).
@@ -136,7 +146,7 @@ def windfarm(
     """
     if n_turbines < 1 or not 1 <= n_drones <= len(DRONE_NAMES):
         raise ValueError(
-            f"need n_turbines >= 1 and 1 <= n_drones <= 8, got {n_turbines}, {n_drones}"
+            f"need n_turbines >= 1 and 1 <= n_drones <= {len(DRONE_NAMES)}, got {n_turbines}, {n_drones}"
         )
     rng = np.random.default_rng(seed)
     cols, rows = grid_shape(n_turbines)

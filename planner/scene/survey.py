@@ -151,7 +151,7 @@ def survey_document(
         dem: GeoTIFF (``.tif``/``.tiff``) or ``.npy`` heights (see ``scenes/README.md``).
         turbines: the CSV file (columns in the module docstring).
         out_dir: folder the scene will be saved in (the DEM path is written relative to it).
-        drones: number of drones (1..8), named x, y, z, w, v, u, s, t.
+        drones: number of drones (1..16), named x, y, z, w, v, u, s, t, p, q, r, m, n, o, j, k.
         name: scene name (``[a-z0-9-]+``).
         footprint: the DEM's 2D footprint in scene metres; required for a ``.npy`` and for a
             GeoTIFF whose CRS is not projected in metres, else taken from the GeoTIFF.

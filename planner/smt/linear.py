@@ -16,6 +16,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections import defaultdict
 
@@ -45,52 +46,34 @@ from planner.smt.problem import (
     OutcomeStatus,
     Problem,
     State,
-    Value,
     literal_truth,
     literals,
     reach_distances,
     state_source,
 )
+from planner.smt.values import Values
 
-
-class _Values:
-    """Atom values per cell / cell pair, cached, with the optimistic 'open' test."""
-
-    def __init__(self, problem: Problem, optimistic: bool, dist: dict[str, dict[int, int]]):
-        self.p = problem
-        self.optimistic = optimistic
-        self.single: dict[tuple[Atom, int], Value] = {}
-        self.pairs: dict[Atom, dict[tuple[int, int], Value]] = {}
-        self.dist = dist
-
-    def value(self, atom: Atom, c: int) -> Value:
-        key = (atom, c)
-        if key not in self.single:
-            self.single[key] = self.p.atom_value(atom, {atom.a: c})
-        return self.single[key]
-
-    def is_open(self, atom: Atom, positive: bool, cells: dict[str, int]) -> bool:
-        """An undetermined literal refinement may still make true (optimistic only)."""
-        return self.optimistic and self.p.is_open(atom, positive, cells)
-
-    def pair_map(self, atom: Atom) -> dict[tuple[int, int], Value]:
-        if atom not in self.pairs:
-            self.pairs[atom] = self.p.pair_table(atom, self.dist)
-        return self.pairs[atom]
+ALTERNATIVE_S = 2.0  # cap of one alternative optimistic plan's check, s
 
 
 class LinearEncoder:
     """Incremental encoder; ``solve`` tries horizons 1..H."""
 
     def __init__(
-        self, problem: Problem, *, optimistic: bool = False, fewest_open: bool = False
+        self,
+        problem: Problem,
+        *,
+        optimistic: bool = False,
+        fewest_open: bool = False,
+        alternatives: int = 0,
     ) -> None:
         self.p = problem
         self.optimistic = optimistic
         self.fewest_open = fewest_open
+        self.alternatives = alternatives
         self.n = len(problem.robots)
         self.dist = {r: reach_distances(problem, r) for r in problem.robots}
-        self.vals = _Values(problem, optimistic, self.dist)
+        self.vals = Values(problem, optimistic, self.dist)
         self.solver = z3.Solver()
         self.at: dict[tuple[str, int, int], z3.BoolRef] = {}
         self.layer: dict[tuple[str, int], list[int]] = {}
@@ -241,14 +224,13 @@ class LinearEncoder:
             (a,) = rs
             ka = step_of[a]
             support, open_at = [], []
-            for c in self.layer[(a, ka)]:
-                val = self.vals.value(atom, c)
+            for c, holds in self.vals.cells_for(L, self.layer[(a, ka)]):
                 x = self.at[(a, ka, c)]
-                if literal_truth(val, positive):
+                if holds:
                     support.append(x)
                     if forcing:
                         self.clause(self.neg(x), v)
-                elif val is None and self.vals.is_open(atom, positive, {a: c}):
+                else:
                     open_at.append(x)
             if open_at:  # "v holds by an assumption": counted by the fewest-assumptions search
                 o = z3.Bool(f"open:{v}")
@@ -322,10 +304,40 @@ class LinearEncoder:
                 model = self.solver.model()
                 if self.optimistic and self.fewest_open and self.open_uses:
                     model = fewest_true(self.solver, assume, self.open_uses, deadline=t0 + time_limit_s)
-                return self._decode(K, t0, model)
+                out = self._decode(K, t0, model)
+                if self.optimistic and self.alternatives:
+                    out = self._more(out, assume, deadline=t0 + time_limit_s)
+                return out
             if res == z3.unknown:
                 return self._outcome(OutcomeStatus.UNKNOWN, K, t0)
         return self._outcome(OutcomeStatus.INFEASIBLE, self.p.horizon, t0)
+
+    def _more(self, first: Outcome, assume: list, *, deadline: float) -> Outcome:
+        """Up to ``alternatives`` further optimistic plans of the same length, each placing
+        some assumed literal in another cell than every plan before it (``Outcome.others``).
+        Only which cells refinement visits changes: ``first`` (a shortest plan) is kept as is.
+        """
+        K, others, last = first.horizon_tried, [], first
+        for _ in range(self.alternatives):
+            block = {
+                self.neg(self.at[(r, k + 1 if self.p.robots.index(r) < j else k, c)])
+                for u in last.used
+                for (k, j) in (u.state,)
+                for r, c in u.cells
+            }
+            left = min(deadline - time.perf_counter(), ALTERNATIVE_S)
+            if not block or left <= 0:
+                break
+            self.clause(*sorted(block, key=lambda x: x.get_id()))
+            self.solver.set("timeout", max(1, int(left * 1000)))
+            if self.solver.check(*assume) != z3.sat:
+                break
+            model = self.solver.model()
+            if self.fewest_open and self.open_uses:
+                model = fewest_true(self.solver, assume, self.open_uses, deadline=deadline)
+            last = self._decode(K, time.perf_counter(), model)
+            others.append(last)
+        return dataclasses.replace(first, others=others)
 
     def _outcome(self, status: OutcomeStatus, K: int, t0: float, **kw) -> Outcome:
         cells = {c for (_, _, c) in self.at}
@@ -371,7 +383,10 @@ def solve_linear(
     optimistic: bool = False,
     time_limit_s: float = 600.0,
     fewest_open: bool = False,
+    alternatives: int = 0,
 ) -> Outcome:
     """Shortest plan of ``problem`` (see :class:`LinearEncoder`)."""
-    enc = LinearEncoder(problem, optimistic=optimistic, fewest_open=fewest_open)
+    enc = LinearEncoder(
+        problem, optimistic=optimistic, fewest_open=fewest_open, alternatives=alternatives
+    )
     return enc.solve(time_limit_s=time_limit_s)

@@ -189,9 +189,21 @@ def minimise_uses(
         src = state_source(problem, L[0], j)
         return (k, 0) if src == 0 else (k + 1, 0) if src == 1 else state
 
+    # every (literal, state) the checks read, normalised and valued once: the greedy loop
+    # below re-checks the plan once per assumed literal
+    n = len(problem.robots)
+    states = [(k, j) for k in range(len(steps)) for j in range(n if k + 1 < len(steps) else 1)]
+    normed: dict[tuple[Literal, State], tuple[Literal, State]] = {}
+    known: dict[tuple[Literal, State], bool] = {}
+    for L in literals(problem.formula):
+        for state in states:
+            s = norm(L, state)
+            normed[(L, state)] = (L, s)
+            known[(L, state)] = base(L, s)
+
     def val(L: Literal, state: State) -> bool:
-        s = norm(L, state)
-        return base(L, s) or (L, s) in on
+        key = (L, state)
+        return known[key] or normed[key] in on
 
     if not check_plan(problem, steps, val):
         raise AssertionError("decoded optimistic plan does not satisfy its own encoding")

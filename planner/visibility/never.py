@@ -65,30 +65,34 @@ def never_full(ctx: Context, cell: Box, target: Box) -> bool:
     blo, bhi = lift_box(target)
     sh = BoxPair(alo=alo, ahi=ahi, blo=blo, bhi=bhi)  # bounds only: no hull needed
     verts, ends = corners3(alo, ahi), _target_points(blo, bhi)
-    sets = []
+    p = np.repeat(verts, len(ends), axis=0)  # (8 * 9, 3): every vertex to every target point
+    q = np.tile(ends, (len(verts), 1))
     cand = candidate_pieces(ctx, sh)
     if len(cand):
         keep = _meets_every_cone_box(
             verts, (blo, bhi), plo=ctx.piece_lo[cand], phi=ctx.piece_hi[cand]
         )
-        sets.append(ctx.piece_planes[cand[keep]])
-    cols = terrain_columns(ctx, sh)
+        if _one_piece_meets_all(ctx.piece_planes[cand[keep]], p, q, len(verts)):
+            return True
+    cols = terrain_columns(ctx, sh)  # only when no obstacle piece gave the proof
     if cols:
         planes = pad_planes(cols)  # boxes: rows -x <= -lo (0..2) and x <= hi (3..5)
         keep = _meets_every_cone_box(
             verts, (blo, bhi), plo=-planes[:, :3, 3], phi=planes[:, 3:6, 3]
         )
-        sets.append(planes[keep])
-    sets = [s for s in sets if len(s)]
-    if not sets:
-        return False
-    p = np.repeat(verts, len(ends), axis=0)  # (8 * 9, 3): every vertex to every target point
-    q = np.tile(ends, (len(verts), 1))
-    for planes in sets:
-        pl = planes.copy()
-        pl[..., 3] -= EPS
-        t0, t1 = clip_params(p, q, pl)  # (pieces, segments)
-        met = np.any(np.reshape(t0 <= t1, (len(pl), len(verts), len(ends))), axis=2)
-        if np.any(np.all(met, axis=1)):
+        if _one_piece_meets_all(planes[keep], p, q, len(verts)):
             return True
     return False
+
+
+def _one_piece_meets_all(planes: np.ndarray, p: np.ndarray, q: np.ndarray, n_verts: int) -> bool:
+    """Whether one piece (its half-spaces shrunk by EPS) meets, for every vertex, a segment
+    from it to a target point (segments ``p[i] -> q[i]``, vertex-major).
+    """
+    if not len(planes):
+        return False
+    pl = planes.copy()
+    pl[..., 3] -= EPS
+    t0, t1 = clip_params(p, q, pl)  # (pieces, segments)
+    met = np.any(np.reshape(t0 <= t1, (len(pl), n_verts, -1)), axis=2)
+    return bool(np.any(np.all(met, axis=1)))

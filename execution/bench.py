@@ -105,9 +105,6 @@ ABLATION = {
         method="fast", encoding="linear", ingredients=Ingredients(prune=False)
     ),
     "fast / fixed N = 10": Pipeline(method="fast", encoding="linear", fixed_n=PAPER_N),
-    "fast / one plan per round": Pipeline(
-        method="fast", encoding="linear", ingredients=Ingredients(alternatives=0)
-    ),
 }
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Job:

@@ -75,16 +75,18 @@ def _rss_mb() -> float:
 
 
 @contextmanager
-def stage_memory() -> Iterator[dict[str, float]]:
+def stage_memory(cls: type | None = None) -> Iterator[dict[str, float]]:
     """Attribute the growth of this process's peak RSS to the planner's stages (MB).
 
     Wraps ``_Planner.__init__`` (world, lattice), ``_Planner.label`` (labels) and
     ``_Planner.smt`` (encoding and solving) for the duration; each stage's figure is the sum
     of the peak increases that happened inside it (the planner's code is not changed).
+    ``cls`` replaces ``planner.solve._Planner`` (tests).
     """
-    from planner import solve as solve_mod
+    if cls is None:
+        from planner import solve as solve_mod
 
-    cls = solve_mod._Planner
+        cls = solve_mod._Planner
     grown = dict.fromkeys(STAGES, 0.0)
     saved = {name: getattr(cls, name) for name in ("__init__", "label", "smt")}
 

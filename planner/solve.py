@@ -96,9 +96,6 @@ class Ingredients:
             region literal as final where no sub-cell can be FULL (docs/refinement.md);
             False keeps both open until max depth.
         slack: the pessimistic solve tries K..K+slack steps (K: the optimistic length).
-        alternatives: each round also refines where up to this many further optimistic
-            plans of the same length assume literals in other cells (``linear`` encoding);
-            0 refines after one plan per round.
     """
 
     hull_first: bool = True
@@ -106,7 +103,6 @@ class Ingredients:
     fewest_open: bool = True
     prune: bool = True
     slack: int = 2
-    alternatives: int = 3
 
 
 class _OutOfTime(Exception):
@@ -139,7 +135,6 @@ class _Planner:
         self.progress: Callable[[str], None] = progress or (lambda msg: None)
         ing = ingredients
         self.slack, self.fewest_open = ing.slack, ing.fewest_open
-        self.alternatives = ing.alternatives
         self.fixed_n = scene.planner.fixed_horizon
         self.H = scene.spec.horizon_bound
         opts = scene.planner
@@ -188,7 +183,6 @@ class _Planner:
             optimistic=optimistic,
             time_limit_s=max(self.left(), 0.001),
             fewest_open=self.fewest_open,
-            alternatives=self.alternatives if optimistic else 0,
         )
         self.stats.planning_s += time.perf_counter() - t
         if not optimistic:
@@ -243,8 +237,6 @@ class _Planner:
                 if res.status is OutcomeStatus.UNKNOWN:
                     return self.result(PlanStatus.BUDGET_EXHAUSTED, "time limit (SMT)")
             work = ab.work(out.used, out.steps)
-            for other in out.others:
-                work.merge(ab.work(other.used, other.steps))
             if not work and self.learned() == before[0]:
                 # nothing learned this round: cannot happen (solve.py docstring), never loop
                 return self.result(PlanStatus.BUDGET_EXHAUSTED, "no refinement possible")

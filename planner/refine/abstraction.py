@@ -59,20 +59,6 @@ class Work:
     def __bool__(self) -> bool:
         return bool(self.label or self.complete or self.split or self.hull)
 
-    def merge(self, other: Work) -> None:
-        """Add another plan's work (requests already listed are not repeated)."""
-        for mine, theirs in (
-            (self.label, other.label),
-            (self.complete, other.complete),
-            (self.hull, other.hull),
-        ):
-            seen = set(mine)
-            for r in theirs:
-                if r not in seen:
-                    seen.add(r)
-                    mine.append(r)
-        self.split |= other.split
-
 
 class Abstraction:
     """Atom values and SMT problems over a lattice and its labels.

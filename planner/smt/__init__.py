@@ -24,7 +24,6 @@ def solve(
     optimistic: bool = False,
     time_limit_s: float = 600.0,
     fewest_open: bool = False,
-    alternatives: int = 0,
 ) -> Outcome:
     """Find a shortest plan of 1..problem.horizon steps.
 
@@ -37,17 +36,10 @@ def solve(
         fewest_open: optimistic ``linear`` solves return, among the shortest plans, one
             with the fewest one-robot literals assumed (the refinement then goes where a
             plan is closest to real); ignored by the ``paper`` encoding.
-        alternatives: optimistic ``linear`` solves also return up to this many further
-            plans of the same length that assume literals in other cells
-            (``Outcome.others``); ignored by the ``paper`` encoding.
     """
     if encoding == "linear":
         return solve_linear(
-            problem,
-            optimistic=optimistic,
-            time_limit_s=time_limit_s,
-            fewest_open=fewest_open,
-            alternatives=alternatives,
+            problem, optimistic=optimistic, time_limit_s=time_limit_s, fewest_open=fewest_open
         )
     if encoding == "paper":
         return solve_paper(problem, optimistic=optimistic, time_limit_s=time_limit_s)

@@ -16,7 +16,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from collections import defaultdict
 
@@ -53,24 +52,16 @@ from planner.smt.problem import (
 )
 from planner.smt.values import Values
 
-ALTERNATIVE_S = 2.0  # cap of one alternative optimistic plan's check, s
-
 
 class LinearEncoder:
     """Incremental encoder; ``solve`` tries horizons 1..H."""
 
     def __init__(
-        self,
-        problem: Problem,
-        *,
-        optimistic: bool = False,
-        fewest_open: bool = False,
-        alternatives: int = 0,
+        self, problem: Problem, *, optimistic: bool = False, fewest_open: bool = False
     ) -> None:
         self.p = problem
         self.optimistic = optimistic
         self.fewest_open = fewest_open
-        self.alternatives = alternatives
         self.n = len(problem.robots)
         self.dist = {r: reach_distances(problem, r) for r in problem.robots}
         self.vals = Values(problem, optimistic, self.dist)
@@ -304,40 +295,10 @@ class LinearEncoder:
                 model = self.solver.model()
                 if self.optimistic and self.fewest_open and self.open_uses:
                     model = fewest_true(self.solver, assume, self.open_uses, deadline=t0 + time_limit_s)
-                out = self._decode(K, t0, model)
-                if self.optimistic and self.alternatives:
-                    out = self._more(out, assume, deadline=t0 + time_limit_s)
-                return out
+                return self._decode(K, t0, model)
             if res == z3.unknown:
                 return self._outcome(OutcomeStatus.UNKNOWN, K, t0)
         return self._outcome(OutcomeStatus.INFEASIBLE, self.p.horizon, t0)
-
-    def _more(self, first: Outcome, assume: list, *, deadline: float) -> Outcome:
-        """Up to ``alternatives`` further optimistic plans of the same length, each placing
-        some assumed literal in another cell than every plan before it (``Outcome.others``).
-        Only which cells refinement visits changes: ``first`` (a shortest plan) is kept as is.
-        """
-        K, others, last = first.horizon_tried, [], first
-        for _ in range(self.alternatives):
-            block = {
-                self.neg(self.at[(r, k + 1 if self.p.robots.index(r) < j else k, c)])
-                for u in last.used
-                for (k, j) in (u.state,)
-                for r, c in u.cells
-            }
-            left = min(deadline - time.perf_counter(), ALTERNATIVE_S)
-            if not block or left <= 0:
-                break
-            self.clause(*sorted(block, key=lambda x: x.get_id()))
-            self.solver.set("timeout", max(1, int(left * 1000)))
-            if self.solver.check(*assume) != z3.sat:
-                break
-            model = self.solver.model()
-            if self.fewest_open and self.open_uses:
-                model = fewest_true(self.solver, assume, self.open_uses, deadline=deadline)
-            last = self._decode(K, time.perf_counter(), model)
-            others.append(last)
-        return dataclasses.replace(first, others=others)
 
     def _outcome(self, status: OutcomeStatus, K: int, t0: float, **kw) -> Outcome:
         cells = {c for (_, _, c) in self.at}
@@ -383,10 +344,7 @@ def solve_linear(
     optimistic: bool = False,
     time_limit_s: float = 600.0,
     fewest_open: bool = False,
-    alternatives: int = 0,
 ) -> Outcome:
     """Shortest plan of ``problem`` (see :class:`LinearEncoder`)."""
-    enc = LinearEncoder(
-        problem, optimistic=optimistic, fewest_open=fewest_open, alternatives=alternatives
-    )
+    enc = LinearEncoder(problem, optimistic=optimistic, fewest_open=fewest_open)
     return enc.solve(time_limit_s=time_limit_s)

@@ -170,8 +170,6 @@ class Outcome:
         horizon_tried: the last horizon checked.
         cells_in_smt: distinct cells that got an SMT position variable.
         time_s: wall time spent building and solving.
-        others: further optimistic plans of the same length (``alternatives``), each with
-            its own ``used``; empty otherwise.
     """
 
     status: OutcomeStatus
@@ -180,7 +178,6 @@ class Outcome:
     horizon_tried: int = 0
     cells_in_smt: int = 0
     time_s: float = 0.0
-    others: list[Outcome] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         if self.status not in STATUSES:

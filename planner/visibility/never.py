@@ -72,7 +72,7 @@ def never_full(ctx: Context, cell: Box, target: Box) -> bool:
         keep = _meets_every_cone_box(
             verts, (blo, bhi), plo=ctx.piece_lo[cand], phi=ctx.piece_hi[cand]
         )
-        if _one_piece_meets_all(ctx.piece_planes[cand[keep]], p, q, len(verts)):
+        if _one_piece_meets_all(ctx.piece_planes[cand[keep]], p, q, n_verts=len(verts)):
             return True
     cols = terrain_columns(ctx, sh)  # only when no obstacle piece gave the proof
     if cols:
@@ -80,12 +80,12 @@ def never_full(ctx: Context, cell: Box, target: Box) -> bool:
         keep = _meets_every_cone_box(
             verts, (blo, bhi), plo=-planes[:, :3, 3], phi=planes[:, 3:6, 3]
         )
-        if _one_piece_meets_all(planes[keep], p, q, len(verts)):
+        if _one_piece_meets_all(planes[keep], p, q, n_verts=len(verts)):
             return True
     return False
 
 
-def _one_piece_meets_all(planes: np.ndarray, p: np.ndarray, q: np.ndarray, n_verts: int) -> bool:
+def _one_piece_meets_all(planes: np.ndarray, p: np.ndarray, q: np.ndarray, *, n_verts: int) -> bool:
     """Whether one piece (its half-spaces shrunk by EPS) meets, for every vertex, a segment
     from it to a target point (segments ``p[i] -> q[i]``, vertex-major).
     """

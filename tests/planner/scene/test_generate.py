@@ -114,7 +114,7 @@ def test_generator_is_seeded_and_round_trips_through_toml() -> None:
     assert tomllib.loads(to_toml(c, header="two\nlines")) == c
 
 
-@pytest.mark.parametrize(("turbines", "drones"), [(16, 2), (32, 4), (64, 8), (5, 1)])
+@pytest.mark.parametrize(("turbines", "drones"), [(16, 2), (32, 4), (64, 8), (5, 1), (64, 16)])
 def test_scaled_farms_are_valid_scenes(turbines: int, drones: int) -> None:
     doc = windfarm(turbines, drones, seed=3)
     scene = scene_from_dict(doc)  # full validation, incl. formula names and free starts
@@ -128,6 +128,8 @@ def test_scaled_farms_are_valid_scenes(turbines: int, drones: int) -> None:
     assert side / 2 ** (scene.planner.max_depth - 2) == 8.0  # 2 m cells at max depth
     f = scene.spec.formula
     assert f.startswith("F (") and f.count("visible(") == drones * 2 * turbines
+    starts = {tuple(r.start) for r in scene.robots}
+    assert len(starts) == drones  # every drone has its own start spot
 
 
 def test_regions_are_clear_of_their_turbine_and_on_its_rotor_axis() -> None:

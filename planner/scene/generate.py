@@ -45,7 +45,17 @@ def survey_formula(drones: list[str] | tuple[str, ...], regions: list[str]) -> s
     ``F (AND_r (OR_d visible(d, r)))``.
     """
     terms = ["(" + " | ".join(f"visible({d}, {r})" for d in drones) + ")" for r in regions]
-    return "F (" + " & ".join(terms) + ")"
+    return "F (" + _conjunction(terms) + ")"
+
+
+def _conjunction(terms: list[str], flat: int = 128) -> str:
+    """``a & b & ...``; beyond ``flat`` terms grouped as a balanced tree of parentheses (the
+    same formula: the parser's left-nested chain of 256+ terms would exceed its depth limit).
+    """
+    if len(terms) <= flat:
+        return " & ".join(terms)
+    half = len(terms) // 2
+    return f"({_conjunction(terms[:half], flat)}) & ({_conjunction(terms[half:], flat)})"
 
 
 def survey_depth(side: float) -> int:

@@ -24,6 +24,7 @@ from planner.scene import TurbineObstacle, load_scene, scene_from_dict
 from planner.scene.generate import (
     base_cells_reachable,
     grid_shape,
+    survey_formula,
     survey_witness,
     to_toml,
     windfarm,
@@ -209,3 +210,19 @@ def test_wildlife_count_has_a_hidden_route_to_a_view_of_g() -> None:
     exposed = Box.of([48, 48, 12], [56, 56, 16])
     assert world.box_occupancy(exposed, radius=robot.radius).value == "free"
     assert world.verify_free(np.array([4.0, 24.0, 6.0]), exposed.center)
+
+
+def test_large_survey_formula_parses_to_the_same_conjunction() -> None:
+    from planner.ltl import parse
+    from planner.ltl.ast import And, Eventually
+
+    def conjuncts(f):
+        return conjuncts(f.left) + conjuncts(f.right) if isinstance(f, And) else [f]
+
+    regions = [f"t{k:03d}" for k in range(512)]  # 256 turbines: past the parser's depth limit
+    f = parse(survey_formula(["x", "y"], regions))
+    assert isinstance(f, Eventually)
+    want = [parse(f"visible(x, {r}) | visible(y, {r})") for r in regions]
+    assert conjuncts(f.arg) == want  # same terms, same order
+    small = survey_formula(["x"], ["a", "b", "c"])
+    assert small == "F ((visible(x, a)) & (visible(x, b)) & (visible(x, c)))"

@@ -100,9 +100,8 @@ def stage_memory(cls: type | None = None) -> Iterator[dict[str, float]]:
 
         return inner
 
-    cls.__init__ = wrap(saved["__init__"], "lattice")  # type: ignore[method-assign]
-    cls.label = wrap(saved["label"], "labels")  # type: ignore[method-assign]
-    cls.smt = wrap(saved["smt"], "smt")  # type: ignore[method-assign]
+    for name, stage in (("__init__", "lattice"), ("label", "labels"), ("smt", "smt")):
+        setattr(cls, name, wrap(saved[name], stage))
     try:
         yield grown
     finally:
@@ -126,7 +125,7 @@ def memory_figures(grown: dict[str, float]) -> dict[str, float]:
     return out
 
 
-def fit_exponent(xs: Sequence[float], ys: Sequence[float]) -> float | None:
+def fit_exponent(xs: Sequence[float], ys: Sequence[float | None]) -> float | None:
     """Least-squares slope of log y against log x (None with fewer than two points)."""
     pts = [(math.log(x), math.log(y)) for x, y in zip(xs, ys) if x > 0 and y and y > 0]
     if len(pts) < 2:

@@ -157,6 +157,7 @@ def growth(rows: Sequence[dict[str, Any]]) -> dict[str, float | None]:
 def plot_scale(rows: Sequence[dict[str, Any]], out: str) -> None:
     """Log-log PNG: total time (s) and peak memory (MB) against turbines, 2 drones."""
     import matplotlib
+    import matplotlib.ticker
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -177,9 +178,12 @@ def plot_scale(rows: Sequence[dict[str, Any]], out: str) -> None:
                 ys = [r.get("peak_rss_mb") for r in pts]
             if xs:
                 ax.loglog(xs, ys, "x" if capped else "o-", label="not found (cap)" if capped else "found")
+        ticks = sorted({r["turbines"] for r in series})
+        ax.set_xticks(ticks, [str(t) for t in ticks])
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
         ax.set_xlabel("turbines (2 drones, from the root, validated)")
         ax.set_ylabel(unit)
-        title = f"growth exponent {fit:.2f}" if fit is not None else "growth exponent: -"
+        title = f"growth exponent {fit:.2f} (fit: found rows)" if fit is not None else "growth exponent: -"
         ax.set_title(title)
         ax.grid(True, which="both", alpha=0.3)
         ax.legend()

@@ -1,8 +1,9 @@
 """``parkrangers bench --scale``: generated wind farms of 16 to 256 turbines and 2 to 16 drones.
 
 Each row plans from the root in a fresh child process (``execution.bench``), validates the plan
-and times that validation (what ``parkrangers check`` does: load the scene, validate the plan),
-so the table shows the cost of finding a plan over the cost of verifying it. Memory is measured
+and times that validation (``planner.validate.validate_plan``: what ``parkrangers check`` does
+once it has read the scene and the plan file), so the table shows the cost of finding a plan
+over the cost of verifying it. Memory is measured
 per stage in the child: the growth of its peak resident set (``ru_maxrss``) while it built the
 world and lattice, computed labels, and encoded and solved; label worker processes report
 their own peak (``RUSAGE_CHILDREN``, after the pool is closed). ``--plot`` draws total time and
@@ -110,7 +111,9 @@ def stage_memory(cls: type | None = None) -> Iterator[dict[str, float]]:
 
 
 def check_seconds(scene: Any, plan: dict[str, Any]) -> tuple[list[str], float]:
-    """Validate ``plan`` as ``parkrangers check`` does; (reasons, seconds incl. world build)."""
+    """Validate ``plan`` as ``parkrangers check`` does; (reasons, seconds; the validator
+    builds its own world, which is counted).
+    """
     from planner.validate import validate_plan
 
     t = time.perf_counter()

@@ -203,7 +203,7 @@ def build_parser() -> argparse.ArgumentParser:
         nargs="*",
         dest="scale_rows",
         metavar="ROW",
-        help="with --scale: only these rows (names as in the table, e.g. farm-64t-2d)",
+        help="with --scale: only these rows, named as in the table (default: all rows)",
     )
     s.add_argument(
         "--row-time-limit",

@@ -124,7 +124,9 @@ def check_seconds(scene: Any, plan: dict[str, Any]) -> tuple[list[str], float]:
 def memory_figures(grown: dict[str, float]) -> dict[str, float]:
     """Per-stage figures plus the label workers' peak (MB)."""
     out = {f"rss_{k}_mb": round(v, 1) for k, v in grown.items()}
-    out["rss_workers_mb"] = round(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0, 1)
+    out["rss_workers_mb"] = round(
+        resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0, 1
+    )
     return out
 
 
@@ -180,13 +182,22 @@ def plot_scale(rows: Sequence[dict[str, Any]], out: str) -> None:
             else:
                 ys = [r.get("peak_rss_mb") for r in pts]
             if xs:
-                ax.loglog(xs, ys, "x" if capped else "o-", label="not found (cap)" if capped else "found")
+                ax.loglog(
+                    xs,
+                    ys,
+                    "x" if capped else "o-",
+                    label="no plan within the cap (drawn at the cap)" if capped else "found",
+                )
         ticks = sorted({r["turbines"] for r in series})
         ax.set_xticks(ticks, [str(t) for t in ticks])
         ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
         ax.set_xlabel("turbines (2 drones, from the root, validated)")
         ax.set_ylabel(unit)
-        title = f"growth exponent {fit:.2f} (fit: found rows)" if fit is not None else "growth exponent: -"
+        title = (
+            f"growth exponent {fit:.2f} (fit: found rows)"
+            if fit is not None
+            else "growth exponent: -"
+        )
         ax.set_title(title)
         ax.grid(True, which="both", alpha=0.3)
         ax.legend()

@@ -24,7 +24,11 @@ from planner.core.errors import InputError
 def test_family_covers_the_issue_rows():
     assert {t for t, d, team in SCALE_FAMILY if d == 2 and not team} == {16, 32, 64, 128, 256}
     assert {(d, team) for t, d, team in SCALE_FAMILY if t == 64 and d > 2} == {
-        (8, False), (8, True), (16, False), (16, True)}
+        (8, False),
+        (8, True),
+        (16, False),
+        (16, True),
+    }
     assert select_rows(["farm-64t-16d-team"]) == [(64, 16, True)]
     assert select_rows(None) == list(SCALE_FAMILY)
 
@@ -37,15 +41,28 @@ def test_exponent_of_exact_power_laws():
 
 
 def _row(t, status, total, d=2, team=False):
-    return {"scene": f"farm-{t}t-{d}d", "pipeline": "fast", "status": status, "turbines": t,
-            "drones": d, "team": team, "stats": {"total_s": total}, "peak_rss_mb": 10.0 * t,
-            "time_limit_s": 100.0, "check_s": 0.5 if status == "found" else None,
-            "validated": True if status == "found" else None}
+    return {
+        "scene": f"farm-{t}t-{d}d",
+        "pipeline": "fast",
+        "status": status,
+        "turbines": t,
+        "drones": d,
+        "team": team,
+        "stats": {"total_s": total},
+        "peak_rss_mb": 10.0 * t,
+        "time_limit_s": 100.0,
+        "check_s": 0.5 if status == "found" else None,
+        "validated": True if status == "found" else None,
+    }
 
 
 def test_growth_uses_found_two_drone_rows_only():
-    rows = [_row(16, "found", 2.0), _row(32, "found", 8.0), _row(64, "budget_exhausted", 100.0),
-            _row(64, "found", 1.0, d=8)]
+    rows = [
+        _row(16, "found", 2.0),
+        _row(32, "found", 8.0),
+        _row(64, "budget_exhausted", 100.0),
+        _row(64, "found", 1.0, d=8),
+    ]
     fits = growth(rows)
     assert fits["time_exponent"] == pytest.approx(2.0)
     assert fits["memory_exponent"] == pytest.approx(1.0)
@@ -60,7 +77,9 @@ def test_capped_rows_show_the_cap_not_a_time_and_ratio_is_plan_over_check():
 
 def test_bad_arguments_fail_before_any_work(tmp_path):
     def ns(**kw):
-        return argparse.Namespace(**{"scale_rows": None, "row_time_limit": None, "plot": None, **kw})
+        return argparse.Namespace(
+            **{"scale_rows": None, "row_time_limit": None, "plot": None, **kw}
+        )
 
     with pytest.raises(InputError, match="--scale-rows: unknown row 'farm-1t-2d'"):
         check_scale_args(ns(scale_rows=["farm-1t-2d"]))
@@ -69,7 +88,9 @@ def test_bad_arguments_fail_before_any_work(tmp_path):
             check_scale_args(ns(row_time_limit=bad))
     with pytest.raises(InputError, match="--plot"):
         check_scale_args(ns(plot=str(tmp_path / "missing" / "x.png")))
-    check_scale_args(ns(scale_rows=["farm-16t-2d"], row_time_limit=5.0, plot=str(tmp_path / "a.png")))
+    check_scale_args(
+        ns(scale_rows=["farm-16t-2d"], row_time_limit=5.0, plot=str(tmp_path / "a.png"))
+    )
 
 
 class _Fake:
@@ -108,6 +129,8 @@ def test_stage_memory_attributes_growth_and_restores_the_class():
 
 def test_plot_writes_a_png(tmp_path):
     out = tmp_path / "scale.png"
-    plot_scale([_row(16, "found", 2.0), _row(32, "found", 8.0), _row(64, "budget_exhausted", 100.0)],
-               str(out))
+    plot_scale(
+        [_row(16, "found", 2.0), _row(32, "found", 8.0), _row(64, "budget_exhausted", 100.0)],
+        str(out),
+    )
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

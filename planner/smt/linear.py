@@ -45,38 +45,12 @@ from planner.smt.problem import (
     OutcomeStatus,
     Problem,
     State,
-    Value,
     literal_truth,
     literals,
     reach_distances,
     state_source,
 )
-
-
-class _Values:
-    """Atom values per cell / cell pair, cached, with the optimistic 'open' test."""
-
-    def __init__(self, problem: Problem, optimistic: bool, dist: dict[str, dict[int, int]]):
-        self.p = problem
-        self.optimistic = optimistic
-        self.single: dict[tuple[Atom, int], Value] = {}
-        self.pairs: dict[Atom, dict[tuple[int, int], Value]] = {}
-        self.dist = dist
-
-    def value(self, atom: Atom, c: int) -> Value:
-        key = (atom, c)
-        if key not in self.single:
-            self.single[key] = self.p.atom_value(atom, {atom.a: c})
-        return self.single[key]
-
-    def is_open(self, atom: Atom, positive: bool, cells: dict[str, int]) -> bool:
-        """An undetermined literal refinement may still make true (optimistic only)."""
-        return self.optimistic and self.p.is_open(atom, positive, cells)
-
-    def pair_map(self, atom: Atom) -> dict[tuple[int, int], Value]:
-        if atom not in self.pairs:
-            self.pairs[atom] = self.p.pair_table(atom, self.dist)
-        return self.pairs[atom]
+from planner.smt.values import Values
 
 
 class LinearEncoder:
@@ -90,7 +64,7 @@ class LinearEncoder:
         self.fewest_open = fewest_open
         self.n = len(problem.robots)
         self.dist = {r: reach_distances(problem, r) for r in problem.robots}
-        self.vals = _Values(problem, optimistic, self.dist)
+        self.vals = Values(problem, optimistic, self.dist)
         self.solver = z3.Solver()
         self.at: dict[tuple[str, int, int], z3.BoolRef] = {}
         self.layer: dict[tuple[str, int], list[int]] = {}
@@ -241,14 +215,13 @@ class LinearEncoder:
             (a,) = rs
             ka = step_of[a]
             support, open_at = [], []
-            for c in self.layer[(a, ka)]:
-                val = self.vals.value(atom, c)
+            for c, holds in self.vals.cells_for(L, self.layer[(a, ka)]):
                 x = self.at[(a, ka, c)]
-                if literal_truth(val, positive):
+                if holds:
                     support.append(x)
                     if forcing:
                         self.clause(self.neg(x), v)
-                elif val is None and self.vals.is_open(atom, positive, {a: c}):
+                else:
                     open_at.append(x)
             if open_at:  # "v holds by an assumption": counted by the fewest-assumptions search
                 o = z3.Bool(f"open:{v}")

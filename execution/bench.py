@@ -33,6 +33,7 @@ from execution.bench_scale import (
     scale_label,
     select_rows,
     stage_memory,
+    with_team,
 )
 from execution.cliutil import check_output, info, write_json
 from execution.executors import executor_choice
@@ -174,12 +175,6 @@ def _child(job: Job, conn: Any) -> None:
     out["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     conn.send(out)
     conn.close()
-
-
-def with_team(formula: str, robots: list[str]) -> str:
-    """``formula & G (visible(r0, r1) & visible(r2, r3) & ...)``: buddies keep line of sight."""
-    pairs = [f"visible({a}, {b})" for a, b in zip(robots[0::2], robots[1::2])]
-    return f"({formula}) & G ({' & '.join(pairs)})" if pairs else formula
 
 
 def _run_job(job: Job) -> dict[str, Any]:

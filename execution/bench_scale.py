@@ -204,3 +204,9 @@ def plot_scale(rows: Sequence[dict[str, Any]], out: str) -> None:
     fig.tight_layout()
     fig.savefig(out, dpi=100)
     plt.close(fig)
+
+
+def with_team(formula: str, robots: list[str]) -> str:
+    """``formula & G (visible(r0, r1) & visible(r2, r3) & ...)``: buddies keep line of sight."""
+    pairs = [f"visible({a}, {b})" for a, b in zip(robots[0::2], robots[1::2])]
+    return f"({formula}) & G ({' & '.join(pairs)})" if pairs else formula

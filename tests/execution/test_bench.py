@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from execution.bench import PAPER_TABLE_1, _speedup, render_table, with_team
+from execution.bench import PAPER_TABLE_1, _speedup, render_table
+from execution.bench_scale import with_team
 from planner.ltl import parse
 
 

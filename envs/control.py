@@ -138,19 +138,20 @@ class TeamReference:
         dv = np.asarray(v, dtype=np.float64) - vel
         step = np.sqrt(_dot(dv, dv))
         limit = self.accel * self.dt
-        big = step > limit
-        if big.all():
+        steps = step.tolist()  # the tests on the few rows in Python: cheaper than numpy's
+        if min(steps, default=0.0) > limit:
             dv *= (limit / step)[:, None]
-        elif big.any():
+        elif max(steps, default=0.0) > limit:
+            big = step > limit
             dv[big] *= (limit / step[big])[:, None]
         self.acc[rows] = dv / self.dt
-        vel = vel + dv
+        vel += dv  # a view of the rows, or (fancy rows) a copy stored back
         self.vel[rows] = vel
         pos = self.pos[rows] + vel * self.dt
         off = pos - drone_pos
         dist = np.sqrt(_dot(off, off))
-        far = dist > self.leash
-        if far.any():
+        if max(dist.tolist(), default=0.0) > self.leash:
+            far = dist > self.leash
             pos[far] = drone_pos[far] + off[far] * (self.leash / dist[far])[:, None]
         self.pos[rows] = pos
 

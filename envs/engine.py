@@ -62,7 +62,7 @@ class TeamEngine:
         self.controller = TeamPID(0, config.control_dt)
         self.reference = TeamReference(np.zeros((0, 3)), config.control_dt)
         self.gusts: dict[str, np.ndarray] = {}
-        self._clear_lo = self._clear_hi = np.zeros((0, 2 * self.dims))  # per row; NaN: none
+        self._clear_lo = self._clear_hi = np.zeros((0, self.dims))  # per row; NaN: none
         self._clear_in = np.zeros(0, dtype=bool)
         self.use_world(world)
         self.pos = self.vel = self.ang_vel = np.zeros((0, 3))  # per row, at the last tick
@@ -99,8 +99,8 @@ class TeamEngine:
             self.bodies[drone.body] = agent
             self._store(self.rows[agent], drone.state())
         self.gusts = {a: np.zeros(3) for a in starts}
-        self._clear_lo = np.full((n, 2 * self.dims), np.nan)  # the box twice: both path ends
-        self._clear_hi = np.full((n, 2 * self.dims), np.nan)
+        self._clear_lo = np.full((n, self.dims), np.nan)
+        self._clear_hi = np.full((n, self.dims), np.nan)
         self._clear_in = np.zeros(n, dtype=bool)  # the clear box lies inside the bounds
 
     def _store(self, row: int, st: DroneState) -> None:
@@ -234,8 +234,12 @@ class TeamEngine:
                 idx = self.row_indices(rows)
                 ref.velocity(idx[~way], np.zeros((int((~way).sum()), 3)), here[~way])
         else:
-            vel = [ZERO if (c := commands[a]) is None else c for a in live]
-            ref.velocity(rows, np.array(vel, dtype=np.float64), here)
+            team = getattr(commands, "team", None)  # envs.spaces.TeamCommands: one array
+            if team is None:
+                team = np.array(
+                    [ZERO if (c := commands[a]) is None else c for a in live], dtype=np.float64
+                )
+            ref.velocity(rows, team, here)
 
     def _wind_forces(
         self, live: list[str], order: Sequence[str], rng: np.random.Generator
@@ -269,28 +273,33 @@ class TeamEngine:
     ) -> None:
         """Bounds and path-crossing checks of this step (``prev``: the rows' positions before
         it). A path whose both ends lie in the drone's clear box (a box meeting no solid's
-        bounding box) meets no solid, as the exact test would find; it is not tested.
+        bounding box) meets no solid, as the exact test would find; it is not tested. The
+        start lies in the box whenever there is one (the box is made around the end of a
+        step, kept while the ends stay in it, and forgotten when the drone is moved), so
+        only the end is tested against it.
         """
         q = self.pos[rows]
         d = self.dims
-        ends = np.concatenate([prev[:, :d], q[:, :d]], axis=1)  # (m, 2 d): both ends
+        qd = q[:, :d] if d < 3 else q
         lo, hi = self._clear_lo[rows], self._clear_hi[rows]
+        boxed = qd >= lo  # NaN (no box): False
+        boxed &= qd <= hi
+        inside = np.logical_and.reduce(boxed, axis=1)
         # both ends in the clear box, which lies inside the bounds: free, and in bounds
-        safe = ((ends >= lo) & (ends <= hi)).all(axis=1) & self._clear_in[rows]
-        if safe.all():
+        safe = (inside & self._clear_in[rows]).tolist()
+        if all(safe):
             return
-        rest = (~safe).nonzero()[0].tolist()
+        rest = [i for i, ok in enumerate(safe) if not ok]
         out = np.asarray(((q[rest] < self.bounds_lo) | (q[rest] > self.bounds_hi)).any(axis=1))
         for i, o in zip(rest, out.tolist()):
             if o:
                 hits.setdefault(live[i], "bounds")
         if not self.world.solids:
             return
-        inside = np.asarray(((ends[rest] >= lo[rest]) & (ends[rest] <= hi[rest])).all(axis=1))
-        todo = [i for i, ok in zip(rest, inside.tolist()) if not ok and live[i] not in hits]
+        todo = [i for i in rest if not inside[i] and live[i] not in hits]
         if not todo:
             return
-        a, b = ends[todo, :d], ends[todo, d:]
+        a, b = prev[todo, :d], qd[todo]
         blocked = np.asarray(self.world.segments_blocked(a, b), dtype=bool)
         for i, flag, p0, q0 in zip(todo, blocked, a, b):
             if flag and self.world.segment_blocked(p0, q0):
@@ -307,16 +316,20 @@ class TeamEngine:
         near = np.all(self._solid_lo <= hi, axis=1) & np.all(self._solid_hi >= lo, axis=1)
         if near.any():
             lo = hi = np.full(self.dims, np.nan)
-        d = self.dims
-        self._clear_lo[row], self._clear_hi[row] = np.tile(lo, 2), np.tile(hi, 2)
-        self._clear_in[row] = d == 3 and bool(  # 2D: the box says nothing of the height
+        self._clear_lo[row], self._clear_hi[row] = lo, hi
+        self._clear_in[row] = self.dims == 3 and bool(  # 2D: the box says nothing of the height
             (lo >= self.bounds_lo).all() and (hi <= self.bounds_hi).all()
         )
+
+    def forget_clear(self, row: int) -> None:
+        """Drop row ``row``'s clear box (its drone was moved: the box may not hold its start)."""
+        self._clear_lo[row], self._clear_hi[row], self._clear_in[row] = np.nan, np.nan, False
 
     # ------------------------------------------------------------------ hooks
     def teleport(self, agent: str, pos: np.ndarray) -> None:
         """Move a live drone to (3,) ``pos`` keeping attitude and velocity; the reference follows."""
         self.drones[agent].teleport(pos)
+        self.forget_clear(self.rows[agent])
         self.reference.reset(self.rows[agent], pos)
         self._store(self.rows[agent], self.drones[agent].state())
 

@@ -27,19 +27,17 @@ from collections.abc import Iterable, Mapping
 
 import numpy as np
 
+from envs.proof_boxes import FREE_BOX, ProofBoxes
 from planner.core.errors import InputError
-from planner.core.geometry import Box, lift_points
+from planner.core.geometry import Box
 from planner.ltl.ast import Atom
 from planner.scene import Scene
 from planner.world import World
-from planner.world.segments import PlaneSet, segment_hits
+from planner.world.segments import PlaneSet
 
 BOUNDARY_TOL = 1e-9
 INSET = 1e-3
 SMALL_PIECE = 8.0  # m, pieces at most this wide in x are found through the sorted index
-FREE_BOX = 0.15  # m, half-size of the box around a drone whose hull to R is tried first
-HIDDEN_BOX = 0.25  # m, half-size of the box around a hidden drone tried for a whole-box proof
-WITNESS_BOXES = (0.6, FREE_BOX)  # m, half-sizes tried for a PARTIAL witness pair's box
 
 
 def atom_text(atom: Atom) -> str:
@@ -65,7 +63,7 @@ def in_region(point, box: Box, *, tol: float = BOUNDARY_TOL) -> bool | None:
     return None
 
 
-class AtomMonitor:
+class AtomMonitor(ProofBoxes):
     """Evaluates a fixed set of atoms against a world.
 
     Args:
@@ -127,6 +125,8 @@ class AtomMonitor:
         n = len(self.atoms)  # per atom: the box of a remembered whole-box proof, its value
         self._box_lo, self._box_hi = np.full((n, self.dims), np.nan), np.full((n, self.dims), np.nan)
         self._box_value: list[bool | None] = [None] * n
+        self._team_lo = self._team_hi = self._box_lo  # per robot: see _team_boxes
+        self.same = False  # the last values equal the ones before
         self.reset(seed)
 
     def _inset(self, box: Box) -> np.ndarray:
@@ -146,6 +146,8 @@ class AtomMonitor:
         self.rng = np.random.default_rng(seed)
         self._memo = {}
         self._box_lo[:], self._box_hi[:] = np.nan, np.nan
+        self._team_boxes()
+        self._last: tuple | None = None
 
     def mentions(self, agent: str) -> tuple[int, ...]:
         """Indices (into ``atoms``) of the atoms naming ``agent``."""
@@ -174,7 +176,28 @@ class AtomMonitor:
         """:meth:`evaluate` with every scene robot's position as row i of (robots, dims)
         ``team``, in scene robot order.
         """
+        inb = team >= self._team_lo
+        inb &= team <= self._team_hi
+        if np.logical_and.reduce(inb, axis=None):  # every atom in its proof box
+            return self._values(self._box_value)
         return self._evaluate(team[self._robot_rows], dict(zip(self._robot_names, team)))
+
+    def _team_boxes(self) -> None:
+        """Per robot the intersection of its atoms' proof boxes (a robot without atoms:
+        everywhere; an atom without a box: NaN), so that one containment test of the team
+        finds whether every atom is in its box.
+        """
+        n = len(self._robot_names)
+        lo, hi = np.full((n, self.dims), -np.inf), np.full((n, self.dims), np.inf)
+        np.maximum.at(lo, self._robot_rows, self._box_lo)  # NaN propagates
+        np.minimum.at(hi, self._robot_rows, self._box_hi)
+        self._team_lo, self._team_hi = lo, hi
+
+    def _values(self, vals: list[bool | None]) -> dict[str, bool | None]:
+        """The values keyed by atom text (``same``: equal to the last ones)."""
+        key = tuple(vals)
+        self.same, self._last = key == self._last, key
+        return dict(zip(self.texts, key))
 
     def _evaluate(self, here: np.ndarray, at: Mapping[str, np.ndarray]) -> dict[str, bool | None]:
         """Values from ``here`` (atom i's robot position in row i) and ``at`` (robot ->
@@ -182,7 +205,7 @@ class AtomMonitor:
         """
         inside = np.asarray(((here >= self._box_lo) & (here <= self._box_hi)).all(axis=1))
         if inside.all():
-            return dict(zip(self.texts, self._box_value))
+            return self._values(self._box_value)
         vals = list(self._box_value)
         rest = (~inside).nonzero()[0].tolist()
         out: dict[str, bool | None] = {}
@@ -190,7 +213,8 @@ class AtomMonitor:
         for i in rest:
             vals[i] = out[self.texts[i]]
             self._remember_box(i)
-        return dict(zip(self.texts, vals))
+        self._team_boxes()
+        return self._values(vals)
 
     def _remember_box(self, i: int) -> None:
         """Refresh atom i's proof box from its memo (none unless a box proof holds)."""
@@ -309,83 +333,6 @@ class AtomMonitor:
             memo["free_box"] = (grown.lo_arr.tolist(), grown.hi_arr.tolist())
             return True
         return True if self.world.hull_free(Box.point(p), box) else None
-
-    def _box_corners(self, box: Box) -> np.ndarray:
-        """(8, 3) float64 corners of the region (lifted to 3D), cached."""
-        c = self._lifted_corners.get(box)
-        if c is None:
-            c = self._lifted_corners[box] = lift_points(box.corners())
-        return c
-
-    def _occluders_block(self, points, boxes, pieces) -> np.ndarray:
-        """(m,) bool, exact: piece ``pieces[i]`` meets the segments from ``points[i]`` to every
-        corner of ``boxes[i]`` (hence every segment from the point to the box).
-        """
-        c = [self._box_corners(b) for b in boxes]
-        k = len(c[0])
-        P = np.repeat(lift_points(np.asarray(points, dtype=np.float64)), k, axis=0)
-        Q = np.concatenate(c)
-        planes = np.repeat(self._pieces.planes[np.asarray(pieces, dtype=np.int64)], k, axis=0)
-        return np.asarray(segment_hits(P, Q, planes).reshape(-1, k).all(axis=1))
-
-    def _hidden_box(self, p: np.ndarray, box: Box, memo: dict) -> None:
-        """Remember a box around p from whose every point ``memo["occluder"]`` blocks every
-        segment to ``box``, if the one of half-size ``HIDDEN_BOX`` is: the piece meets the
-        segments from each of its corners to each corner of R (the starts x whose segment to
-        a fixed corner meets a convex piece form a convex set, and so do the ends).
-        """
-        grown = Box.of(p - HIDDEN_BOX, p + HIDDEN_BOX)
-        starts = grown.corners()
-        piece = memo["occluder"]
-        ok = self._occluders_block(starts, [box] * len(starts), [piece] * len(starts))
-        memo.pop("hidden_box", None)
-        if ok.all():
-            memo["hidden_box"] = (grown.lo_arr.tolist(), grown.hi_arr.tolist())
-
-    def _witness_box(self, p: np.ndarray, memo: dict) -> None:
-        """Remember a box around p from whose every point the free witness is free (the hull
-        of the box and the witness point is) and the blocked one blocked (one convex piece
-        meets the segments from every box corner to it), trying the half-sizes
-        ``WITNESS_BOXES`` largest first; else do not try again inside the smallest box. The
-        box only saves the two witness tests (inside it they would pass), so the values and
-        the ray sampler's stream do not depend on which box is found.
-        """
-        memo.pop("witness_box", None)
-        for half in WITNESS_BOXES:
-            grown = Box.of(p - half, p + half)
-            box = (grown.lo_arr.tolist(), grown.hi_arr.tolist())
-            memo["witness_tried"] = box
-            if self._witness_holds(grown, memo["witness"]):
-                memo["witness_box"] = box
-                return
-
-    def _witness_holds(self, grown: Box, witness: tuple[np.ndarray, np.ndarray]) -> bool:
-        """From every point of ``grown`` the free witness is free and the blocked one blocked."""
-        free, blocked = witness
-        if not self.world.hull_free(grown, Box.point(free)):
-            return False
-        starts = lift_points(grown.corners())
-        end = lift_points(np.asarray(blocked, dtype=np.float64)[None, :])[0]
-        cand = self._pieces.near(np.minimum(starts.min(0), end), np.maximum(starts.max(0), end))
-        k = len(starts)
-        for s in range(0, len(cand), 64):
-            chunk = cand[s : s + 64]
-            planes = np.repeat(self._pieces.planes[chunk], k, axis=0)
-            P = np.tile(starts, (len(chunk), 1))
-            Q = np.repeat(end[None, :], len(P), axis=0)
-            if segment_hits(P, Q, planes).reshape(-1, k).all(axis=1).any():
-                return True
-        return False
-
-    def _find_occluder(self, p: np.ndarray, box: Box) -> int | None:
-        """A convex piece blocking every segment from p to ``box`` (exact), or None."""
-        c = self._box_corners(box)
-        p3 = lift_points(p[None, :])[0]
-        cand = self._pieces.near(np.minimum(p3, c.min(0)), np.maximum(p3, c.max(0)))
-        if len(cand) == 0:
-            return None
-        full = np.flatnonzero(self._occluders_block([p] * len(cand), [box] * len(cand), cand))
-        return int(cand[full[0]]) if len(full) else None
 
 
 # memo key of a proof, key of its box, the value it proves (checked in this order)

@@ -11,6 +11,7 @@ physical units or normalised to [-1, 1] (:func:`to_command`).
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from math import isfinite
 
 import numpy as np
 from gymnasium import spaces
@@ -108,9 +109,18 @@ def observation(
     return np.minimum(np.maximum(raw.astype(np.float32), space.low), space.high)
 
 
+class TeamCommands(dict):
+    """agent -> checked action (None: hold), as :func:`checked_actions` returns it; ``team``
+    is the (m, ...) float64 array of the actions in the agents' order when every agent gave
+    one (its rows are the dict's values), else None.
+    """
+
+    team: np.ndarray | None = None
+
+
 def checked_actions(
     agents: Sequence[str], actions: Mapping[str, object], space: spaces.Box
-) -> dict[str, np.ndarray | None]:
+) -> TeamCommands:
     """:func:`checked_action` of each agent's action (None when it gave none), checked for
     the whole team in one conversion when every agent gave a well-formed one.
     """
@@ -120,9 +130,14 @@ def checked_actions(
             arr = np.asarray(given, dtype=np.float64)
         except (TypeError, ValueError):
             arr = None
-        if arr is not None and arr.shape == (len(agents), *space.shape) and np.isfinite(arr).all():
-            return dict(zip(agents, np.minimum(np.maximum(arr, space.low), space.high)))
-    return {a: checked_action(a, g, space) for a, g in zip(agents, given)}
+        # a finite sum: every value finite (an overflowing sum takes the checks one by one)
+        if arr is not None and arr.shape == (len(agents), *space.shape) and isfinite(arr.sum()):
+            np.maximum(arr, space.low, out=arr)
+            np.minimum(arr, space.high, out=arr)
+            out = TeamCommands(zip(agents, arr))
+            out.team = arr
+            return out
+    return TeamCommands((a, checked_action(a, g, space)) for a, g in zip(agents, given))
 
 
 def checked_action(agent: str, action: object, space: spaces.Box) -> np.ndarray | None:

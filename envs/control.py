@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from envs.kernels import reference_velocity
 from envs.quadrotor import GRAVITY, KF, MASS, MAX_RPM
 
 P_FOR = np.array([0.4, 0.4, 1.25])
@@ -120,6 +121,7 @@ class TeamReference:
         self.pos = np.array(positions, dtype=np.float64).reshape(-1, 3)
         self.vel = np.zeros_like(self.pos)
         self.acc = np.zeros_like(self.pos)
+        self._every = np.arange(len(self.pos))
         self.dt = float(dt)
         self.leash = float(leash)
         self.accel = float(accel)
@@ -134,26 +136,12 @@ class TeamReference:
         """Advance rows ``rows`` towards velocities ``v`` (m, 3) m/s (acceleration-limited);
         ``drone_pos`` (m, 3) are their drones' positions.
         """
-        vel = self.vel[rows]
-        dv = np.asarray(v, dtype=np.float64) - vel
-        step = np.sqrt(_dot(dv, dv))
-        limit = self.accel * self.dt
-        steps = step.tolist()  # the tests on the few rows in Python: cheaper than numpy's
-        if min(steps, default=0.0) > limit:
-            dv *= (limit / step)[:, None]
-        elif max(steps, default=0.0) > limit:
-            big = step > limit
-            dv[big] *= (limit / step[big])[:, None]
-        self.acc[rows] = dv / self.dt
-        vel += dv  # a view of the rows, or (fancy rows) a copy stored back
-        self.vel[rows] = vel
-        pos = self.pos[rows] + vel * self.dt
-        off = pos - drone_pos
-        dist = np.sqrt(_dot(off, off))
-        if max(dist.tolist(), default=0.0) > self.leash:
-            far = dist > self.leash
-            pos[far] = drone_pos[far] + off[far] * (self.leash / dist[far])[:, None]
-        self.pos[rows] = pos
+        if isinstance(rows, slice):
+            rows = self._every[rows]
+        reference_velocity(  # dv = v - vel limited to accel dt; vel += dv; pos += vel dt, leashed
+            self.pos, self.vel, self.acc, rows, np.ascontiguousarray(v, dtype=np.float64),
+            np.ascontiguousarray(drone_pos, dtype=np.float64), self.dt, self.accel, self.leash,
+        )
 
     def waypoint(
         self, rows: np.ndarray, targets: np.ndarray, drone_pos: np.ndarray, *, vmax: float

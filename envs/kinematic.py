@@ -21,12 +21,12 @@ rendering (moved to the states before a frame).
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from math import sqrt
 
 import numpy as np
 import pybullet as p
 
 from envs.engine import ZERO, TeamEngine
+from envs.kernels import point_mass_acc, point_mass_move
 from envs.quadrotor import COLLISION_RADIUS, GRAVITY, MASS
 
 KP = 16.0  # 1/s^2, position gain
@@ -34,15 +34,14 @@ KD = 8.0  # 1/s, velocity gain
 A_MAX = 1.25 * GRAVITY  # m/s^2, acceleration bound
 LEVEL = np.array([0.0, 0.0, 0.0, 1.0])
 _EYE = np.eye(3)
-_SQRT3 = sqrt(3.0) * (1.0 + 1e-12)
-_MARGIN = 1e-9  # m, covers the rounding of the positions and distances
+_TOUCH2 = (2 * COLLISION_RADIUS) ** 2  # m^2, two centres this close touch
 
 
 class KinematicEngine(TeamEngine):
     """The team as point masses (same interface as :class:`envs.engine.TeamEngine`)."""
 
     _pairs: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # n -> the i < j index pairs
-    _gap = -np.inf  # m, a lower bound on the live drones' pair distances (-inf: none known)
+    _calm: dict[int, np.ndarray] = {}  # m -> (m, 3) zeros: no gust
 
     def step(
         self,
@@ -64,59 +63,32 @@ class KinematicEngine(TeamEngine):
         rows = self.rows_of(live)
         self._advance_references(commands, rows)
         forces = self._wind_forces(live, order, rng)
-        ref = self.reference
-        prev = self.pos[rows].copy()
-        vel = self.vel[rows]
-        h = self.config.control_dt
-        # acc = ref.acc + KP (p_ref - p) + KD (v_ref - v), in place (sums commute exactly)
-        acc = ref.pos[rows] - prev
-        acc *= KP
-        acc += ref.acc[rows]
-        damp = ref.vel[rows] - vel
-        damp *= KD
-        acc += damp
+        idx = self.row_indices(rows)
+        m = len(idx)
+        gust = self._calm.get(m)
+        if gust is None:
+            gust = self._calm[m] = np.zeros((m, 3))  # the gust term, zero without wind
         if forces:
-            acc += np.array([forces[a] / MASS if a in forces else ZERO for a in live])
-        else:
-            acc += 0.0  # the gust term, zero without wind
-        norm = np.sqrt(np.einsum("ij,ij->i", acc, acc))
-        if max(norm.tolist()) > A_MAX:
-            big = norm > A_MAX
-            acc[big] *= (A_MAX / norm[big])[:, None]
-        acc *= h
-        vel = vel + acc
-        pos = h * vel
-        pos += prev
+            gust = np.array([forces[a] / MASS if a in forces else ZERO for a in live])
+        ref, gains = self.reference, self._gains
+        acc = point_mass_acc(ref.pos, ref.vel, ref.acc, self.pos, self.vel, idx, gust, gains)
+        norm = np.sqrt(np.einsum("ij,ij->i", acc, acc))  # as before (einsum may fuse)
+        prev = np.empty((m, 3))
+        closest = point_mass_move(self.pos, self.vel, idx, acc, norm, prev, gains)
         hits: dict[str, str] = {}
-        self._touching(live, pos, vel=vel, hits=hits)
-        self.pos[rows], self.vel[rows] = pos, vel  # attitude: level since reset
+        if closest <= _TOUCH2 * (1.0 + 1e-9):  # maybe touching: the exact test
+            self._touching(live, self.pos[rows], hits)
         self._check_paths(live, rows, prev=prev, hits=hits)
         return hits
 
-    def _touching(
-        self, live: list[str], pos: np.ndarray, *, vel: np.ndarray, hits: dict[str, str]
-    ) -> None:
-        """Record drones whose centres are within two body radii of another's (``pos``,
-        ``vel``: the live drones' new states). The pairs are tested only when the distance
-        bound ``_gap`` (the closest pair at the last test, less twice the largest step since)
-        does not prove them all apart.
-        """
+    def _touching(self, live: list[str], pos: np.ndarray, hits: dict[str, str]) -> None:
+        """Record drones whose centres are within two body radii of another's."""
         n = len(live)
-        if n < 2:
-            return
-        touch = 2 * COLLISION_RADIUS
-        # no drone moved further than h |v|_inf sqrt(3) (plus rounding: the margin)
-        move = self.config.control_dt * max(map(abs, vel.ravel().tolist())) * _SQRT3
-        self._gap -= 2.0 * move + _MARGIN
-        if self._gap > touch + _MARGIN:
-            return
         pairs = self._pairs.get(n)
         if pairs is None:
             pairs = self._pairs[n] = np.triu_indices(n, 1)
         d = pos[pairs[0]] - pos[pairs[1]]
-        dist2 = np.einsum("ij,ij->i", d, d)
-        self._gap = sqrt(min(dist2.tolist())) - _MARGIN
-        near = dist2 <= touch**2
+        near = np.einsum("ij,ij->i", d, d) <= _TOUCH2
         if not near.any():
             return
         close = near.nonzero()[0]
@@ -131,14 +103,13 @@ class KinematicEngine(TeamEngine):
     def reset(self, starts: Mapping[str, np.ndarray]) -> None:
         """The team at rest at its starts, level (quaternion (0, 0, 0, 1), no rotation)."""
         super().reset(starts)
-        self._gap = -np.inf
+        self._gains = np.array([self.config.control_dt, KP, KD, A_MAX])
         self.quat[:], self.ang_vel[:], self.rot[:] = LEVEL, 0.0, _EYE
 
     def teleport(self, agent: str, pos: np.ndarray) -> None:
         """Move a live drone to (3,) ``pos`` keeping its velocity; the reference follows."""
         self.reference.reset(self.rows[agent], pos)
         self.pos[self.rows[agent]] = np.asarray(pos, dtype=np.float64)
-        self._gap = -np.inf
         self.forget_clear(self.rows[agent])
 
     def image(self, target: np.ndarray, dist: float) -> np.ndarray:

@@ -18,6 +18,7 @@ import pybullet as p
 
 from envs.config import EnvConfig
 from envs.control import TeamPID, TeamReference, clip_rpm
+from envs.kernels import in_boxes
 from envs.quadrotor import HOVER_RPM, MASS, DroneState, Quadrotor, set_team_rpm
 from envs.world_bodies import build_bodies, camera_image, connect
 from planner.core.errors import InputError
@@ -283,15 +284,11 @@ class TeamEngine:
         q = self.pos[rows]
         d = self.dims
         qd = q[:, :d] if d < 3 else q
-        lo, hi = self._clear_lo[rows], self._clear_hi[rows]
-        boxed = qd >= lo  # NaN (no box): False
-        boxed &= qd <= hi
-        inside = np.logical_and.reduce(boxed, axis=1)
+        inside, clear_in = np.empty(len(qd), dtype=bool), self._clear_in[rows]
         # both ends in the clear box, which lies inside the bounds: free, and in bounds
-        safe = (inside & self._clear_in[rows]).tolist()
-        if all(safe):
+        if in_boxes(qd, self._clear_lo[rows], self._clear_hi[rows], clear_in, inside):
             return
-        rest = [i for i, ok in enumerate(safe) if not ok]
+        rest = (~(inside & clear_in)).nonzero()[0].tolist()
         out = np.asarray(((q[rest] < self.bounds_lo) | (q[rest] > self.bounds_hi)).any(axis=1))
         for i, o in zip(rest, out.tolist()):
             if o:

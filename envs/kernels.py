@@ -1,13 +1,14 @@
-"""Compiled (numba) row loops of the team's per-step arithmetic, one call per control step.
+"""Compiled (numba) row loops of the team's per-step arithmetic: one call instead of a few
+dozen numpy calls on (n, 3) arrays, where numpy spends its time in call overhead.
 
-A team of a few drones is a handful of (n, 3) arrays: numpy spends its time in call
-overhead there, not in arithmetic. These loops do the same float64 operations in the same
-order as the numpy forms they replaced (sums of three products left to right, as
-``np.add.reduce`` and ``np.einsum`` sum them; no fused multiply-add: numba compiles without
-fast-math), so the rollouts are bit-identical. Compiled at first use and cached on disk
-(``cache=True``: the next process loads them).
+Each loop does the float64 operations of the numpy form it replaced in the same order
+(sums of three products left to right, as ``np.add.reduce`` sums them; numba compiles
+without fast-math, so no fused multiply-adds), so the rollouts are bit-identical; the
+norms that were ``np.einsum`` (which may fuse multiply-adds) are still computed by it.
+Compiled at first use and cached on disk (``cache=True``: later processes load them).
 """
 
+# ruff: noqa: PLR0917 - compiled kernels take positional arrays (numba has no keyword-only)
 from __future__ import annotations
 
 import numpy as np
@@ -15,7 +16,7 @@ from numba import njit
 
 
 @njit(cache=True)
-def reference_velocity(  # noqa: PLR0917 - a compiled kernel: positional arrays
+def reference_velocity(
     ref_pos, ref_vel, ref_acc, rows, v, drone_pos, dt, accel, leash
 ):  # pragma: no cover - compiled
     """:meth:`envs.control.TeamReference.velocity` of rows ``rows`` (int64), in place."""
@@ -45,7 +46,7 @@ def reference_velocity(  # noqa: PLR0917 - a compiled kernel: positional arrays
 
 
 @njit(cache=True)
-def point_mass_acc(  # noqa: PLR0917 - a compiled kernel: positional arrays
+def point_mass_acc(
     ref_pos, ref_vel, ref_acc, pos, vel, rows, gust, gains
 ):  # pragma: no cover - compiled
     """(m, 3) commanded accelerations of rows ``rows`` (:mod:`envs.kinematic`), before the
@@ -64,7 +65,7 @@ def point_mass_acc(  # noqa: PLR0917 - a compiled kernel: positional arrays
 
 
 @njit(cache=True)
-def point_mass_move(  # noqa: PLR0917 - a compiled kernel: positional arrays
+def point_mass_move(
     pos, vel, rows, acc, norm, prev, gains
 ):  # pragma: no cover - compiled
     """Bound the accelerations ``acc`` (their norms ``norm``, from ``np.einsum`` as before:
@@ -94,3 +95,56 @@ def point_mass_move(  # noqa: PLR0917 - a compiled kernel: positional arrays
                 d2 += e * e
             best = min(best, d2)
     return best
+
+
+@njit(cache=True)
+def clip_finite(a, low, high):  # pragma: no cover - compiled
+    """Clip (m, k) ``a`` into ``[low, high]`` ((k,) bounds) in place if every value is
+    finite (as ``np.minimum(np.maximum(a, low), high)``); returns whether they all are.
+    """
+    m, k = a.shape
+    for i in range(m):
+        for j in range(k):
+            if not np.isfinite(a[i, j]):
+                return False
+    for i in range(m):
+        for j in range(k):
+            if a[i, j] < low[j]:
+                a[i, j] = low[j]
+            if a[i, j] > high[j]:
+                a[i, j] = high[j]
+    return True
+
+
+@njit(cache=True)
+def gather_clip(source, idx, low, high):  # pragma: no cover - compiled
+    """(m, k) float32 ``source[idx]`` clipped into ``[low, high]`` ((m, k) float32), as
+    ``np.minimum(np.maximum(source[idx].astype(np.float32), low), high)`` (NaN stays).
+    """
+    m, k = idx.shape
+    out = np.empty((m, k), dtype=np.float32)
+    for i in range(m):
+        for j in range(k):
+            v = np.float32(source[idx[i, j]])
+            if v < low[i, j]:
+                v = low[i, j]
+            if v > high[i, j]:
+                v = high[i, j]
+            out[i, j] = v
+    return out
+
+
+@njit(cache=True)
+def in_boxes(q, lo, hi, flag, inside):  # pragma: no cover - compiled
+    """``inside[i]``: row i of ``q`` lies in the closed box ``(lo[i], hi[i])`` (NaN: no box);
+    returns whether every row does and has ``flag[i]``.
+    """
+    every = True
+    for i in range(q.shape[0]):
+        ok = True
+        for j in range(q.shape[1]):
+            if not (q[i, j] >= lo[i, j] and q[i, j] <= hi[i, j]):
+                ok = False
+        inside[i] = ok
+        every = every and ok and flag[i]
+    return every

@@ -27,6 +27,7 @@ from collections.abc import Iterable, Mapping
 
 import numpy as np
 
+from envs.kernels import in_boxes
 from envs.proof_boxes import FREE_BOX, ProofBoxes
 from planner.core.errors import InputError
 from planner.core.geometry import Box
@@ -176,9 +177,8 @@ class AtomMonitor(ProofBoxes):
         """:meth:`evaluate` with every scene robot's position as row i of (robots, dims)
         ``team``, in scene robot order.
         """
-        inb = team >= self._team_lo
-        inb &= team <= self._team_hi
-        if np.logical_and.reduce(inb, axis=None):  # every atom in its proof box
+        if in_boxes(team, self._team_lo, self._team_hi, self._true, self._inside):
+            # every atom in its proof box
             return self._values(self._box_value)
         return self._evaluate(team[self._robot_rows], dict(zip(self._robot_names, team)))
 
@@ -192,6 +192,7 @@ class AtomMonitor(ProofBoxes):
         np.maximum.at(lo, self._robot_rows, self._box_lo)  # NaN propagates
         np.minimum.at(hi, self._robot_rows, self._box_hi)
         self._team_lo, self._team_hi = lo, hi
+        self._true, self._inside = np.ones(n, dtype=bool), np.empty(n, dtype=bool)
 
     def _values(self, vals: list[bool | None]) -> dict[str, bool | None]:
         """The values keyed by atom text (``same``: equal to the last ones)."""

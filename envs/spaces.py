@@ -11,11 +11,11 @@ physical units or normalised to [-1, 1] (:func:`to_command`).
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from math import isfinite
 
 import numpy as np
 from gymnasium import spaces
 
+from envs.kernels import clip_finite
 from envs.quadrotor import HOVER_RPM, MAX_RPM, DroneState
 from planner.core.errors import InputError
 from planner.ltl import Monitor
@@ -130,10 +130,12 @@ def checked_actions(
             arr = np.asarray(given, dtype=np.float64)
         except (TypeError, ValueError):
             arr = None
-        # a finite sum: every value finite (an overflowing sum takes the checks one by one)
-        if arr is not None and arr.shape == (len(agents), *space.shape) and isfinite(arr.sum()):
-            np.maximum(arr, space.low, out=arr)
-            np.minimum(arr, space.high, out=arr)
+        if (
+            arr is not None
+            and arr.shape == (len(agents), *space.shape)
+            and len(space.shape) == 1
+            and clip_finite(arr, space.low, space.high)
+        ):
             out = TeamCommands(zip(agents, arr))
             out.team = arr
             return out

@@ -13,6 +13,7 @@ from collections.abc import Sequence
 import numpy as np
 from gymnasium import spaces
 
+from envs.kernels import gather_clip
 from envs.spaces import STATE_SIZE, VERDICTS
 
 _CODE = {True: 1.0, False: 0.0, None: 0.5}  # envs.monitoring.encode_value
@@ -62,6 +63,7 @@ class TeamObserver:
             self.index[a] = np.array([i for part in parts for i in part], dtype=np.int64)
         self.spaces = obs_spaces
         self._stacked: dict[tuple[str, ...], tuple | None] = {}
+        self._flags: dict[tuple, np.ndarray] = {}  # (values, verdict, extra) -> their codes
 
     def observe(
         self,
@@ -84,9 +86,15 @@ class TeamObserver:
             extra: the automaton one-hot and flag (empty without them).
             offsets: (n, m, 3) region centre minus position (None without them).
         """
-        onehot = [1.0 if verdict == v else 0.0 for v in VERDICTS]
-        flags = [*(_CODE[v] for v in values), *onehot, *extra]
-        parts = [*team, np.array(flags, dtype=np.float64)]
+        key = (*values, verdict, *extra)
+        flags = self._flags.get(key)
+        if flags is None:
+            if len(self._flags) >= 4096:
+                self._flags.clear()
+            onehot = [1.0 if verdict == v else 0.0 for v in VERDICTS]
+            codes = [*(_CODE[v] for v in values), *onehot, *extra]
+            flags = self._flags[key] = np.array(codes, dtype=np.float64)
+        parts = [*team, flags]
         if offsets is not None:
             parts.append(offsets)
         source = np.concatenate(parts, axis=None)  # each part flattened
@@ -102,8 +110,7 @@ class TeamObserver:
                                     box.high)
             return out
         idx, low, high = stacked
-        obs = np.minimum(np.maximum(source[idx].astype(np.float32), low), high)
-        return dict(zip(live, obs))
+        return dict(zip(live, gather_clip(source, idx, low, high)))  # fresh arrays
 
     def _stack(self, live: tuple[str, ...]) -> tuple | None:
         if len({len(self.index[a]) for a in live}) != 1:

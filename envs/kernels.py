@@ -47,21 +47,20 @@ def reference_velocity(
 
 @njit(cache=True)
 def point_mass_acc(
-    ref_pos, ref_vel, ref_acc, pos, vel, rows, gust, gains
+    ref_pos, ref_vel, ref_acc, pos, vel, rows, gust, gains, acc
 ):  # pragma: no cover - compiled
-    """(m, 3) commanded accelerations of rows ``rows`` (:mod:`envs.kinematic`), before the
-    bound: ``(ref_acc + KP (ref_pos - pos) + KD (ref_vel - vel)) + gust``; ``gains`` is
-    (h, KP, KD, A_MAX).
+    """Into (m, 3) ``acc``: the commanded accelerations of rows ``rows`` (:mod:`envs.kinematic`)
+    before the bound, ``(ref_acc + KP (ref_pos - pos) + KD (ref_vel - vel)) + gust``;
+    ``gains`` is (h, KP, KD, A_MAX). (Arrays are passed in, not returned: boxing a new
+    array costs more than the loop.)
     """
     kp, kd = gains[1], gains[2]
     m = rows.shape[0]
-    acc = np.empty((m, 3))
     for k in range(m):
         r = rows[k]
         for j in range(3):
             acc[k, j] = (ref_acc[r, j] + kp * (ref_pos[r, j] - pos[r, j])
                          + kd * (ref_vel[r, j] - vel[r, j])) + gust[k, j]
-    return acc
 
 
 @njit(cache=True)
@@ -117,12 +116,11 @@ def clip_finite(a, low, high):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def gather_clip(source, idx, low, high):  # pragma: no cover - compiled
-    """(m, k) float32 ``source[idx]`` clipped into ``[low, high]`` ((m, k) float32), as
-    ``np.minimum(np.maximum(source[idx].astype(np.float32), low), high)`` (NaN stays).
+def gather_clip(source, idx, low, high, out):  # pragma: no cover - compiled
+    """Into (m, k) float32 ``out``: ``source[idx]`` clipped into ``[low, high]`` ((m, k)
+    float32), as ``np.minimum(np.maximum(source[idx].astype(np.float32), low), high)``.
     """
     m, k = idx.shape
-    out = np.empty((m, k), dtype=np.float32)
     for i in range(m):
         for j in range(k):
             v = np.float32(source[idx[i, j]])
@@ -131,7 +129,6 @@ def gather_clip(source, idx, low, high):  # pragma: no cover - compiled
             if v > high[i, j]:
                 v = high[i, j]
             out[i, j] = v
-    return out
 
 
 @njit(cache=True)

@@ -71,7 +71,8 @@ class KinematicEngine(TeamEngine):
         if forces:
             gust = np.array([forces[a] / MASS if a in forces else ZERO for a in live])
         ref, gains = self.reference, self._gains
-        acc = point_mass_acc(ref.pos, ref.vel, ref.acc, self.pos, self.vel, idx, gust, gains)
+        acc = np.empty((m, 3))
+        point_mass_acc(ref.pos, ref.vel, ref.acc, self.pos, self.vel, idx, gust, gains, acc)
         norm = np.sqrt(np.einsum("ij,ij->i", acc, acc))  # as before (einsum may fuse)
         prev = np.empty((m, 3))
         closest = point_mass_move(self.pos, self.vel, idx, acc, norm, prev, gains)

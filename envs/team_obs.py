@@ -110,7 +110,9 @@ class TeamObserver:
                                     box.high)
             return out
         idx, low, high = stacked
-        return dict(zip(live, gather_clip(source, idx, low, high)))  # fresh arrays
+        obs = np.empty(idx.shape, dtype=np.float32)  # fresh arrays every step
+        gather_clip(source, idx, low, high, obs)
+        return dict(zip(live, obs))
 
     def _stack(self, live: tuple[str, ...]) -> tuple | None:
         if len({len(self.index[a]) for a in live}) != 1:

@@ -49,10 +49,11 @@ def reference_velocity(
 def point_mass_acc(
     ref_pos, ref_vel, ref_acc, pos, vel, rows, gust, gains, acc
 ):  # pragma: no cover - compiled
-    """Into (m, 3) ``acc``: the commanded accelerations of rows ``rows`` (:mod:`envs.kinematic`)
-    before the bound, ``(ref_acc + KP (ref_pos - pos) + KD (ref_vel - vel)) + gust``;
-    ``gains`` is (h, KP, KD, A_MAX). (Arrays are passed in, not returned: boxing a new
-    array costs more than the loop.)
+    """Commanded accelerations of rows ``rows`` before the bound, into (m, 3) ``acc``.
+
+    ``(ref_acc + KP (ref_pos - pos) + KD (ref_vel - vel)) + gust`` (:mod:`envs.kinematic`);
+    ``gains`` is (h, KP, KD, A_MAX). Arrays are passed in, not returned: boxing a new
+    array costs more than the loop.
     """
     kp, kd = gains[1], gains[2]
     m = rows.shape[0]

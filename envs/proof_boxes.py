@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from planner.core.geometry import Box, lift_points
+from planner.world import World
 from planner.world.segments import PlaneSet, segment_hits
 
 FREE_BOX = 0.15  # m, half-size of the box around a drone whose hull to R is tried first
@@ -20,7 +21,7 @@ class ProofBoxes:
     ``_lifted_corners`` cache).
     """
 
-    world: object
+    world: World
     _pieces: PlaneSet
     _lifted_corners: dict[Box, np.ndarray]
 

@@ -86,14 +86,14 @@ class TeamObserver:
             extra: the automaton one-hot and flag (empty without them).
             offsets: (n, m, 3) region centre minus position (None without them).
         """
-        key = (*values, verdict, *extra)
-        flags = self._flags.get(key)
+        codes_of = (*values, verdict, *extra)
+        flags = self._flags.get(codes_of)
         if flags is None:
             if len(self._flags) >= 4096:
                 self._flags.clear()
             onehot = [1.0 if verdict == v else 0.0 for v in VERDICTS]
             codes = [*(_CODE[v] for v in values), *onehot, *extra]
-            flags = self._flags[key] = np.array(codes, dtype=np.float64)
+            flags = self._flags[codes_of] = np.array(codes, dtype=np.float64)
         parts = [*team, flags]
         if offsets is not None:
             parts.append(offsets)

@@ -127,7 +127,6 @@ class AtomMonitor(ProofBoxes):
         self._box_lo, self._box_hi = np.full((n, self.dims), np.nan), np.full((n, self.dims), np.nan)
         self._box_value: list[bool | None] = [None] * n
         self._team_lo = self._team_hi = self._box_lo  # per robot: see _team_boxes
-        self.same = False  # the last values equal the ones before
         self.reset(seed)
 
     def _inset(self, box: Box) -> np.ndarray:
@@ -148,7 +147,6 @@ class AtomMonitor(ProofBoxes):
         self._memo = {}
         self._box_lo[:], self._box_hi[:] = np.nan, np.nan
         self._team_boxes()
-        self._last: tuple | None = None
 
     def mentions(self, agent: str) -> tuple[int, ...]:
         """Indices (into ``atoms``) of the atoms naming ``agent``."""
@@ -195,10 +193,8 @@ class AtomMonitor(ProofBoxes):
         self._true, self._inside = np.ones(n, dtype=bool), np.empty(n, dtype=bool)
 
     def _values(self, vals: list[bool | None]) -> dict[str, bool | None]:
-        """The values keyed by atom text (``same``: equal to the last ones)."""
-        key = tuple(vals)
-        self.same, self._last = key == self._last, key
-        return dict(zip(self.texts, key))
+        """The values keyed by atom text."""
+        return dict(zip(self.texts, vals))
 
     def _evaluate(self, here: np.ndarray, at: Mapping[str, np.ndarray]) -> dict[str, bool | None]:
         """Values from ``here`` (atom i's robot position in row i) and ``at`` (robot ->

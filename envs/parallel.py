@@ -205,6 +205,7 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         self.sim_time = 0.0
         self.steps = 0
         self._collision: dict[str, str | None] = {}
+        self._tick_values: tuple | None = None  # the atom values of the last tick
 
     # ----------------------------------------------------------------- spaces
     def observation_space(self, agent: str) -> spaces.Box:
@@ -244,7 +245,7 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         self.agents = list(self.possible_agents)
         self._collision = {a: None for a in self.possible_agents}
         self.monitor = self._template.copy()
-        self.sim_time, self.steps = 0.0, 0
+        self.sim_time, self.steps, self._tick_values = 0.0, 0, None
         self._tick()
         self.rewards.reset(self.monitor)
         return self._observe_all(self.agents), self._infos(self.agents)
@@ -282,16 +283,13 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
             self.monitor.finish()
         self.rewards.tick(self.monitor, closed=truncate and not decided)
         decided = decided and self.config.terminate_on_verdict
-        rew, term, trunc = {}, {}, {}
-        for a in live:
-            self._collision[a] = hits.get(a)
-            term[a] = a in hits or decided
-            trunc[a] = truncate and not term[a]
-            rew[a] = self.rewards.reward(ended=term[a] or trunc[a], collided=a in hits)
+        self._collision.update(hits)  # the live agents' entries were None
+        rew, term, trunc = self.rewards.outcomes(live, hits, truncate=truncate, decided=decided)
         obs, infos = self._observe_all(live), self._infos(live)
         for a in hits:
             self.engine.remove(a)
-        self.agents = [a for a in live if not (term[a] or trunc[a])]
+        if hits or truncate or decided:
+            self.agents = [a for a in live if not (term[a] or trunc[a])]
         return obs, rew, term, trunc, infos
 
     def _commands(self, live: list[str], actions: dict[str, Any]) -> dict:
@@ -316,7 +314,9 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         self.atom_values = self.atom_monitor.evaluate_team(
             self.engine.pos[:, : self.world.dimensions]
         )
-        self.monitor.step(self.atom_values)
+        values, before = tuple(self.atom_values.values()), self._tick_values
+        self._tick_values = values
+        self.monitor.step(self.atom_values, unchanged=values == before)
 
     def _observe_all(self, live: list[str]) -> dict[str, np.ndarray]:
         e, mon = self.engine, self.monitor

@@ -20,6 +20,8 @@ closed with ``Monitor.finish()``):
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 from planner.ltl import Monitor, Verdict
 from planner.ltl.progress import potential
 
@@ -73,3 +75,18 @@ class EpisodeReward:
             r -= self.collision_penalty
         return float(r)
 
+    def outcomes(
+        self, live: list[str], hits: Mapping[str, str], *, truncate: bool, decided: bool
+    ) -> tuple[dict[str, float], dict[str, bool], dict[str, bool]]:
+        """Each live agent's reward, termination (a collision in ``hits``, or ``decided``:
+        a permanent verdict ends the episode) and truncation (``truncate``: the step limit).
+        """
+        if not hits and not truncate and not decided:  # every agent goes on: one reward
+            r = self.reward(ended=False, collided=False)
+            return dict.fromkeys(live, r), dict.fromkeys(live, False), dict.fromkeys(live, False)
+        rew, term, trunc = {}, {}, {}
+        for a in live:
+            term[a] = a in hits or decided
+            trunc[a] = truncate and not term[a]
+            rew[a] = self.reward(ended=term[a] or trunc[a], collided=a in hits)
+        return rew, term, trunc

@@ -10,7 +10,7 @@ PyBullet calls the env makes, without its Python control, monitor or observation
 then extra drones on a 2 m grid ring around the first one; the wildlife count monitors
 ``G !visible(d,R) & F visible(d,G)`` per drone, the industrial survey ``F (every region
 fully seen by some drone)`` (one ``visible(d, G)`` atom per drone and region). Gentle random
-velocity commands (0.3 m/s std), 10 warm-up steps. Then ``envs.vector_env`` with N = 1 and 2
+velocity commands (0.3 m/s std, drawn before the timed steps), 10 warm-up steps. Then ``envs.vector_env`` with N = 1 and 2
 copies of the Gymnasium form (the scene's own team and formula), in env steps per wall
 second (the copies run in child processes, whose CPU time this process does not see). Rates are per second of this process's
 CPU time (``time.process_time``; the machine may be shared) with wall time in brackets;
@@ -83,17 +83,28 @@ def team_scene(scene: Scene, n: int, *, monitored: bool = True) -> Scene:
 
 
 def measure_env(scene: Scene, steps: int, *, dynamics: str = "pybullet") -> tuple[float, float]:
-    """(control steps per CPU second, per wall second) over ``steps`` steps after 10."""
+    """(control steps per CPU second, per wall second) over ``steps`` steps after 10 (the
+    actions are drawn before: only ``env.step`` is timed).
+    """
     env = envs.parallel_env(scene, max_steps=steps + 20, dynamics=dynamics)
     env.reset(seed=0)
     rng = np.random.default_rng(0)
+    team = env.possible_agents
+    draws = (0.3 * rng.standard_normal((steps + 10, len(team), 3))).astype(np.float32)
+    actions = [dict(zip(team, row)) for row in draws]
+    at = 0
 
     def run(n: int) -> int:
+        nonlocal at
         done = 0
         for _ in range(n):
             if not env.agents:
                 break
-            env.step({a: (0.3 * rng.standard_normal(3)).astype(np.float32) for a in env.agents})
+            act = actions[at]
+            if len(env.agents) < len(team):  # a drone crashed: the live ones' actions
+                act = {a: act[a] for a in env.agents}
+            env.step(act)
+            at += 1
             done += 1
         return done
 

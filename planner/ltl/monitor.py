@@ -88,6 +88,7 @@ class Monitor:
         self._cache_size = cache_size
         self._reads_of: dict[State, tuple[tuple[int, ...], tuple[str, ...]]] = {}
         self._finished = False
+        self._loop = False  # the last tick read left the state unchanged
         self.verdict = Verdict.INCONCLUSIVE
         self.decided_at: int | None = None
         self.presumably = False
@@ -148,12 +149,18 @@ class Monitor:
             return Verdict.VIOLATED
         return Verdict.INCONCLUSIVE
 
-    def step(self, obs: Observation) -> Verdict:
+    def step(self, obs: Observation, *, unchanged: bool = False) -> Verdict:
         """Read one tick's observation ``{atom text: True | False | None}``.
 
         Every atom of the formula needs a key and every key must name one (whitespace does not
         matter); otherwise :class:`~planner.core.errors.AtomKeyError` (a ``ValueError``).
+        ``unchanged=True`` says ``obs`` equals the previous tick's observation (a caller that
+        knows it, e.g. the environment when no atom changed): when that tick left the state
+        unchanged, this one does too (the automaton is deterministic), found without a lookup.
         """
+        if unchanged and self._loop and not self._finished:
+            self.ticks += 1
+            return self.verdict
         if self._finished:
             raise RuntimeError("Monitor.step() after finish()")
         if not isinstance(obs, Mapping):
@@ -175,6 +182,7 @@ class Monitor:
             if len(self._cache) >= self._cache_size:
                 self._cache.clear()
             self._cache[key] = hit
+        self._loop = hit[1] == self._state  # the same observation again: the same tick
         self.presumably, self._state, decision = hit
         if decision is not Verdict.INCONCLUSIVE:
             self.verdict = decision

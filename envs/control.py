@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from envs.kernels import reference_velocity
+from envs.kernels import pid_position, reference_velocity
 from envs.quadrotor import GRAVITY, KF, MASS, MAX_RPM
 
 P_FOR = np.array([0.4, 0.4, 1.25])
@@ -51,6 +51,10 @@ class TeamPID:
         self.dt = float(control_dt)
         self.int_pos = np.zeros((n, 3))  # position error integrals
         self.int_rot = np.zeros((n, 3))  # attitude error integrals
+        self._k = np.array([  # the constants of envs.kernels.pid_position
+            *P_FOR, *I_FOR, *D_FOR, *INT_POS_LIMIT, self.dt, GRAVITY * MASS,
+            0.1 * GRAVITY * MASS, TAN_TILT, MASS, 4.0 * KF, PWM2RPM_CONST, PWM2RPM_SCALE,
+        ])
 
     def compute(
         self,
@@ -66,29 +70,13 @@ class TeamPID:
         (heading 0); ``pos``, ``vel``, ``rot`` (m, 3, 3) and ``ang_vel`` are those drones'
         states, row i for drone ``rows[i]``.
         """
-        pos_e = ref.pos[rows] - pos
-        vel_e = ref.vel[rows] - vel
-        int_pos = self.int_pos[rows] + pos_e * self.dt
-        int_pos = np.minimum(np.maximum(int_pos, _NEG_INT_POS), INT_POS_LIMIT)
-        self.int_pos[rows] = int_pos
-        thrust = P_FOR * pos_e + I_FOR * int_pos + D_FOR * vel_e
-        thrust[:, 2] += GRAVITY * MASS
-        thrust += MASS * ref.acc[rows]
-        # limit the tilt of the thrust vector (keeps large commands flyable)
-        thrust[:, 2] = np.maximum(thrust[:, 2], 0.1 * GRAVITY * MASS)
-        horiz = np.hypot(thrust[:, 0], thrust[:, 1])
-        max_h = TAN_TILT * thrust[:, 2]
-        over = horiz > max_h
-        if over.any():
-            thrust[over, :2] *= (max_h[over] / horiz[over])[:, None]
-        scalar = np.maximum(0.0, _dot(thrust, rot[:, :, 2]))
-        base_pwm = (np.sqrt(scalar / (4.0 * KF)) - PWM2RPM_CONST) / PWM2RPM_SCALE
-        z_ax = thrust / np.sqrt(_dot(thrust, thrust))[:, None]
-        y_ax = _cross(z_ax, X_AXIS[None, :])
-        y_ax /= np.sqrt(_dot(y_ax, y_ax))[:, None]
-        x_ax = _cross(y_ax, z_ax)
-        target_rot = np.empty((len(z_ax), 3, 3))  # columns x, y, z (C order, as np.stack)
-        target_rot[:, :, 0], target_rot[:, :, 1], target_rot[:, :, 2] = x_ax, y_ax, z_ax
+        idx = ref.row_numbers(rows)
+        m = len(idx)
+        base_pwm, target_rot = np.empty(m), np.empty((m, 3, 3))
+        pid_position(
+            ref.pos, ref.vel, ref.acc, idx, np.ascontiguousarray(pos), np.ascontiguousarray(vel),
+            np.ascontiguousarray(rot), self.int_pos, self._k, base_pwm, target_rot,
+        )
         return self._attitude(rows, rot, ang_vel, base_pwm=base_pwm, target_rot=target_rot)
 
     def _attitude(self, rows, cur, ang, *, base_pwm, target_rot):
@@ -132,12 +120,15 @@ class TeamReference:
         self.vel[row] = 0.0
         self.acc[row] = 0.0
 
+    def row_numbers(self, rows: np.ndarray | slice) -> np.ndarray:
+        """(m,) int64 row numbers of ``rows`` (an index array, or a slice)."""
+        return self._every[rows] if isinstance(rows, slice) else rows
+
     def velocity(self, rows: np.ndarray | slice, v: np.ndarray, drone_pos: np.ndarray) -> None:
         """Advance rows ``rows`` towards velocities ``v`` (m, 3) m/s (acceleration-limited);
         ``drone_pos`` (m, 3) are their drones' positions.
         """
-        if isinstance(rows, slice):
-            rows = self._every[rows]
+        rows = self.row_numbers(rows)
         reference_velocity(  # dv = v - vel limited to accel dt; vel += dv; pos += vel dt, leashed
             self.pos, self.vel, self.acc, rows, np.ascontiguousarray(v, dtype=np.float64),
             np.ascontiguousarray(drone_pos, dtype=np.float64), self.dt, self.accel, self.leash,

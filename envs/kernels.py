@@ -146,3 +146,57 @@ def in_boxes(q, lo, hi, flag, inside):  # pragma: no cover - compiled
         inside[i] = ok
         every = every and ok and flag[i]
     return every
+
+
+@njit(cache=True)
+def pid_position(
+    ref_pos, ref_vel, ref_acc, rows, pos, vel, rot, int_pos, k, base_pwm, target_rot
+):  # pragma: no cover - compiled
+    """The position loop of :meth:`envs.control.TeamPID.compute` for rows ``rows``: the
+    position integrals (in place), and into ``base_pwm`` (m,) and ``target_rot`` (m, 3, 3)
+    the collective PWM and the target attitude (columns x, y, z). ``k``: the constants
+    (P, I, D, integral limit (3 each), dt, G m, the least thrust, tan of the tilt limit,
+    m, 4 KF, PWM-to-rpm constant and scale).
+    """
+    dt, gm, least, tan_tilt, mass, kf4, const, scale = k[12:20]
+    t, z, y = np.empty(3), np.empty(3), np.empty(3)
+    for i in range(rows.shape[0]):
+        r = rows[i]
+        for j in range(3):
+            pe = ref_pos[r, j] - pos[i, j]
+            ve = ref_vel[r, j] - vel[i, j]
+            ip = int_pos[r, j] + pe * dt
+            if ip < -k[9 + j]:
+                ip = -k[9 + j]
+            if ip > k[9 + j]:
+                ip = k[9 + j]
+            int_pos[r, j] = ip
+            t[j] = k[j] * pe + k[3 + j] * ip + k[6 + j] * ve
+        t[2] += gm
+        for j in range(3):
+            t[j] += mass * ref_acc[r, j]
+        t[2] = max(t[2], least)
+        horiz = np.hypot(t[0], t[1])
+        max_h = tan_tilt * t[2]
+        if horiz > max_h:
+            s = max_h / horiz
+            t[0] *= s
+            t[1] *= s
+        scalar = max(0.0, t[0] * rot[i, 0, 2] + t[1] * rot[i, 1, 2] + t[2] * rot[i, 2, 2])
+        base_pwm[i] = (np.sqrt(scalar / kf4) - const) / scale
+        norm = np.sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2])
+        for j in range(3):
+            z[j] = t[j] / norm
+        # y = z x (1, 0, 0), x = y x z, as envs.control._cross (the products by 0 and 1 kept)
+        y[0] = z[1] * 0.0 - z[2] * 0.0
+        y[1] = z[2] * 1.0 - z[0] * 0.0
+        y[2] = z[0] * 0.0 - z[1] * 1.0
+        norm = np.sqrt(y[0] * y[0] + y[1] * y[1] + y[2] * y[2])
+        for j in range(3):
+            y[j] = y[j] / norm
+        target_rot[i, 0, 0] = y[1] * z[2] - y[2] * z[1]
+        target_rot[i, 1, 0] = y[2] * z[0] - y[0] * z[2]
+        target_rot[i, 2, 0] = y[0] * z[1] - y[1] * z[0]
+        for j in range(3):
+            target_rot[i, j, 1] = y[j]
+            target_rot[i, j, 2] = z[j]

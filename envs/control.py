@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from envs.kernels import pid_position, reference_velocity
+from envs.kernels import pid_position, pid_rpm, pid_torques, reference_velocity
 from envs.quadrotor import GRAVITY, KF, MASS, MAX_RPM
 
 P_FOR = np.array([0.4, 0.4, 1.25])
@@ -32,9 +32,8 @@ MAX_PWM = 65535.0
 MIXER = np.array([[-0.5, -0.5, -1.0], [-0.5, 0.5, 1.0], [0.5, 0.5, -1.0], [0.5, -0.5, 1.0]])
 INT_POS_LIMIT = np.array([2.0, 2.0, 0.15])  # position integral clip per axis
 INT_ROT_LIMIT = np.array([1.0, 1.0, 1500.0])  # attitude integral clip per axis
-X_AXIS = np.array([1.0, 0.0, 0.0])
-_NEG_INT_POS, _NEG_INT_ROT, _NEG_P_TOR = -INT_POS_LIMIT, -INT_ROT_LIMIT, -P_TOR
-_VEE = np.array([7, 2, 3])  # flat indices of (2, 1), (0, 2), (1, 0) in a 3 x 3 matrix
+_NEG_P_TOR = -P_TOR
+_K_RPM = np.array([MIN_PWM, MAX_PWM, PWM2RPM_SCALE, PWM2RPM_CONST, MAX_RPM])  # pid_rpm's
 MAX_TILT = np.radians(35.0)
 TAN_TILT = np.tan(MAX_TILT)
 
@@ -55,6 +54,7 @@ class TeamPID:
             *P_FOR, *I_FOR, *D_FOR, *INT_POS_LIMIT, self.dt, GRAVITY * MASS,
             0.1 * GRAVITY * MASS, TAN_TILT, MASS, 4.0 * KF, PWM2RPM_CONST, PWM2RPM_SCALE,
         ])
+        self._k_rot = np.array([self.dt, *_NEG_P_TOR, *D_TOR, *I_TOR, *INT_ROT_LIMIT])
 
     def compute(
         self,
@@ -77,20 +77,17 @@ class TeamPID:
             ref.pos, ref.vel, ref.acc, idx, np.ascontiguousarray(pos), np.ascontiguousarray(vel),
             np.ascontiguousarray(rot), self.int_pos, self._k, base_pwm, target_rot,
         )
-        return self._attitude(rows, rot, ang_vel, base_pwm=base_pwm, target_rot=target_rot)
+        return self._attitude(idx, rot, ang_vel, base_pwm=base_pwm, target_rot=target_rot)
 
     def _attitude(self, rows, cur, ang, *, base_pwm, target_rot):
         e = np.swapaxes(target_rot, 1, 2) @ cur - np.swapaxes(cur, 1, 2) @ target_rot
-        rot_e = e.reshape(-1, 9)[:, _VEE]  # (e[2, 1], e[0, 2], e[1, 0])
-        rate_e = -(np.swapaxes(cur, 1, 2) @ ang[:, :, None])[:, :, 0]  # target rates are zero
-        int_rot = self.int_rot[rows] - rot_e * self.dt
-        int_rot = np.minimum(np.maximum(int_rot, _NEG_INT_ROT), INT_ROT_LIMIT)
-        self.int_rot[rows] = int_rot
-        torques = _NEG_P_TOR * rot_e + D_TOR * rate_e + I_TOR * int_rot
-        torques = np.minimum(np.maximum(torques, -3200.0), 3200.0)
+        rate = np.swapaxes(cur, 1, 2) @ ang[:, :, None]  # minus the rate error (targets: 0)
+        torques = np.empty((len(rate), 3))
+        pid_torques(e, rate, self.int_rot, rows, self._k_rot, torques)
         mixed = (MIXER @ torques[:, :, None])[:, :, 0]
-        pwm = np.minimum(np.maximum(base_pwm[:, None] + mixed, MIN_PWM), MAX_PWM)
-        return np.minimum(PWM2RPM_SCALE * pwm + PWM2RPM_CONST, MAX_RPM)
+        rpm = np.empty((len(rate), 4))
+        pid_rpm(base_pwm, mixed, _K_RPM, rpm)
+        return rpm
 
 
 class TeamReference:
@@ -156,16 +153,6 @@ class TeamReference:
 def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Row-wise dot products of (m, 3) arrays, summed in index order like ``np.dot``."""
     return np.add.reduce(a * b, axis=1)  # ndarray.sum: three terms summed left to right
-
-
-_NEXT, _PREV = np.array([1, 2, 0]), np.array([2, 0, 1])
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise cross products of (m, 3) arrays, or of (m, 3) and (1, 3) (component k:
-    a[k+1] b[k+2] - a[k+2] b[k+1]).
-    """
-    return a[:, _NEXT] * b[:, _PREV] - a[:, _PREV] * b[:, _NEXT]
 
 
 def clip_rpm(rpm) -> np.ndarray:

@@ -187,7 +187,8 @@ def pid_position(
         norm = np.sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2])
         for j in range(3):
             z[j] = t[j] / norm
-        # y = z x (1, 0, 0), x = y x z, as envs.control._cross (the products by 0 and 1 kept)
+        # y = z x (1, 0, 0), x = y x z (component k: a[k+1] b[k+2] - a[k+2] b[k+1]; the products
+        # by 0 and 1 kept, as the numpy form had them)
         y[0] = z[1] * 0.0 - z[2] * 0.0
         y[1] = z[2] * 1.0 - z[0] * 0.0
         y[2] = z[0] * 0.0 - z[1] * 1.0
@@ -200,3 +201,53 @@ def pid_position(
         for j in range(3):
             target_rot[i, j, 1] = y[j]
             target_rot[i, j, 2] = z[j]
+
+
+@njit(cache=True)
+def pid_torques(e, rate, int_rot, rows, k, torques):  # pragma: no cover - compiled
+    """The attitude loop of :class:`envs.control.TeamPID` between its matrix products:
+    from the attitude error matrices ``e`` (m, 3, 3) and the body rates ``rate`` (m, 3, 1)
+    the attitude integrals (in place) and the clipped torque commands into (m, 3)
+    ``torques``. ``k``: dt, then -P, D, I torque gains and the integral limit (3 each).
+    """
+    dt = k[0]
+    for i in range(rows.shape[0]):
+        r = rows[i]
+        for j in range(3):
+            if j == 0:
+                re = e[i, 2, 1]
+            elif j == 1:
+                re = e[i, 0, 2]
+            else:
+                re = e[i, 1, 0]
+            ir = int_rot[r, j] - re * dt
+            if ir < -k[10 + j]:
+                ir = -k[10 + j]
+            if ir > k[10 + j]:
+                ir = k[10 + j]
+            int_rot[r, j] = ir
+            tq = k[1 + j] * re + k[4 + j] * -rate[i, j, 0] + k[7 + j] * ir
+            if tq < -3200.0:
+                tq = -3200.0
+            if tq > 3200.0:
+                tq = 3200.0
+            torques[i, j] = tq
+
+
+@njit(cache=True)
+def pid_rpm(base_pwm, mixed, k, rpm):  # pragma: no cover - compiled
+    """Rotor speeds into (m, 4) ``rpm`` from the collective PWM and the mixed torques
+    (clipped to the PWM range, then to the rotor limit); ``k``: least and most PWM, the
+    PWM-to-rpm scale and constant, the most rpm.
+    """
+    for i in range(base_pwm.shape[0]):
+        for j in range(4):
+            pwm = base_pwm[i] + mixed[i, j]
+            if pwm < k[0]:
+                pwm = k[0]
+            if pwm > k[1]:
+                pwm = k[1]
+            v = k[2] * pwm + k[3]
+            if v > k[4]:
+                v = k[4]
+            rpm[i, j] = v

@@ -73,6 +73,7 @@ class Quadrotor:
         self.client = client
         self.rpm = np.zeros(4)
         self._calls: list[functools.partial] = []  # one physics step's force calls
+        self._vecs: list[list[float]] = []  # their force and torque vectors (updated in place)
         self.body = p.loadURDF(
             str(urdf_path()),
             [float(v) for v in position],
@@ -152,11 +153,18 @@ def set_team_rpm(drones: list[Quadrotor], rpm: np.ndarray) -> None:
     frame, force, torque = p.LINK_FRAME, p.applyExternalForce, p.applyExternalTorque
     for drone, r, s, f in zip(drones, rpm, sq, forces):
         drone.rpm = r
+        yaw = float(np.dot(YAW_SIGNS, s) * KM)
+        vecs = drone._vecs
+        if vecs:  # the calls are made: their vectors take the new values
+            for vec, fi in zip(vecs, f):
+                vec[2] = fi
+            vecs[4][2] = yaw
+            continue
         body, client = drone.body, drone.client
-        yaw = [0.0, 0.0, float(np.dot(YAW_SIGNS, s) * KM)]
+        vecs = drone._vecs = [[0.0, 0.0, fi] for fi in f] + [[0.0, 0.0, yaw]]
         calls = [
-            functools.partial(force, body, -1, [0.0, 0.0, fi], at, frame, physicsClientId=client)
-            for fi, at in zip(f, ROTOR_POSITIONS)
+            functools.partial(force, body, -1, vec, at, frame, physicsClientId=client)
+            for vec, at in zip(vecs, ROTOR_POSITIONS)
         ]
-        calls.append(functools.partial(torque, body, -1, yaw, frame, physicsClientId=client))
+        calls.append(functools.partial(torque, body, -1, vecs[4], frame, physicsClientId=client))
         drone._calls = calls

@@ -261,3 +261,18 @@ def test_tick_cost_does_not_grow_with_trace_length() -> None:
     last = cost[-1][0] - cost[-5001][0]
     assert last <= 2 * first + 10, (first, last)  # cache misses per 5000 ticks do not grow
     assert cost[-1][1:] == cost[ticks // 2][1:]  # no new search work or states late in the run
+
+
+@given(formulas(max_leaves=10), traces(max_size=5), st.lists(st.integers(1, 4), min_size=5, max_size=5))
+def test_unchanged_observations_read_like_any_other(f, trace, repeats) -> None:
+    # each observation held for a few ticks, the repeats read with unchanged=True: every tick
+    # agrees with evaluate() on the trace so far, and the last verdict with a plain monitor's
+    long = [obs for obs, k in zip(trace, repeats) for _ in range(k)]
+    fast, plain = Monitor(f), Monitor(f)
+    for k, obs in enumerate(long):
+        again = k > 0 and long[k - 1] is obs
+        v = _Monitor.step(fast, fit(f, [obs])[0], unchanged=again)
+        assert (v, fast.presumably, fast.ticks) == (plain.step(obs), plain.presumably, k + 1)
+        assert fast.presumably == evaluate(f, long[: k + 1])
+    if long:
+        assert fast.finish() == plain.finish()

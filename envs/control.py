@@ -6,7 +6,8 @@ velocity instead of finite differences of Euler angles, and the commanded tilt i
 ``TeamReference`` turns velocity or waypoint commands into a smooth, acceleration-limited
 position reference (with acceleration feed-forward), so a zero velocity command holds
 position (the integrator removes the steady error). Both work on a whole team at once, one
-row per drone (numpy over the rows; each row's arithmetic is the same as for a lone drone). Measured: hover holds to < 1 mm without
+row per drone (compiled row loops, :mod:`envs.kernels`, around numpy's matrix products; each
+row's arithmetic is the same as for a lone drone). Measured: hover holds to < 1 mm without
 wind and ~3 cm in 0.1 m/s^2 gusts; a 1 m/s velocity step peaks at ~1.5 m/s after 0.5 s and
 stays within 10 % after ~1.2 s (the DSL attitude gains are slow for 4 m/s^2 ramps).
 """

@@ -68,7 +68,6 @@ class TeamEngine:
         self.use_world(world)
         self.pos = self.vel = self.ang_vel = np.zeros((0, 3))  # per row, at the last tick
         self.quat, self.rot = np.zeros((0, 4)), np.zeros((0, 3, 3))
-        self._every = np.arange(0)  # every row number
 
     def use_world(self, world: World) -> None:
         """Check paths against ``world`` from now on (a box added at run time): its solids'
@@ -90,7 +89,6 @@ class TeamEngine:
         self.drones, self.bodies = {}, {}
         dt, n = self.config.control_dt, len(starts)
         self.rows = {a: i for i, a in enumerate(starts)}
-        self._every = np.arange(n)
         self._order = list(starts)
         self.controller = TeamPID(n, dt)
         self.reference = TeamReference([starts[a] for a in starts], dt)
@@ -120,7 +118,7 @@ class TeamEngine:
 
     def row_indices(self, rows: Rows) -> np.ndarray:
         """(m,) int64 row numbers of ``rows``."""
-        return self._every[rows] if isinstance(rows, slice) else rows
+        return self.reference.row_numbers(rows)
 
     def start_position(self, agent: str, start: object, rng: np.random.Generator) -> np.ndarray:
         """(3,) start of a drone: ``start`` (scene dims) lifted, jittered by ``start_noise``

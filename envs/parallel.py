@@ -205,7 +205,7 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         self.sim_time = 0.0
         self.steps = 0
         self._collision: dict[str, str | None] = {}
-        self._tick_values: tuple | None = None  # the atom values of the last tick
+        self._tick_values: tuple | None = None  # (monitor, atom values) of the last tick
 
     # ----------------------------------------------------------------- spaces
     def observation_space(self, agent: str) -> spaces.Box:
@@ -314,9 +314,9 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         self.atom_values = self.atom_monitor.evaluate_team(
             self.engine.pos[:, : self.world.dimensions]
         )
-        values, before = tuple(self.atom_values.values()), self._tick_values
-        self._tick_values = values
-        self.monitor.step(self.atom_values, unchanged=values == before)
+        now = (self.monitor, tuple(self.atom_values.values()))
+        same, self._tick_values = now == self._tick_values, now  # the monitor read them last
+        self.monitor.step(self.atom_values, unchanged=same)
 
     def _observe_all(self, live: list[str]) -> dict[str, np.ndarray]:
         e, mon = self.engine, self.monitor

@@ -175,9 +175,9 @@ class AtomMonitor(ProofBoxes):
         """:meth:`evaluate` with every scene robot's position as row i of (robots, dims)
         ``team``, in scene robot order.
         """
-        if in_boxes(team, self._team_lo, self._team_hi, self._true, self._inside):
-            # every atom in its proof box
-            return self._values(self._box_value)
+        lo = self._team_lo
+        if team.shape == lo.shape and in_boxes(team, lo, self._team_hi, self._true, self._inside):
+            return self._values(self._box_value)  # every atom in its proof box
         return self._evaluate(team[self._robot_rows], dict(zip(self._robot_names, team)))
 
     def _team_boxes(self) -> None:

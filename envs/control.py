@@ -6,7 +6,8 @@ velocity instead of finite differences of Euler angles, and the commanded tilt i
 ``TeamReference`` turns velocity or waypoint commands into a smooth, acceleration-limited
 position reference (with acceleration feed-forward), so a zero velocity command holds
 position (the integrator removes the steady error). Both work on a whole team at once, one
-row per drone (numpy over the rows; each row's arithmetic is the same as for a lone drone). Measured: hover holds to < 1 mm without
+row per drone (compiled row loops, :mod:`envs.kernels`, around numpy's matrix products; each
+row's arithmetic is the same as for a lone drone). Measured: hover holds to < 1 mm without
 wind and ~3 cm in 0.1 m/s^2 gusts; a 1 m/s velocity step peaks at ~1.5 m/s after 0.5 s and
 stays within 10 % after ~1.2 s (the DSL attitude gains are slow for 4 m/s^2 ramps).
 """
@@ -15,6 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from envs.kernels import pid_position, pid_rpm, pid_torques, reference_velocity
 from envs.quadrotor import GRAVITY, KF, MASS, MAX_RPM
 
 P_FOR = np.array([0.4, 0.4, 1.25])
@@ -31,9 +33,8 @@ MAX_PWM = 65535.0
 MIXER = np.array([[-0.5, -0.5, -1.0], [-0.5, 0.5, 1.0], [0.5, 0.5, -1.0], [0.5, -0.5, 1.0]])
 INT_POS_LIMIT = np.array([2.0, 2.0, 0.15])  # position integral clip per axis
 INT_ROT_LIMIT = np.array([1.0, 1.0, 1500.0])  # attitude integral clip per axis
-X_AXIS = np.array([1.0, 0.0, 0.0])
-_NEG_INT_POS, _NEG_INT_ROT, _NEG_P_TOR = -INT_POS_LIMIT, -INT_ROT_LIMIT, -P_TOR
-_VEE = np.array([7, 2, 3])  # flat indices of (2, 1), (0, 2), (1, 0) in a 3 x 3 matrix
+_NEG_P_TOR = -P_TOR
+_K_RPM = np.array([MIN_PWM, MAX_PWM, PWM2RPM_SCALE, PWM2RPM_CONST, MAX_RPM])  # pid_rpm's
 MAX_TILT = np.radians(35.0)
 TAN_TILT = np.tan(MAX_TILT)
 
@@ -50,6 +51,11 @@ class TeamPID:
         self.dt = float(control_dt)
         self.int_pos = np.zeros((n, 3))  # position error integrals
         self.int_rot = np.zeros((n, 3))  # attitude error integrals
+        self._k = np.array([  # the constants of envs.kernels.pid_position
+            *P_FOR, *I_FOR, *D_FOR, *INT_POS_LIMIT, self.dt, GRAVITY * MASS,
+            0.1 * GRAVITY * MASS, TAN_TILT, MASS, 4.0 * KF, PWM2RPM_CONST, PWM2RPM_SCALE,
+        ])
+        self._k_rot = np.array([self.dt, *_NEG_P_TOR, *D_TOR, *I_TOR, *INT_ROT_LIMIT])
 
     def compute(
         self,
@@ -65,43 +71,24 @@ class TeamPID:
         (heading 0); ``pos``, ``vel``, ``rot`` (m, 3, 3) and ``ang_vel`` are those drones'
         states, row i for drone ``rows[i]``.
         """
-        pos_e = ref.pos[rows] - pos
-        vel_e = ref.vel[rows] - vel
-        int_pos = self.int_pos[rows] + pos_e * self.dt
-        int_pos = np.minimum(np.maximum(int_pos, _NEG_INT_POS), INT_POS_LIMIT)
-        self.int_pos[rows] = int_pos
-        thrust = P_FOR * pos_e + I_FOR * int_pos + D_FOR * vel_e
-        thrust[:, 2] += GRAVITY * MASS
-        thrust += MASS * ref.acc[rows]
-        # limit the tilt of the thrust vector (keeps large commands flyable)
-        thrust[:, 2] = np.maximum(thrust[:, 2], 0.1 * GRAVITY * MASS)
-        horiz = np.hypot(thrust[:, 0], thrust[:, 1])
-        max_h = TAN_TILT * thrust[:, 2]
-        over = horiz > max_h
-        if over.any():
-            thrust[over, :2] *= (max_h[over] / horiz[over])[:, None]
-        scalar = np.maximum(0.0, _dot(thrust, rot[:, :, 2]))
-        base_pwm = (np.sqrt(scalar / (4.0 * KF)) - PWM2RPM_CONST) / PWM2RPM_SCALE
-        z_ax = thrust / np.sqrt(_dot(thrust, thrust))[:, None]
-        y_ax = _cross(z_ax, X_AXIS[None, :])
-        y_ax /= np.sqrt(_dot(y_ax, y_ax))[:, None]
-        x_ax = _cross(y_ax, z_ax)
-        target_rot = np.empty((len(z_ax), 3, 3))  # columns x, y, z (C order, as np.stack)
-        target_rot[:, :, 0], target_rot[:, :, 1], target_rot[:, :, 2] = x_ax, y_ax, z_ax
-        return self._attitude(rows, rot, ang_vel, base_pwm=base_pwm, target_rot=target_rot)
+        idx = ref.row_numbers(rows)
+        m = len(idx)
+        base_pwm, target_rot = np.empty(m), np.empty((m, 3, 3))
+        pid_position(
+            ref.pos, ref.vel, ref.acc, idx, np.ascontiguousarray(pos), np.ascontiguousarray(vel),
+            np.ascontiguousarray(rot), self.int_pos, self._k, base_pwm, target_rot,
+        )
+        return self._attitude(idx, rot, ang_vel, base_pwm=base_pwm, target_rot=target_rot)
 
     def _attitude(self, rows, cur, ang, *, base_pwm, target_rot):
         e = np.swapaxes(target_rot, 1, 2) @ cur - np.swapaxes(cur, 1, 2) @ target_rot
-        rot_e = e.reshape(-1, 9)[:, _VEE]  # (e[2, 1], e[0, 2], e[1, 0])
-        rate_e = -(np.swapaxes(cur, 1, 2) @ ang[:, :, None])[:, :, 0]  # target rates are zero
-        int_rot = self.int_rot[rows] - rot_e * self.dt
-        int_rot = np.minimum(np.maximum(int_rot, _NEG_INT_ROT), INT_ROT_LIMIT)
-        self.int_rot[rows] = int_rot
-        torques = _NEG_P_TOR * rot_e + D_TOR * rate_e + I_TOR * int_rot
-        torques = np.minimum(np.maximum(torques, -3200.0), 3200.0)
+        rate = np.swapaxes(cur, 1, 2) @ ang[:, :, None]  # minus the rate error (targets: 0)
+        torques = np.empty((len(rate), 3))
+        pid_torques(e, rate, self.int_rot, rows, self._k_rot, torques)
         mixed = (MIXER @ torques[:, :, None])[:, :, 0]
-        pwm = np.minimum(np.maximum(base_pwm[:, None] + mixed, MIN_PWM), MAX_PWM)
-        return np.minimum(PWM2RPM_SCALE * pwm + PWM2RPM_CONST, MAX_RPM)
+        rpm = np.empty((len(rate), 4))
+        pid_rpm(base_pwm, mixed, _K_RPM, rpm)
+        return rpm
 
 
 class TeamReference:
@@ -120,6 +107,7 @@ class TeamReference:
         self.pos = np.array(positions, dtype=np.float64).reshape(-1, 3)
         self.vel = np.zeros_like(self.pos)
         self.acc = np.zeros_like(self.pos)
+        self._every = np.arange(len(self.pos))
         self.dt = float(dt)
         self.leash = float(leash)
         self.accel = float(accel)
@@ -130,29 +118,19 @@ class TeamReference:
         self.vel[row] = 0.0
         self.acc[row] = 0.0
 
+    def row_numbers(self, rows: np.ndarray | slice) -> np.ndarray:
+        """(m,) int64 row numbers of ``rows`` (an index array, or a slice)."""
+        return self._every[rows] if isinstance(rows, slice) else rows
+
     def velocity(self, rows: np.ndarray | slice, v: np.ndarray, drone_pos: np.ndarray) -> None:
         """Advance rows ``rows`` towards velocities ``v`` (m, 3) m/s (acceleration-limited);
         ``drone_pos`` (m, 3) are their drones' positions.
         """
-        vel = self.vel[rows]
-        dv = np.asarray(v, dtype=np.float64) - vel
-        step = np.sqrt(_dot(dv, dv))
-        limit = self.accel * self.dt
-        big = step > limit
-        if big.all():
-            dv *= (limit / step)[:, None]
-        elif big.any():
-            dv[big] *= (limit / step[big])[:, None]
-        self.acc[rows] = dv / self.dt
-        vel = vel + dv
-        self.vel[rows] = vel
-        pos = self.pos[rows] + vel * self.dt
-        off = pos - drone_pos
-        dist = np.sqrt(_dot(off, off))
-        far = dist > self.leash
-        if far.any():
-            pos[far] = drone_pos[far] + off[far] * (self.leash / dist[far])[:, None]
-        self.pos[rows] = pos
+        rows = self.row_numbers(rows)
+        reference_velocity(  # dv = v - vel limited to accel dt; vel += dv; pos += vel dt, leashed
+            self.pos, self.vel, self.acc, rows, np.ascontiguousarray(v, dtype=np.float64),
+            np.ascontiguousarray(drone_pos, dtype=np.float64), self.dt, self.accel, self.leash,
+        )
 
     def waypoint(
         self, rows: np.ndarray, targets: np.ndarray, drone_pos: np.ndarray, *, vmax: float
@@ -176,16 +154,6 @@ class TeamReference:
 def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Row-wise dot products of (m, 3) arrays, summed in index order like ``np.dot``."""
     return np.add.reduce(a * b, axis=1)  # ndarray.sum: three terms summed left to right
-
-
-_NEXT, _PREV = np.array([1, 2, 0]), np.array([2, 0, 1])
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise cross products of (m, 3) arrays, or of (m, 3) and (1, 3) (component k:
-    a[k+1] b[k+2] - a[k+2] b[k+1]).
-    """
-    return a[:, _NEXT] * b[:, _PREV] - a[:, _PREV] * b[:, _NEXT]
 
 
 def clip_rpm(rpm) -> np.ndarray:

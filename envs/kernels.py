@@ -1,0 +1,253 @@
+"""Compiled (numba) row loops of the team's per-step arithmetic: one call instead of a few
+dozen numpy calls on (n, 3) arrays, where numpy spends its time in call overhead.
+
+Each loop does the float64 operations of the numpy form it replaced in the same order
+(sums of three products left to right, as ``np.add.reduce`` sums them; numba compiles
+without fast-math, so no fused multiply-adds), so the rollouts are bit-identical; the
+norms that were ``np.einsum`` (which may fuse multiply-adds) are still computed by it.
+Compiled at first use and cached on disk (``cache=True``: later processes load them).
+"""
+
+# ruff: noqa: PLR0917 - compiled kernels take positional arrays (numba has no keyword-only)
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def reference_velocity(
+    ref_pos, ref_vel, ref_acc, rows, v, drone_pos, dt, accel, leash
+):  # pragma: no cover - compiled
+    """:meth:`envs.control.TeamReference.velocity` of rows ``rows`` (int64), in place."""
+    limit = accel * dt
+    d, p = np.empty(3), np.empty(3)
+    for k in range(rows.shape[0]):
+        r = rows[k]
+        for j in range(3):
+            d[j] = v[k, j] - ref_vel[r, j]
+        step = np.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+        if step > limit:
+            s = limit / step
+            for j in range(3):
+                d[j] *= s
+        for j in range(3):
+            ref_acc[r, j] = d[j] / dt
+            ref_vel[r, j] = ref_vel[r, j] + d[j]
+            p[j] = ref_pos[r, j] + ref_vel[r, j] * dt
+            d[j] = p[j] - drone_pos[k, j]  # now the offset from the drone
+        dist = np.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+        if dist > leash:
+            s = leash / dist
+            for j in range(3):
+                p[j] = drone_pos[k, j] + d[j] * s
+        for j in range(3):
+            ref_pos[r, j] = p[j]
+
+
+@njit(cache=True)
+def point_mass_acc(
+    ref_pos, ref_vel, ref_acc, pos, vel, rows, gust, gains, acc
+):  # pragma: no cover - compiled
+    """Commanded accelerations of rows ``rows`` before the bound, into (m, 3) ``acc``.
+
+    ``(ref_acc + KP (ref_pos - pos) + KD (ref_vel - vel)) + gust`` (:mod:`envs.kinematic`);
+    ``gains`` is (h, KP, KD, A_MAX). Arrays are passed in, not returned: boxing a new
+    array costs more than the loop.
+    """
+    kp, kd = gains[1], gains[2]
+    m = rows.shape[0]
+    for k in range(m):
+        r = rows[k]
+        for j in range(3):
+            acc[k, j] = (ref_acc[r, j] + kp * (ref_pos[r, j] - pos[r, j])
+                         + kd * (ref_vel[r, j] - vel[r, j])) + gust[k, j]
+
+
+@njit(cache=True)
+def point_mass_move(
+    pos, vel, rows, acc, norm, prev, gains
+):  # pragma: no cover - compiled
+    """Bound the accelerations ``acc`` (their norms ``norm``, from ``np.einsum`` as before:
+    it may fuse multiply-adds) by A_MAX and integrate rows ``rows`` in place; ``prev``
+    receives their positions before the step.
+
+    Returns:
+        the smallest squared distance between two of the rows' new positions, summed here
+        (inf for fewer than two rows): a pre-test only, to within rounding.
+    """
+    h, amax = gains[0], gains[3]
+    m = rows.shape[0]
+    for k in range(m):
+        r = rows[k]
+        s = amax / norm[k] if norm[k] > amax else 1.0
+        for j in range(3):
+            a = acc[k, j] * s if norm[k] > amax else acc[k, j]
+            prev[k, j] = pos[r, j]
+            vel[r, j] = vel[r, j] + h * a
+            pos[r, j] = pos[r, j] + h * vel[r, j]
+    best = np.inf
+    for k in range(m):
+        for q in range(k + 1, m):
+            d2 = 0.0
+            for j in range(3):
+                e = pos[rows[k], j] - pos[rows[q], j]
+                d2 += e * e
+            best = min(best, d2)
+    return best
+
+
+@njit(cache=True)
+def clip_finite(a, low, high):  # pragma: no cover - compiled
+    """Clip (m, k) ``a`` into ``[low, high]`` ((k,) bounds) in place if every value is
+    finite (as ``np.minimum(np.maximum(a, low), high)``); returns whether they all are.
+    """
+    m, k = a.shape
+    for i in range(m):
+        for j in range(k):
+            if not np.isfinite(a[i, j]):
+                return False
+    for i in range(m):
+        for j in range(k):
+            if a[i, j] < low[j]:
+                a[i, j] = low[j]
+            if a[i, j] > high[j]:
+                a[i, j] = high[j]
+    return True
+
+
+@njit(cache=True)
+def gather_clip(source, idx, low, high, out):  # pragma: no cover - compiled
+    """Into (m, k) float32 ``out``: ``source[idx]`` clipped into ``[low, high]`` ((m, k)
+    float32), as ``np.minimum(np.maximum(source[idx].astype(np.float32), low), high)``.
+    """
+    m, k = idx.shape
+    for i in range(m):
+        for j in range(k):
+            v = np.float32(source[idx[i, j]])
+            if v < low[i, j]:
+                v = low[i, j]
+            if v > high[i, j]:
+                v = high[i, j]
+            out[i, j] = v
+
+
+@njit(cache=True)
+def in_boxes(q, lo, hi, flag, inside):  # pragma: no cover - compiled
+    """``inside[i]``: row i of ``q`` lies in the closed box ``(lo[i], hi[i])`` (NaN: no box);
+    returns whether every row does and has ``flag[i]``.
+    """
+    every = True
+    for i in range(q.shape[0]):
+        ok = True
+        for j in range(q.shape[1]):
+            if not (q[i, j] >= lo[i, j] and q[i, j] <= hi[i, j]):
+                ok = False
+        inside[i] = ok
+        every = every and ok and flag[i]
+    return every
+
+
+@njit(cache=True)
+def pid_position(
+    ref_pos, ref_vel, ref_acc, rows, pos, vel, rot, int_pos, k, base_pwm, target_rot
+):  # pragma: no cover - compiled
+    """The position loop of :meth:`envs.control.TeamPID.compute` for rows ``rows``: the
+    position integrals (in place), and into ``base_pwm`` (m,) and ``target_rot`` (m, 3, 3)
+    the collective PWM and the target attitude (columns x, y, z). ``k``: the constants
+    (P, I, D, integral limit (3 each), dt, G m, the least thrust, tan of the tilt limit,
+    m, 4 KF, PWM-to-rpm constant and scale).
+    """
+    dt, gm, least, tan_tilt, mass, kf4, const, scale = k[12:20]
+    t, z, y = np.empty(3), np.empty(3), np.empty(3)
+    for i in range(rows.shape[0]):
+        r = rows[i]
+        for j in range(3):
+            pe = ref_pos[r, j] - pos[i, j]
+            ve = ref_vel[r, j] - vel[i, j]
+            ip = int_pos[r, j] + pe * dt
+            if ip < -k[9 + j]:
+                ip = -k[9 + j]
+            if ip > k[9 + j]:
+                ip = k[9 + j]
+            int_pos[r, j] = ip
+            t[j] = k[j] * pe + k[3 + j] * ip + k[6 + j] * ve
+        t[2] += gm
+        for j in range(3):
+            t[j] += mass * ref_acc[r, j]
+        t[2] = max(t[2], least)
+        horiz = np.hypot(t[0], t[1])
+        max_h = tan_tilt * t[2]
+        if horiz > max_h:
+            s = max_h / horiz
+            t[0] *= s
+            t[1] *= s
+        scalar = max(0.0, t[0] * rot[i, 0, 2] + t[1] * rot[i, 1, 2] + t[2] * rot[i, 2, 2])
+        base_pwm[i] = (np.sqrt(scalar / kf4) - const) / scale
+        norm = np.sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2])
+        for j in range(3):
+            z[j] = t[j] / norm
+        # y = z x (1, 0, 0), x = y x z (component k: a[k+1] b[k+2] - a[k+2] b[k+1]; the products
+        # by 0 and 1 kept, as the numpy form had them)
+        y[0] = z[1] * 0.0 - z[2] * 0.0
+        y[1] = z[2] * 1.0 - z[0] * 0.0
+        y[2] = z[0] * 0.0 - z[1] * 1.0
+        norm = np.sqrt(y[0] * y[0] + y[1] * y[1] + y[2] * y[2])
+        for j in range(3):
+            y[j] = y[j] / norm
+        target_rot[i, 0, 0] = y[1] * z[2] - y[2] * z[1]
+        target_rot[i, 1, 0] = y[2] * z[0] - y[0] * z[2]
+        target_rot[i, 2, 0] = y[0] * z[1] - y[1] * z[0]
+        for j in range(3):
+            target_rot[i, j, 1] = y[j]
+            target_rot[i, j, 2] = z[j]
+
+
+@njit(cache=True)
+def pid_torques(e, rate, int_rot, rows, k, torques):  # pragma: no cover - compiled
+    """The attitude loop of :class:`envs.control.TeamPID` between its matrix products:
+    from the attitude error matrices ``e`` (m, 3, 3) and the body rates ``rate`` (m, 3, 1)
+    the attitude integrals (in place) and the clipped torque commands into (m, 3)
+    ``torques``. ``k``: dt, then -P, D, I torque gains and the integral limit (3 each).
+    """
+    dt = k[0]
+    for i in range(rows.shape[0]):
+        r = rows[i]
+        for j in range(3):
+            if j == 0:
+                re = e[i, 2, 1]
+            elif j == 1:
+                re = e[i, 0, 2]
+            else:
+                re = e[i, 1, 0]
+            ir = int_rot[r, j] - re * dt
+            if ir < -k[10 + j]:
+                ir = -k[10 + j]
+            if ir > k[10 + j]:
+                ir = k[10 + j]
+            int_rot[r, j] = ir
+            tq = k[1 + j] * re + k[4 + j] * -rate[i, j, 0] + k[7 + j] * ir
+            if tq < -3200.0:
+                tq = -3200.0
+            if tq > 3200.0:
+                tq = 3200.0
+            torques[i, j] = tq
+
+
+@njit(cache=True)
+def pid_rpm(base_pwm, mixed, k, rpm):  # pragma: no cover - compiled
+    """Rotor speeds into (m, 4) ``rpm`` from the collective PWM and the mixed torques
+    (clipped to the PWM range, then to the rotor limit); ``k``: least and most PWM, the
+    PWM-to-rpm scale and constant, the most rpm.
+    """
+    for i in range(base_pwm.shape[0]):
+        for j in range(4):
+            pwm = base_pwm[i] + mixed[i, j]
+            if pwm < k[0]:
+                pwm = k[0]
+            if pwm > k[1]:
+                pwm = k[1]
+            v = k[2] * pwm + k[3]
+            if v > k[4]:
+                v = k[4]
+            rpm[i, j] = v

@@ -247,8 +247,11 @@ class _Planner:
             self.apply(work)
 
     def learned(self) -> int:
-        """Labels computed or inherited so far (the loop's progress besides splits)."""
-        return self.store.computed + self.store.inherited
+        """Labels computed or inherited so far, plus robot-robot pairs the problems list (the
+        loop's progress besides splits: a replan lists pairs whose labels are already stored).
+        """
+        listed = sum(len(p) for p in self.ab.pairs.values())
+        return self.store.computed + self.store.inherited + listed
 
     def ensure_labels(self, horizon: int, shortest: int) -> Problem | None:
         """Label what the pessimistic problem of ``shortest..horizon`` steps reads; return it."""

@@ -14,10 +14,11 @@ import pytest
 from planner.core.geometry import Box
 from planner.replan import Replanner
 from planner.scene import load_scene
+from planner.solve import solve_scene
 from planner.validate import validate_plan
 from planner.visibility import Status, verify_label
 from planner.world import World
-from tests.paths import EXECUTION_DATA
+from tests.paths import EXECUTION_DATA, GOLDEN
 from tests.planner.golden import NO_DEADLINE_S
 
 # a block in the last cell of the wall scene's first plan, from where the drone sees G
@@ -112,3 +113,23 @@ def test_added_box_keeps_only_labels_that_stay_true_and_replans_around_it() -> N
                 assert not cell.grown(r).intersects(BOX), cell
     finally:
         rp.close()
+
+
+def test_replan_reading_stored_pair_labels_decides_like_a_fresh_planner() -> None:
+    # g09: a wall splits the two robots, so "F visible(x, y)" is infeasible. The first planning
+    # leaves OCCLUDED robot-robot labels in the store; the replan's optimistic plan assumed one
+    # of them before its problem listed it, and listing an already stored label computes
+    # nothing: the loop read that as "nothing learned" and stopped with budget_exhausted.
+    # Truth: a fresh planner on the same scene (box included) proves infeasible.
+    scene = load_scene(GOLDEN / "g09_wall_apart_2d.toml")
+    box = Box((4.6172323356578, 14.571315876840771), (5.845880515720143, 17.021543109972846))
+    rp = Replanner(scene, workers=1, time_limit_s=NO_DEADLINE_S)
+    try:
+        assert rp.plan().result.status.value == "infeasible"
+        rp.add_obstacle(box)
+        again = rp.plan().result
+    finally:
+        rp.close()
+    fresh = solve_scene(scene.with_box(box), workers=1, time_limit_s=NO_DEADLINE_S)
+    assert fresh.status.value == "infeasible"
+    assert again.status == fresh.status, again.reason

@@ -57,6 +57,7 @@ from planner.core.geometry import Box
 from planner.ltl import Const
 from planner.ltl.ast import to_text
 from planner.ltl.obligation import obligation
+from planner.plan import PlanStatus
 from planner.replan import Replanner
 from planner.scene import BoxObstacle, Scene
 from planner.validate import validate_plan
@@ -275,7 +276,10 @@ class Executor:
             planning_s=round(rp.planning_s, 4),
         )
         if not res.found:
-            entry["reason"] = f"infeasible from tick {tick}: {res.reason}"
+            # "infeasible" only when proved: a planning out of budget says so
+            proved = res.status is PlanStatus.INFEASIBLE
+            word = "infeasible" if proved else f"no plan ({res.status.value})"
+            entry["reason"] = f"{word} from tick {tick}: {res.reason}"
             return False
         plan = res.to_json()
         t0 = time.perf_counter()

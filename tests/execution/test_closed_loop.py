@@ -249,3 +249,21 @@ def test_wildlife_obstacle_on_the_next_cell_replans_and_stays_out_of_it() -> Non
     assert not inside.any()
     fixed = rollout(scene, plan, seed=0, obstacles=[(tick, box)]).report
     assert fixed["verdict"] != "SATISFIED"
+
+
+def test_a_replan_out_of_budget_is_not_reported_infeasible() -> None:
+    # the same box, but the replan gets no time: it ends budget_exhausted, which proves nothing
+    # (a longer planning may find a plan), so the reason must not say "infeasible"
+    scene = load_scene(SCENE)
+    rp, plan = _fresh_planned(scene)
+    rp.time_limit_s = 1e-9
+    ex = Executor(scene, plan, options=FlightOptions(dynamics="kinematic"), replanner=rp)
+    ex.add_obstacle(SEALS_G, tick=30)
+    try:
+        rep = ex.run().report
+    finally:
+        rp.close()
+    (entry,) = rep["replans"]
+    assert entry["status"] == "budget_exhausted"
+    assert entry["reason"].startswith(f"no plan (budget_exhausted) from tick {entry['tick']}")
+    assert "infeasible" not in entry["reason"].split(":")[0]

@@ -71,7 +71,8 @@ class ReplanOptions:
         tolerance_m: excursion outside the allowed cells that triggers a replan (m).
         settle_s: hover before planning, in simulated seconds.
         atoms: replan when a relied-upon atom contradicts the certificate.
-        max_replans: replannings allowed in one run (later triggers are ignored).
+        max_replans: replannings allowed in one run for excursions and atoms (later ones are
+            ignored; an added box always replans).
     """
 
     tolerance_m: float = 0.5
@@ -197,7 +198,9 @@ class Executor:
                 break
             trigger = self._world_changed(env, known)
             known = len(env.scene.obstacles)
-            if pending is None and len(self.replans) < self.settings.max_replans:
+            # an added box always replans: the plan in force may cross it (max_replans bounds
+            # the other triggers)
+            if pending is None and (trigger or len(self.replans) < self.settings.max_replans):
                 trigger = trigger or self._detect(rec, env)
                 if trigger is not None:
                     sched.hover(i * dt, env.positions())

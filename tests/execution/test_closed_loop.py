@@ -17,7 +17,7 @@ from rerun.chunk import RrdReader
 
 import envs
 from execution.cli import main
-from execution.closed_loop import Executor
+from execution.closed_loop import Executor, ReplanOptions
 from execution.faults import parse_push
 from execution.plot import plot_run
 from execution.recording import record_run
@@ -267,3 +267,23 @@ def test_a_replan_out_of_budget_is_not_reported_infeasible() -> None:
     assert entry["status"] == "budget_exhausted"
     assert entry["reason"].startswith(f"no plan (budget_exhausted) from tick {entry['tick']}")
     assert "infeasible" not in entry["reason"].split(":")[0]
+
+
+def test_a_box_after_the_replan_budget_still_replans_around_it() -> None:
+    # with no replans left for excursions / atoms, a box on the next planned cell must still
+    # replan: flying on would cross the box (the old plan fails validation on the new world)
+    scene = load_scene(REPO / "scenes" / "wildlife_count.toml")
+    rp, plan = _fresh_planned(scene)
+    traj = build_trajectory(plan, {"x": scene.robots[0].start}, cruise=2.0, accel=1.5)
+    tick = int((traj.step_times[1] + 0.25) * 48)
+    box = _cells(plan, 2)
+    assert validate_plan(scene.with_box(box), plan) != []
+    opts = FlightOptions(seed=0, dynamics="kinematic")
+    ex = Executor(scene, plan, options=opts, replanner=rp, settings=ReplanOptions(max_replans=0))
+    ex.add_obstacle(box, tick=tick)
+    try:
+        rep = ex.run().report
+    finally:
+        rp.close()
+    assert [e["trigger"] for e in rep["replans"]] == ["obstacle"]
+    assert not rep["collisions"]

@@ -57,6 +57,7 @@ from planner.core.geometry import Box
 from planner.ltl import Const
 from planner.ltl.ast import to_text
 from planner.ltl.obligation import obligation
+from planner.plan import PlanStatus
 from planner.replan import Replanner
 from planner.scene import BoxObstacle, Scene
 from planner.validate import validate_plan
@@ -70,7 +71,8 @@ class ReplanOptions:
         tolerance_m: excursion outside the allowed cells that triggers a replan (m).
         settle_s: hover before planning, in simulated seconds.
         atoms: replan when a relied-upon atom contradicts the certificate.
-        max_replans: replannings allowed in one run (later triggers are ignored).
+        max_replans: replannings allowed in one run for excursions and atoms (later ones are
+            ignored; an added box always replans).
     """
 
     tolerance_m: float = 0.5
@@ -196,7 +198,9 @@ class Executor:
                 break
             trigger = self._world_changed(env, known)
             known = len(env.scene.obstacles)
-            if pending is None and len(self.replans) < self.settings.max_replans:
+            # an added box always replans: the plan in force may cross it (max_replans bounds
+            # the other triggers)
+            if pending is None and (trigger or len(self.replans) < self.settings.max_replans):
                 trigger = trigger or self._detect(rec, env)
                 if trigger is not None:
                     sched.hover(i * dt, env.positions())
@@ -275,7 +279,10 @@ class Executor:
             planning_s=round(rp.planning_s, 4),
         )
         if not res.found:
-            entry["reason"] = f"infeasible from tick {tick}: {res.reason}"
+            # "infeasible" only when proved: a planning out of budget says so
+            proved = res.status is PlanStatus.INFEASIBLE
+            word = "infeasible" if proved else f"no plan ({res.status.value})"
+            entry["reason"] = f"{word} from tick {tick}: {res.reason}"
             return False
         plan = res.to_json()
         t0 = time.perf_counter()

@@ -3,8 +3,9 @@
 The refinement loop asks optimistic problems for a shortest plan that *assumes* as few
 undetermined literals as it can: such a plan is closest to a real one, so refining its cells
 pays off first (``planner.solve``). Exact minimisation is pigeonhole-hard to refute near the
-optimum, so each bound is tried with a capped time and a try that runs out counts as "no
-better model". Whatever model comes back satisfies the solver's constraints: only the choice
+optimum, so each bound is tried with a capped amount of solver work (Z3's resource limit,
+not a wall-clock cap: the choice is the same on a loaded machine) and a try that runs out counts
+as "no better model". Whatever model comes back satisfies the solver's constraints: only the choice
 among plans is heuristic, never the plan's validity.
 """
 
@@ -15,7 +16,10 @@ from collections.abc import Sequence
 
 import z3
 
-TRY_S = 0.1  # cap of one bound check, s
+# Work cap of one bound check, in Z3 resource units (its ``rlimit``, counted from the check's
+# start): about 0.1 s of one core of the 2-core development machine. Work, not wall time, so
+# the plan chosen does not depend on how loaded the machine is.
+TRY_RLIMIT = 1_000_000
 
 
 def fewest_true(
@@ -35,19 +39,23 @@ def fewest_true(
     """
     best_model = solver.model()
     best, lo = _count(best_model, flags), 0
-    while lo < best:
-        left = deadline - time.perf_counter()
-        if left <= 0:
-            break
-        m = (lo + best) // 2
-        guard = z3.FreshBool("atmost")
-        solver.add(z3.Implies(guard, z3.AtMost(*flags, m)))
-        solver.set("timeout", max(1, int(min(left, TRY_S) * 1000)))
-        if solver.check(*assume, guard) == z3.sat:
-            best_model = solver.model()
-            best = _count(best_model, flags)
-        else:
-            lo = m + 1
+    try:
+        while lo < best:
+            left = deadline - time.perf_counter()
+            if left <= 0:
+                break
+            m = (lo + best) // 2
+            guard = z3.FreshBool("atmost")
+            solver.add(z3.Implies(guard, z3.AtMost(*flags, m)))
+            solver.set("timeout", max(1, int(left * 1000)))  # the caller's deadline: a net
+            solver.set("rlimit", TRY_RLIMIT)
+            if solver.check(*assume, guard) == z3.sat:
+                best_model = solver.model()
+                best = _count(best_model, flags)
+            else:
+                lo = m + 1
+    finally:
+        solver.set("rlimit", 0)  # later checks of this solver: no work cap
     return best_model
 
 

@@ -36,7 +36,6 @@ import numpy as np
 
 from envs.parallel import ParkRangersParallelEnv
 from execution.analysis import compare_with_plan, relied_atoms
-from execution.faults import Push
 from execution.recorder import Recorder, active_cells
 from execution.report import StopReason
 from execution.rollout import (
@@ -48,10 +47,10 @@ from execution.rollout import (
     _push,
     _report,
     _step,
+    _tracker_and_pushes,
     reset_options,
 )
 from execution.schedule import Schedule
-from execution.tracking import Tracker
 from execution.trajectory import build_trajectory, excursion
 from planner.core.geometry import Box
 from planner.ltl import Const
@@ -166,15 +165,7 @@ class Executor:
     # -- the loop -----------------------------------------------------------------------------
     def _fly(self, env: ParkRangersParallelEnv, rec: Recorder, sched: Schedule) -> StopReason:
         opts, dt = self.opts, rec.dt
-        tracker = Tracker(
-            sched,  # type: ignore[arg-type]
-            action_type=opts.action_type,
-            spaces={a: env.action_space(a) for a in env.possible_agents},
-            kp=opts.kp,
-        )
-        by_tick: dict[int, list[Push]] = {}
-        for push in opts.pushes:
-            by_tick.setdefault(push.tick, []).append(push)
+        tracker, by_tick = _tracker_and_pushes(env, sched, opts=opts)
         pace = _Pacer(gui=opts.gui, dt=dt, duration=sched.duration, progress=self.progress)
         settle = max(1, int(math.ceil(self.settings.settle_s / dt)))
         last = int(math.ceil((sched.duration + opts.timeout_s) / dt))

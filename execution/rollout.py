@@ -165,6 +165,24 @@ def _make_env(scene: Scene, opts: FlightOptions) -> ParkRangersParallelEnv:
     )
 
 
+def _tracker_and_pushes(
+    env: ParkRangersParallelEnv, path: Any, *, opts: FlightOptions
+) -> tuple[Tracker, dict[int, list[Push]]]:
+    """The tracker following ``path`` (a trajectory or a schedule of them) and the pushes of
+    ``opts`` by tick.
+    """
+    tracker = Tracker(
+        path,
+        action_type=opts.action_type,
+        spaces={a: env.action_space(a) for a in env.possible_agents},
+        kp=opts.kp,
+    )
+    by_tick: dict[int, list[Push]] = {}
+    for push in opts.pushes:
+        by_tick.setdefault(push.tick, []).append(push)
+    return tracker, by_tick
+
+
 def _fly(
     env: ParkRangersParallelEnv,
     rec: Recorder,
@@ -176,15 +194,7 @@ def _fly(
     returns the stop reason.
     """
     traj, dt = rec.traj, rec.dt
-    tracker = Tracker(
-        traj,
-        action_type=opts.action_type,
-        spaces={a: env.action_space(a) for a in env.possible_agents},
-        kp=opts.kp,
-    )
-    by_tick: dict[int, list[Push]] = {}
-    for push in opts.pushes:
-        by_tick.setdefault(push.tick, []).append(push)
+    tracker, by_tick = _tracker_and_pushes(env, traj, opts=opts)
     pace = _Pacer(gui=opts.gui, dt=dt, duration=traj.duration, progress=progress)
     stop = StopReason.TIMEOUT
     rec.record(0)

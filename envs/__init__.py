@@ -55,12 +55,13 @@ from pettingzoo.utils import wrappers  # noqa: E402
 from pettingzoo.utils.conversions import parallel_to_aec  # noqa: E402
 from pettingzoo.utils.env import AECEnv  # noqa: E402
 
+from envs import gymnasium_hook  # noqa: E402
 from envs.config import EnvConfig, require_default_scene  # noqa: E402
 from envs.parallel import ParkRangersParallelEnv  # noqa: E402
 from planner.core.errors import InputError  # noqa: E402
 from planner.scene import Scene  # noqa: E402
 
-GYM_ID = "parkrangers/Drones-v0"
+GYM_ID = gymnasium_hook.GYM_ID
 
 
 def parallel_env(scene: str | Path | Scene | None = None, **options: Any) -> ParkRangersParallelEnv:
@@ -118,23 +119,20 @@ def pettingzoo_vector_env(
 
 
 def _register() -> None:
-    """Register ``GYM_ID``; the default scene is looked up when the env is made, not here.
+    """Register ``GYM_ID`` (:func:`envs.gymnasium_hook.register`, the one registration the
+    start-up hook also makes); the default scene is looked up when the env is made, not here.
 
     ``max_episode_steps`` is the env's own default ``max_steps`` (the env truncates there and
     pays the finite-trace value; change the length with ``max_steps=``).
     """
-    if GYM_ID not in gymnasium.envs.registry:
-        gymnasium.register(
-            id=GYM_ID,
-            entry_point="envs.gym_env:DronesGymEnv",
-            max_episode_steps=EnvConfig().max_steps,
-        )
+    gymnasium_hook.register(gymnasium)
 
 
 _register()
 
 __all__ = [
     "GYM_ID",
+    "EnvConfig",
     "ParkRangersParallelEnv",
     "env",
     "parallel_env",

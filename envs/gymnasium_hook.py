@@ -21,12 +21,17 @@ MAX_EPISODE_STEPS = 2400  # ``envs.config.EnvConfig().max_steps``; tests keep th
 
 
 def register(gymnasium) -> None:
-    """Register :data:`GYM_ID` with an imported ``gymnasium`` unless it is there already."""
-    try:
-        if GYM_ID not in gymnasium.envs.registry:
-            gymnasium.register(
-                id=GYM_ID, entry_point=ENTRY_POINT, max_episode_steps=MAX_EPISODE_STEPS
-            )
+    """Register :data:`GYM_ID` with an imported ``gymnasium`` unless it is there already
+    (``import envs`` calls it too: one registration for both routes).
+    """
+    if GYM_ID not in gymnasium.envs.registry:
+        gymnasium.register(id=GYM_ID, entry_point=ENTRY_POINT, max_episode_steps=MAX_EPISODE_STEPS)
+
+
+def _register_quietly(gymnasium) -> None:
+    """:func:`register` from the start-up hook: a failure must not break the user's import."""
+    try:  # noqa: SIM105 - contextlib would be one more import at every start-up
+        register(gymnasium)
     except Exception:  # noqa: BLE001 - never break the user's import of gymnasium
         pass
 
@@ -53,7 +58,7 @@ class GymnasiumFinder:
 
             def exec_module(module) -> None:
                 run(module)
-                register(module)
+                _register_quietly(module)
 
             loader.exec_module = exec_module  # this loader instance serves gymnasium only
             return spec
@@ -64,7 +69,7 @@ class GymnasiumFinder:
 def install() -> None:
     """Register now if ``gymnasium`` is already imported, else when it is."""
     if "gymnasium" in sys.modules:
-        register(sys.modules["gymnasium"])
+        _register_quietly(sys.modules["gymnasium"])
     elif not any(_is_hook(f) for f in sys.meta_path):  # a .pth may run twice (lib64 symlink)
         sys.meta_path.insert(0, GymnasiumFinder)
 

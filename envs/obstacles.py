@@ -4,7 +4,7 @@
 drones collide with it), the environment's ``planner.world.World`` (path-crossing checks),
 and the atom monitor's world (the box blocks lines of sight from the next tick on). The
 environment's ``add_obstacle`` method and ``reset(options={"add_obstacles": ...})`` use it;
-``reset`` first takes out every box added in the previous episode (:func:`restore`).
+``reset`` first takes out every box added in the previous episode and schedules the new ones (:func:`reset_obstacles`).
 """
 
 from __future__ import annotations
@@ -50,7 +50,7 @@ def insert_box(env: Any, box: Box) -> None:
     env.added_bodies.extend(new)
 
 
-def restore(env: Any, scene: Scene, options: dict | None = None) -> dict[int, list[Box]]:
+def reset_obstacles(env: Any, scene: Scene, options: dict | None = None) -> dict[int, list[Box]]:
     """Take every added box out again (back to ``scene``'s own obstacles) and return the
     boxes ``options["add_obstacles"]`` (``[(tick, box), ...]``) schedules, by tick.
     """

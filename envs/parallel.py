@@ -19,7 +19,7 @@ from envs.config import EnvConfig
 from envs.engine import TeamEngine
 from envs.kinematic import KinematicEngine
 from envs.monitoring import AtomMonitor
-from envs.obstacles import insert_box, restore
+from envs.obstacles import insert_box, reset_obstacles
 from envs.quadrotor import DroneState
 from envs.rewards import EpisodeReward
 from envs.spaces import (
@@ -229,7 +229,7 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
                 ``(min, max)``, scene dims) before the control step that produces ``tick``
                 (:meth:`add_obstacle`); boxes added in an earlier episode are taken out.
         """
-        self._scheduled = restore(self, self._scene0, options)
+        self._scheduled = reset_obstacles(self, self._scene0, options)
         if seed is None and self._np_random is None:
             seed = self.config.seed
         if seed is not None or self._np_random is None:

@@ -6,7 +6,7 @@ velocity instead of finite differences of Euler angles, and the commanded tilt i
 ``TeamReference`` turns velocity or waypoint commands into a smooth, acceleration-limited
 position reference (with acceleration feed-forward), so a zero velocity command holds
 position (the integrator removes the steady error). Both work on a whole team at once, one
-row per drone (compiled row loops, :mod:`envs.kernels`, around numpy's matrix products; each
+row per drone (compiled row loops, :mod:`envs.kernels`; each
 row's arithmetic is the same as for a lone drone). Measured: hover holds to < 1 mm without
 wind and ~3 cm in 0.1 m/s^2 gusts; a 1 m/s velocity step peaks at ~1.5 m/s after 0.5 s and
 stays within 10 % after ~1.2 s (the DSL attitude gains are slow for 4 m/s^2 ramps).
@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from envs.kernels import pid_position, pid_rpm, pid_torques, reference_velocity
+from envs.kernels import pid_attitude, pid_position, pid_rpm, reference_velocity
 from envs.quadrotor import GRAVITY, KF, MASS, MAX_RPM
 
 P_FOR = np.array([0.4, 0.4, 1.25])
@@ -81,12 +81,12 @@ class TeamPID:
         return self._attitude(idx, rot, ang_vel, base_pwm=base_pwm, target_rot=target_rot)
 
     def _attitude(self, rows, cur, ang, *, base_pwm, target_rot):
-        e = np.swapaxes(target_rot, 1, 2) @ cur - np.swapaxes(cur, 1, 2) @ target_rot
-        rate = np.swapaxes(cur, 1, 2) @ ang[:, :, None]  # minus the rate error (targets: 0)
-        torques = np.empty((len(rate), 3))
-        pid_torques(e, rate, self.int_rot, rows, self._k_rot, torques)
-        mixed = (MIXER @ torques[:, :, None])[:, :, 0]
-        rpm = np.empty((len(rate), 4))
+        m = len(rows)
+        mixed, rpm = np.empty((m, 4)), np.empty((m, 4))
+        pid_attitude(
+            target_rot, np.ascontiguousarray(cur), np.ascontiguousarray(ang), self.int_rot,
+            rows, self._k_rot, MIXER, mixed,
+        )
         pid_rpm(base_pwm, mixed, _K_RPM, rpm)
         return rpm
 

@@ -18,7 +18,7 @@ import pybullet as p
 
 from envs.config import EnvConfig
 from envs.control import TeamPID, TeamReference, clip_rpm
-from envs.kernels import in_boxes
+from envs.kernels import in_boxes, quat_rot
 from envs.quadrotor import HOVER_RPM, MASS, DroneState, Quadrotor, set_team_rpm
 from envs.world_bodies import build_bodies, camera_image, connect
 from planner.core.errors import InputError
@@ -183,17 +183,20 @@ class TeamEngine:
         return hits
 
     def _read_states(self, live: list[str], rows: Rows) -> None:
-        """Read the live drones' states into their rows (a few numpy calls for the team)."""
-        client = self.client
-        pose = [p.getBasePositionAndOrientation(self.drones[a].body, physicsClientId=client)
-                for a in live]
-        speed = [p.getBaseVelocity(self.drones[a].body, physicsClientId=client) for a in live]
-        rot = [p.getMatrixFromQuaternion(q) for _, q in pose]
-        self.pos[rows] = np.array([x for x, _ in pose], dtype=np.float64)
-        self.quat[rows] = np.array([q for _, q in pose], dtype=np.float64)
-        self.vel[rows] = np.array([v for v, _ in speed], dtype=np.float64)
-        self.ang_vel[rows] = np.array([w for _, w in speed], dtype=np.float64)
-        self.rot[rows] = np.array(rot, dtype=np.float64).reshape(-1, 3, 3)
+        """Read the live drones' states into their rows (one array for the team)."""
+        client, drones = self.client, self.drones
+        flat: list[float] = []
+        for a in live:
+            body = drones[a].body
+            pos, quat = p.getBasePositionAndOrientation(body, physicsClientId=client)
+            vel, ang = p.getBaseVelocity(body, physicsClientId=client)
+            flat += (*pos, *quat, *vel, *ang)
+        s = np.array(flat, dtype=np.float64).reshape(len(live), 13)
+        self.pos[rows], self.quat[rows] = s[:, :3], s[:, 3:7]
+        self.vel[rows], self.ang_vel[rows] = s[:, 7:10], s[:, 10:]
+        rot = np.empty((len(live), 3, 3))
+        quat_rot(s[:, 3:7], rot)
+        self.rot[rows] = rot
 
     def remove(self, agent: str) -> None:
         """Take a crashed drone's body out (its last state stays in ``state``)."""

@@ -204,34 +204,42 @@ def pid_position(
 
 
 @njit(cache=True)
-def pid_torques(e, rate, int_rot, rows, k, torques):  # pragma: no cover - compiled
-    """The attitude loop of :class:`envs.control.TeamPID` between its matrix products:
-    from the attitude error matrices ``e`` (m, 3, 3) and the body rates ``rate`` (m, 3, 1)
-    the attitude integrals (in place) and the clipped torque commands into (m, 3)
-    ``torques``. ``k``: dt, then -P, D, I torque gains and the integral limit (3 each).
+def pid_attitude(
+    target_rot, cur, ang, int_rot, rows, k, mixer, torques
+):  # pragma: no cover - compiled
+    """The attitude loop of :class:`envs.control.TeamPID`: from the target and current
+    attitudes (m, 3, 3) and the world angular velocities ``ang`` (m, 3), the attitude
+    error ``T^T C - C^T T`` and body rates ``C^T w``, the attitude integrals (in place), the
+    clipped torque commands, mixed into (m, 4) ``torques`` (PWM per rotor). ``k``: dt,
+    then -P, D, I torque gains and the integral limit (3 each); ``mixer`` (4, 3).
     """
     dt = k[0]
+    tq3 = np.empty(3)
     for i in range(rows.shape[0]):
         r = rows[i]
         for j in range(3):
-            if j == 0:
-                re = e[i, 2, 1]
-            elif j == 1:
-                re = e[i, 0, 2]
-            else:
-                re = e[i, 1, 0]
+            # e[a, b] = sum_c T[c, a] C[c, b] - C[c, a] T[c, b]: (a, b) = (2,1), (0,2), (1,0)
+            a, b = (2, 1) if j == 0 else ((0, 2) if j == 1 else (1, 0))
+            re = 0.0
+            for c in range(3):
+                re += target_rot[i, c, a] * cur[i, c, b]
+            for c in range(3):
+                re -= cur[i, c, a] * target_rot[i, c, b]
+            rate = cur[i, 0, j] * ang[i, 0] + cur[i, 1, j] * ang[i, 1] + cur[i, 2, j] * ang[i, 2]
             ir = int_rot[r, j] - re * dt
             if ir < -k[10 + j]:
                 ir = -k[10 + j]
             if ir > k[10 + j]:
                 ir = k[10 + j]
             int_rot[r, j] = ir
-            tq = k[1 + j] * re + k[4 + j] * -rate[i, j, 0] + k[7 + j] * ir
+            tq = k[1 + j] * re + k[4 + j] * -rate + k[7 + j] * ir
             if tq < -3200.0:
                 tq = -3200.0
             if tq > 3200.0:
                 tq = 3200.0
-            torques[i, j] = tq
+            tq3[j] = tq
+        for q in range(4):
+            torques[i, q] = mixer[q, 0] * tq3[0] + mixer[q, 1] * tq3[1] + mixer[q, 2] * tq3[2]
 
 
 @njit(cache=True)
@@ -251,3 +259,48 @@ def pid_rpm(base_pwm, mixed, k, rpm):  # pragma: no cover - compiled
             if v > k[4]:
                 v = k[4]
             rpm[i, j] = v
+
+
+@njit(cache=True)
+def rotor_wrench(rpm, k, rotors, yaw_signs, out):  # pragma: no cover - compiled
+    """Clip (m, 4) ``rpm`` to [0, k[0]] in place and write each drone's rotor wrench into
+    (m, 4) ``out``: the total thrust ``F = sum kf rpm_i^2`` (N, along body z), the point
+    (x, y) in the body plane where a single force F gives the rotors' roll and pitch torque
+    (their thrust-weighted centre; the body centre when F = 0), and the yaw torque
+    ``km sum(+-rpm_i^2)``. ``k``: most rpm, kf, km; ``rotors`` (4, 2) rotor positions.
+    """
+    for i in range(rpm.shape[0]):
+        f, fx, fy, yaw = 0.0, 0.0, 0.0, 0.0
+        for j in range(4):
+            v = rpm[i, j]
+            if v < 0.0:
+                v = 0.0
+            if v > k[0]:
+                v = k[0]
+            rpm[i, j] = v
+            fj = v * v * k[1]
+            f += fj
+            fx += fj * rotors[j, 0]
+            fy += fj * rotors[j, 1]
+            yaw += yaw_signs[j] * v * v
+        out[i, 0] = f
+        out[i, 1] = fx / f if f > 0.0 else 0.0
+        out[i, 2] = fy / f if f > 0.0 else 0.0
+        out[i, 3] = yaw * k[2]
+
+
+@njit(cache=True)
+def quat_rot(quat, rot):  # pragma: no cover - compiled
+    """Rotation matrices (m, 3, 3) into ``rot`` from (m, 4) quaternions (x, y, z, w), with
+    Bullet's ``btMatrix3x3::setRotation`` arithmetic (``p.getMatrixFromQuaternion``'s).
+    """
+    for i in range(quat.shape[0]):
+        x, y, z, w = quat[i, 0], quat[i, 1], quat[i, 2], quat[i, 3]
+        s = 2.0 / (x * x + y * y + z * z + w * w)
+        xs, ys, zs = x * s, y * s, z * s
+        wx, wy, wz = w * xs, w * ys, w * zs
+        xx, xy, xz = x * xs, x * ys, x * zs
+        yy, yz, zz = y * ys, y * zs, z * zs
+        rot[i, 0, 0], rot[i, 0, 1], rot[i, 0, 2] = 1.0 - (yy + zz), xy - wz, xz + wy
+        rot[i, 1, 0], rot[i, 1, 1], rot[i, 1, 2] = xy + wz, 1.0 - (xx + zz), yz - wx
+        rot[i, 2, 0], rot[i, 2, 1], rot[i, 2, 2] = xz - wy, yz + wx, 1.0 - (xx + yy)

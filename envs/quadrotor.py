@@ -1,8 +1,11 @@
 """Crazyflie-class quadrotor rigid body in PyBullet: per-rotor thrust and yaw torque.
 
 The body is ``envs/assets/crazyflie.urdf`` (one link, X configuration). Each physics step the
-four rotor forces ``rpm_i**2 * KF`` are applied along the body z axis at the rotor positions
-(``LINK_FRAME``) and the yaw torque ``sum(+-rpm_i**2 * KM)`` about body z; PyBullet's default
+four rotor forces ``rpm_i**2 * KF`` along the body z axis at the rotor positions act on the
+body, as their resultant: one ``LINK_FRAME`` force of their sum at their thrust-weighted
+centre (the same force and roll/pitch torque; PyBullet adds a force's torque about the
+centre of mass, so four calls and one differ only in rounding, ~1e-14 m over 4 s of
+tumbling flight), and the yaw torque ``sum(+-rpm_i**2 * KM)`` about body z; PyBullet's default
 linear/angular damping is switched off. No drag, ground effect or downwash is modelled.
 """
 
@@ -14,6 +17,8 @@ from pathlib import Path
 
 import numpy as np
 import pybullet as p
+
+from envs.kernels import rotor_wrench
 
 URDF_NAME = "crazyflie.urdf"  # in envs/assets, found when a body is loaded
 
@@ -34,6 +39,8 @@ _H = ARM / np.sqrt(2.0)
 ROTOR_POSITIONS = ((_H, -_H, 0.0), (-_H, -_H, 0.0), (-_H, _H, 0.0), (_H, _H, 0.0))
 # yaw torque sign of each rotor (0 and 2 spin one way, 1 and 3 the other)
 YAW_SIGNS = np.array([-1.0, 1.0, -1.0, 1.0])
+_ROTOR_XY = np.array(ROTOR_POSITIONS)[:, :2].copy()
+_K_WRENCH = np.array([MAX_RPM, KF, KM])
 
 
 def urdf_path() -> Path:
@@ -73,7 +80,7 @@ class Quadrotor:
         self.client = client
         self.rpm = np.zeros(4)
         self._calls: list[functools.partial] = []  # one physics step's force calls
-        self._vecs: list[list[float]] = []  # their force and torque vectors (updated in place)
+        self._vecs: list[list[float]] = []  # thrust, its point, yaw torque (updated in place)
         self.body = p.loadURDF(
             str(urdf_path()),
             [float(v) for v in position],
@@ -127,10 +134,10 @@ class Quadrotor:
         set_team_rpm([self], np.asarray(rpm, dtype=np.float64)[None, :])
 
     def force_calls(self) -> list[functools.partial]:
-        """The PyBullet calls of one physics step's rotor forces and yaw torque, in order
-        (``applyExternalForce`` per rotor, then ``applyExternalTorque``), made once per
-        ``set_rpm``. Call them before every ``stepSimulation`` (PyBullet clears external
-        forces each step).
+        """The PyBullet calls of one physics step's rotor wrench, in order (the thrust
+        resultant by ``applyExternalForce``, then the yaw torque by ``applyExternalTorque``),
+        made once per ``set_rpm``. Call them before every ``stepSimulation`` (PyBullet clears
+        external forces each step).
         """
         return self._calls
 
@@ -145,26 +152,26 @@ class Quadrotor:
 
 def set_team_rpm(drones: list[Quadrotor], rpm: np.ndarray) -> None:
     """Hold rotor speeds ``rpm[i]`` (m, 4) rpm, clipped to [0, MAX_RPM], on ``drones[i]``:
-    the rotor forces ``rpm**2 * KF`` and the yaw torque for the whole team in numpy.
+    the thrust resultant and yaw torque of the whole team in one compiled loop
+    (:func:`envs.kernels.rotor_wrench`).
     """
-    rpm = np.minimum(np.maximum(rpm, 0.0), MAX_RPM)
-    sq = rpm**2
-    forces = (sq * KF).tolist()
-    frame, force, torque = p.LINK_FRAME, p.applyExternalForce, p.applyExternalTorque
-    for drone, r, s, f in zip(drones, rpm, sq, forces):
+    rpm = np.array(rpm, dtype=np.float64, order="C")
+    wrench = np.empty((len(rpm), 4))
+    rotor_wrench(rpm, _K_WRENCH, _ROTOR_XY, YAW_SIGNS, wrench)
+    for drone, r, (f, x, y, yaw) in zip(drones, rpm, wrench.tolist()):
         drone.rpm = r
-        yaw = float(np.dot(YAW_SIGNS, s) * KM)
         vecs = drone._vecs
         if vecs:  # the calls are made: their vectors take the new values
-            for vec, fi in zip(vecs, f):
-                vec[2] = fi
-            vecs[4][2] = yaw
+            vecs[0][2], vecs[1][0], vecs[1][1], vecs[2][2] = f, x, y, yaw
             continue
         body, client = drone.body, drone.client
-        vecs = drone._vecs = [[0.0, 0.0, fi] for fi in f] + [[0.0, 0.0, yaw]]
-        calls = [
-            functools.partial(force, body, -1, vec, at, frame, physicsClientId=client)
-            for vec, at in zip(vecs, ROTOR_POSITIONS)
+        vecs = drone._vecs = [[0.0, 0.0, f], [x, y, 0.0], [0.0, 0.0, yaw]]
+        drone._calls = [
+            functools.partial(
+                p.applyExternalForce, body, -1, vecs[0], vecs[1], p.LINK_FRAME,
+                physicsClientId=client,
+            ),
+            functools.partial(
+                p.applyExternalTorque, body, -1, vecs[2], p.LINK_FRAME, physicsClientId=client
+            ),
         ]
-        calls.append(functools.partial(torque, body, -1, vecs[4], frame, physicsClientId=client))
-        drone._calls = calls

@@ -2,7 +2,13 @@
 
 ``tests/data/env_reference.npz`` holds the trajectories these produced on the code before
 the throughput work (issue 17): observations, rewards, verdicts, atom values and collisions
-of every step. ``python -m tests.envs.reference`` rewrites it (only do that on purpose).
+of every step. The two PyBullet cases were re-recorded once, when the four rotor forces
+became their resultant and the attitude loop one compiled loop (the same arithmetic to
+rounding: ``test_kernels.py``, ``test_physics.py``; verdicts, rewards, atoms and collisions
+were unchanged, and the wild case's observations within float32 rounding, while the wall
+case's waypoint flight grows a rounding difference ~3x per control step until the attitude
+torques saturate). ``python -m tests.envs.reference [CASE ...]`` rewrites it (only do that
+on purpose).
 """
 
 from __future__ import annotations

@@ -1,4 +1,5 @@
-"""The compiled row loops (envs.kernels) equal the numpy forms they replaced, bit for bit."""
+"""The compiled row loops (envs.kernels) equal the numpy forms they replaced: bit for bit,
+or (the attitude loop and the rotor wrench, whose sums are grouped differently) to rounding."""
 
 from __future__ import annotations
 
@@ -9,9 +10,12 @@ from envs.kernels import (
     clip_finite,
     gather_clip,
     in_boxes,
+    pid_attitude,
     point_mass_acc,
     point_mass_move,
+    quat_rot,
     reference_velocity,
+    rotor_wrench,
 )
 
 
@@ -92,3 +96,70 @@ def test_clip_gather_and_box_tests_equal_their_numpy_forms():
     want = ((q >= blo) & (q <= bhi)).all(axis=1)
     assert np.array_equal(inside, want) and every == bool((want & flag).all())
     assert in_boxes(q, q, q, np.ones(6, bool), inside) and inside.all()  # closed boxes
+
+
+def _rotations(rng, n):
+    q = rng.normal(size=(n, 4))
+    q /= np.linalg.norm(q, axis=1)[:, None]
+    return q
+
+
+def test_quaternion_matrices_equal_pybullets():
+    import pybullet as p
+
+    q = _rotations(np.random.default_rng(2), 200)
+    q[0] = (0.0, 0.0, 0.0, 1.0)
+    rot = np.empty((len(q), 3, 3))
+    quat_rot(q, rot)
+    want = np.array([p.getMatrixFromQuaternion(x.tolist()) for x in q]).reshape(-1, 3, 3)
+    assert np.array_equal(rot, want)
+
+
+def test_attitude_loop_equals_its_matrix_form():
+    """The attitude error T^T C - C^T T and body rates C^T w as numpy matrix products, the
+    integral and clip of each axis, the mixer product: the same to rounding."""
+    from envs.control import MIXER, P_TOR, TeamPID
+
+    rng = np.random.default_rng(5)
+    pid = TeamPID(6, 1 / 48)
+    for _ in range(20):
+        t_rot, c_rot = np.empty((6, 3, 3)), np.empty((6, 3, 3))
+        quat_rot(_rotations(rng, 6), t_rot)
+        quat_rot(_rotations(rng, 6), c_rot)
+        ang = rng.normal(0, 3, (6, 3))
+        rows = rng.permutation(6)[:4]
+        t_rot, c_rot, ang = t_rot[:4], c_rot[:4], ang[:4]
+        e = np.swapaxes(t_rot, 1, 2) @ c_rot - np.swapaxes(c_rot, 1, 2) @ t_rot
+        err = np.stack([e[:, 2, 1], e[:, 0, 2], e[:, 1, 0]], axis=1)
+        rate = (np.swapaxes(c_rot, 1, 2) @ ang[:, :, None])[:, :, 0]
+        k = pid._k_rot
+        integ = np.clip(pid.int_rot[rows] - err * k[0], -k[10:13], k[10:13])
+        tq = np.clip(-P_TOR * err - k[4:7] * rate + k[7:10] * integ, -3200.0, 3200.0)
+        want = tq @ MIXER.T
+        got = np.empty((4, 4))
+        pid_attitude(t_rot, c_rot, ang, pid.int_rot, rows, k, MIXER, got)
+        assert np.allclose(pid.int_rot[rows], integ, rtol=1e-12, atol=1e-12)
+        assert np.allclose(got, want, rtol=1e-12, atol=1e-8)
+
+
+def test_rotor_wrench_is_the_resultant_of_the_four_rotor_forces():
+    from envs.quadrotor import KF, KM, MAX_RPM, ROTOR_POSITIONS, YAW_SIGNS
+
+    rng = np.random.default_rng(4)
+    rpm = rng.uniform(-2000, 1.2 * MAX_RPM, (50, 4))
+    rpm[3] = 0.0  # no thrust: the force acts at the centre
+    clipped = np.clip(rpm, 0.0, MAX_RPM)
+    out = np.empty((50, 4))
+    rotors = np.array(ROTOR_POSITIONS)
+    rotor_wrench(rpm, np.array([MAX_RPM, KF, KM]), rotors[:, :2].copy(), YAW_SIGNS, out)
+    assert np.array_equal(rpm, clipped)
+    forces = np.zeros((50, 4, 3))
+    forces[:, :, 2] = clipped**2 * KF
+    torque = np.cross(rotors[None], forces).sum(axis=1)  # about the centre of mass
+    at = np.stack([out[:, 1], out[:, 2], np.zeros(50)], axis=1)
+    resultant = np.zeros((50, 3))
+    resultant[:, 2] = out[:, 0]
+    assert np.allclose(out[:, 0], forces[:, :, 2].sum(axis=1), rtol=1e-15)
+    assert np.allclose(np.cross(at, resultant), torque, rtol=1e-12, atol=1e-22)
+    assert np.allclose(out[:, 3], clipped**2 @ YAW_SIGNS * KM, rtol=1e-12, atol=1e-20)
+    assert np.array_equal(out[3], np.zeros(4))

@@ -69,6 +69,51 @@ def test_waypoint_is_reached():
     assert np.linalg.norm(env.drone_state("x").vel) < 0.1
 
 
+def test_thrust_resultant_flies_like_four_rotor_forces():
+    """The body flown by the env's two calls per step (thrust resultant at its centre, yaw
+    torque) and one flown by four rotor forces plus the yaw torque (PyBullet sums them),
+    under the same random rotor speeds for 2 s of tumbling flight: the same to ~1e-9."""
+    import functools
+
+    import pybullet as p
+
+    from envs.quadrotor import KF, KM, ROTOR_POSITIONS, YAW_SIGNS, Quadrotor
+
+    c = p.connect(p.DIRECT)
+    try:
+        p.setTimeStep(1 / 240, physicsClientId=c)
+        p.setGravity(0, 0, -9.8, physicsClientId=c)
+        env_drone, ref = Quadrotor(c, [0.0, 0.0, 5.0]), Quadrotor(c, [3.0, 0.0, 5.0])
+        vecs = [[0.0, 0.0, 0.0] for _ in range(5)]
+        calls = [
+            functools.partial(p.applyExternalForce, ref.body, -1, v, list(at), p.LINK_FRAME,
+                              physicsClientId=c)
+            for v, at in zip(vecs, ROTOR_POSITIONS)
+        ]
+        calls.append(functools.partial(p.applyExternalTorque, ref.body, -1, vecs[4],
+                                       p.LINK_FRAME, physicsClientId=c))
+        rng = np.random.default_rng(0)
+        moved = 0.0
+        for _ in range(96):
+            rpm = HOVER_RPM * (1 + 0.05 * rng.standard_normal(4))
+            env_drone.set_rpm(rpm)
+            for v, f in zip(vecs, rpm**2 * KF):
+                v[2] = float(f)
+            vecs[4][2] = float(np.dot(YAW_SIGNS, rpm**2) * KM)
+            for _ in range(5):
+                for call in [*env_drone.force_calls(), *calls]:
+                    call()
+                p.stepSimulation(physicsClientId=c)
+            (a, qa), (b, qb) = (p.getBasePositionAndOrientation(d.body, physicsClientId=c)
+                                for d in (env_drone, ref))
+            assert np.allclose(np.subtract(a, b), (-3.0, 0.0, 0.0), atol=1e-9)
+            assert np.allclose(qa, qb, atol=1e-9)
+            moved = max(moved, abs(qa[0]) + abs(qa[1]))
+        assert moved > 0.1  # it did tumble: the torques mattered
+    finally:
+        p.disconnect(physicsClientId=c)
+
+
 def test_free_fall_and_full_thrust_without_damping():
     env = _solo(action_type="rpm", start=(3.0, 3.0, 9.0))
     env.reset(seed=0)

@@ -1,5 +1,6 @@
-"""The environment's seeded rollouts are bit-identical to the ones recorded before the
-throughput work (issue 17): observations, rewards, terminations, verdicts and atom values."""
+"""The environment's seeded rollouts are bit-identical to the recorded ones (made before the
+throughput work of issue 17; see tests/envs/reference.py): observations, rewards,
+terminations, verdicts and atom values."""
 
 from __future__ import annotations
 

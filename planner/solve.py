@@ -13,7 +13,8 @@ The lattice starts at ``[planner] base_depth`` (default 0: the root alone, the p
 2. **Pessimistic solve** on the same leaves with horizons K..K+slack: undetermined literals are
    false, every cell free for the robot, robots never share a cell after step 0, the
    one-robot-at-a-time rule holds. A plan found is a real plan; it is validated and returned.
-3. **Refinement** where the optimistic plan needs it: a label it assumed but that is missing
+3. **Refinement** where the optimistic plan needs it (the *guide*: among the optimistic plans
+   of K..K+slack steps, one assuming the fewest undetermined literals): a label it assumed but that is missing
    or only hull-tested is computed; other open literals split their cells; mixed cells on its
    path and cells two robots share are split (Algorithm 3, line 1). Labels, adjacency and the
    lattice carry over; FULL / OCCLUDED labels pass to children (Proposition 2).
@@ -54,8 +55,8 @@ cell to itself when it is one of the problem's cells, else to the current leaf t
 
 So the optimistic shortest length K never decreases over rounds and bounds every plan from
 below. The loop ends: every round computes a label, splits a leaf or returns, and there are
-finitely many of each below max_depth; if an optimistic plan needed none of these it would
-itself be a pessimistic plan of K steps, which step 2 would have found.
+finitely many of each below max_depth; if the guide (K' <= K+slack steps) needed none of
+these it would itself be a pessimistic plan of K' steps, which step 2 would have found.
 """
 
 from __future__ import annotations
@@ -96,6 +97,10 @@ class Ingredients:
             region literal as final where no sub-cell can be FULL (docs/refinement.md);
             False keeps both open until max depth.
         slack: the pessimistic solve tries K..K+slack steps (K: the optimistic length).
+        sat_solver: the ``linear`` encoding is solved by CaDiCaL (PySAT); False: by Z3.
+        guide_longer: with ``fewest_open``, the plan that guides refinement may be up to
+            ``slack`` steps longer than the shortest optimistic one when it assumes fewer
+            literals (the shortest length still bounds every plan from below).
     """
 
     hull_first: bool = True
@@ -103,6 +108,8 @@ class Ingredients:
     fewest_open: bool = True
     prune: bool = True
     slack: int = 2
+    sat_solver: bool = True
+    guide_longer: bool = True
 
 
 class _OutOfTime(Exception):
@@ -136,6 +143,8 @@ class _Planner:
         self.progress: Callable[[str], None] = progress or (lambda msg: None)
         ing = ingredients
         self.slack, self.fewest_open = ing.slack, ing.fewest_open
+        self.solver = "sat" if ing.sat_solver else "z3"
+        self.guide_slack = ing.slack if ing.guide_longer else 0
         self.fixed_n = scene.planner.fixed_horizon
         self.H = scene.spec.horizon_bound
         opts = scene.planner
@@ -187,6 +196,8 @@ class _Planner:
             optimistic=optimistic,
             time_limit_s=max(self.left(), 0.001),
             fewest_open=self.fewest_open,
+            solver=self.solver,
+            guide_slack=self.guide_slack if optimistic else 0,
         )
         self.stats.planning_s += time.perf_counter() - t
         if not optimistic:
@@ -226,7 +237,7 @@ class _Planner:
                 return self.result(PlanStatus.BUDGET_EXHAUSTED, "time limit (SMT)")
             if out.status is OutcomeStatus.INFEASIBLE:
                 return self._no_optimistic_plan(h_lo)
-            K = len(out.steps) - 1
+            K = out.horizon_tried  # the shortest length; out.steps may be a longer guide
             h_lo = K
             hp = H if self.fixed_n else min(H, K + self.slack)
             if (hp, h_lo) != first:  # the optimistic plan is longer than the last one

@@ -1,5 +1,8 @@
 """The ``linear`` encoding: Boolean positions, one-step recurrences, one incremental solver.
 
+Clauses over integer literals, solved by a back end of ``planner.smt.backends`` (CaDiCaL by
+default, or Z3).
+
 * Positions: one Bool per (robot, step, cell), created only when the cell's BFS distance from
   the start is <= step; exactly one per (robot, step) (a cardinality constraint).
 * Mobility (eq. 7) both ways: a robot at cell i at step k+1 was at i or a neighbour at step k,
@@ -7,20 +10,22 @@
 * Literals: one Bool per (NNF literal, state); a positive ``visible`` literal only from FULL
   cells (pairs), a negative one only from OCCLUDED ones (eq. 8 / 9, three-valued).
 * Spec: one Bool per (subformula, step), implied by its one-step recurrence (NNF is monotone,
-  so implication suffices), with ``end_k`` marking the last step:
+  so implication suffices; each implication is written as clauses), with ``end_k`` marking
+  the last step:
   F ψ_k -> ψ_k | (!end_k & Fψ_{k+1}); G ψ_k -> ψ_k & (end_k | Gψ_{k+1});
   (φ U ψ)_k -> ψ_k | (φ_k & !end_k & U_{k+1}); (φ R ψ)_k -> ψ_k & (φ_k | end_k | R_{k+1});
   X ψ_k -> !end_k & ψ_{k+1}; WX ψ_k -> end_k | ψ_{k+1}.
 * Horizons 1..H on one solver, assuming end_K and !end_j (j < K): the first plan is shortest.
+* Fewest assumptions (optimistic): among the shortest plans, one assuming few undetermined
+  one-robot literals; with ``guide_slack`` g, horizons K+1..K+g are searched too and the plan
+  assuming the fewest is returned (ties: the shortest), while ``horizon_tried`` stays K, the
+  shortest length (the refinement loop's lower bound).
 """
 
 from __future__ import annotations
 
 import time
 from collections import defaultdict
-
-import z3
-from z3 import z3core
 
 from planner.ltl.ast import (
     Always,
@@ -37,7 +42,7 @@ from planner.ltl.ast import (
     WeakNext,
     subformulas,
 )
-from planner.smt.fewest import fewest_true
+from planner.smt.backends import Backend, backend
 from planner.smt.plancheck import finish
 from planner.smt.problem import (
     Literal,
@@ -54,24 +59,34 @@ from planner.smt.values import Values
 
 
 class LinearEncoder:
-    """Incremental encoder; ``solve`` tries horizons 1..H."""
+    """Incremental encoder; ``solve`` tries horizons 1..H (``solver``: a back end name)."""
 
     def __init__(
-        self, problem: Problem, *, optimistic: bool = False, fewest_open: bool = False
+        self,
+        problem: Problem,
+        *,
+        optimistic: bool = False,
+        fewest_open: bool = False,
+        solver: str = "sat",
+        guide_slack: int = 0,
     ) -> None:
         self.p = problem
+        self.guide_slack = guide_slack
         self.optimistic = optimistic
         self.fewest_open = fewest_open
         self.n = len(problem.robots)
         self.dist = {r: reach_distances(problem, r) for r in problem.robots}
         self.vals = Values(problem, optimistic, self.dist)
-        self.solver = z3.Solver()
-        self.at: dict[tuple[str, int, int], z3.BoolRef] = {}
+        self.b: Backend = backend(solver)
+        self.true = self.b.var()
+        self.b.clause([self.true])
+        self.at: dict[tuple[str, int, int], int] = {}
         self.layer: dict[tuple[str, int], list[int]] = {}
         self.lits = literals(problem.formula)
-        self.lit_vars: dict[tuple[Literal, State], z3.BoolRef] = {}
-        self.sub_vars: dict[tuple[Formula, int], z3.BoolRef] = {}
-        self.end: dict[int, z3.BoolRef] = {}
+        self.lit_set = frozenset(self.lits)
+        self.lit_vars: dict[tuple[Literal, State], int] = {}
+        self.sub_vars: dict[tuple[Formula, int], int] = {}
+        self.end: dict[int, int] = {}
         self.nodes = [
             g
             for g in subformulas(problem.formula)
@@ -79,23 +94,12 @@ class LinearEncoder:
         ]
         self.forcing = problem.safe_between_steps and self.n > 1
         self._nbrs: dict[int, list[int]] = {}
-        self._neg: dict[int, z3.BoolRef] = {}
-        self.open_uses: list[z3.BoolRef] = []  # one-robot literals that hold by assumption
+        self.open_uses: list[int] = []  # one-robot literals that hold by assumption
         self.built = -1
 
     # -- clauses --------------------------------------------------------------------------
-    def neg(self, x: z3.BoolRef) -> z3.BoolRef:
-        """``Not(x)`` for a variable, built once."""
-        key = x.get_id()
-        if key not in self._neg:
-            self._neg[key] = z3.Not(x)
-        return self._neg[key]
-
-    def clause(self, *lits: z3.BoolRef) -> None:
-        """Assert ``Or(*lits)`` through the C API (the Python wrapper costs ~15x more)."""
-        ctx = self.solver.ctx.ref()
-        arr = (z3core.Ast * len(lits))(*[x.as_ast() for x in lits])
-        z3core.Z3_solver_assert(ctx, self.solver.solver, z3core.Z3_mk_or(ctx, len(lits), arr))
+    def clause(self, *lits: int) -> None:
+        self.b.clause(lits)
 
     # -- variables ------------------------------------------------------------------------
     def nbrs(self, c: int) -> list[int]:
@@ -103,43 +107,41 @@ class LinearEncoder:
             self._nbrs[c] = list(self.p.neighbors(c))
         return self._nbrs[c]
 
-    def end_var(self, k: int) -> z3.BoolRef:
+    def end_var(self, k: int) -> int:
         if k not in self.end:
-            self.end[k] = z3.Bool(f"end_{k}")
+            self.end[k] = self.b.var()
         return self.end[k]
 
-    def lit_var(self, L: Literal, state: State) -> z3.BoolRef:
+    def lit_var(self, L: Literal, state: State) -> int:
         key = (L, state)
         if key not in self.lit_vars:
-            sign = "p" if L[1] else "n"
-            self.lit_vars[key] = z3.Bool(f"{sign}:{L[0]}@{state[0]}.{state[1]}")
+            self.lit_vars[key] = self.b.var()
         return self.lit_vars[key]
 
-    def sub(self, g: Formula, k: int) -> z3.BoolRef:
+    def sub(self, g: Formula, k: int) -> int:
         if isinstance(g, Const):
-            return z3.BoolVal(g.value)
+            return self.true if g.value else -self.true
         if isinstance(g, Atom):
             return self.lit_var((g, True), (k, 0))
         if isinstance(g, Not) and isinstance(g.arg, Atom):
             return self.lit_var((g.arg, False), (k, 0))
         key = (g, k)
         if key not in self.sub_vars:
-            self.sub_vars[key] = z3.Bool(f"f{len(self.sub_vars)}@{k}")
+            self.sub_vars[key] = self.b.var()
         return self.sub_vars[key]
 
     # -- layers ---------------------------------------------------------------------------
     def add_layer(self, k: int) -> None:
-        s = self.solver
         for r in self.p.robots:
             cells = sorted(c for c, d in self.dist[r].items() if d <= k)
             self.layer[(r, k)] = cells
             vs = [self._new_at(r, k, c) for c in cells]
             if not vs:
-                s.add(z3.BoolVal(False))
+                self.clause(-self.true)
                 continue
-            s.add(z3.Or(*vs))
+            self.clause(*vs)
             if len(vs) > 1:
-                s.add(z3.AtMost(*vs, 1))
+                self.b.at_most_one(vs)
             if k > 0:
                 for c in cells:
                     prev = [
@@ -147,10 +149,10 @@ class LinearEncoder:
                         for j in [c, *self.nbrs(c)]
                         if (r, k - 1, j) in self.at
                     ]
-                    self.clause(self.neg(self.at[(r, k, c)]), *prev)
+                    self.clause(-self.at[(r, k, c)], *prev)
                 for c in self.layer[(r, k - 1)]:
                     nxt = [self.at[(r, k, j)] for j in [c, *self.nbrs(c)] if (r, k, j) in self.at]
-                    self.clause(self.neg(self.at[(r, k - 1, c)]), *nxt)
+                    self.clause(-self.at[(r, k - 1, c)], *nxt)
         if k > 0 and self.p.exclusive and self.n > 1:
             self._exclusive(k)
         for L in self.lits:
@@ -159,7 +161,7 @@ class LinearEncoder:
             self._dominance(k - 1)
         end_k = self.end_var(k)
         for g in self.nodes:
-            s.add(z3.Implies(self.sub(g, k), self._definition(g, k, end_k)))
+            self._define(g, k, end_k)
         self.built = k
 
     def _exclusive(self, k: int) -> None:
@@ -172,36 +174,44 @@ class LinearEncoder:
                         for kb in (k, k - 1):
                             if (b, kb, d) in self.at:
                                 self.clause(
-                                    self.neg(self.at[(a, k, c)]), self.neg(self.at[(b, kb, d)])
+                                    -self.at[(a, k, c)], -self.at[(b, kb, d)]
                                 )
 
-    def _new_at(self, r: str, k: int, c: int) -> z3.BoolRef:
-        v = z3.Bool(f"at:{r}@{k}={c}")
+    def _new_at(self, r: str, k: int, c: int) -> int:
+        v = self.b.var()
         self.at[(r, k, c)] = v
         return v
 
-    def _definition(self, g: Formula, k: int, end_k: z3.BoolRef) -> z3.BoolRef:
+    def _define(self, g: Formula, k: int, e: int) -> None:
+        """Clauses of ``sub(g, k) -> recurrence of g`` (module docstring; ``e``: end_k)."""
+        s, sub, cl = self.sub(g, k), self.sub, self.clause
         if isinstance(g, And):
-            return z3.And(self.sub(g.left, k), self.sub(g.right, k))
-        if isinstance(g, Or):
-            return z3.Or(self.sub(g.left, k), self.sub(g.right, k))
-        if isinstance(g, Next):
-            return z3.And(z3.Not(end_k), self.sub(g.arg, k + 1))
-        if isinstance(g, WeakNext):
-            return z3.Or(end_k, self.sub(g.arg, k + 1))
-        if isinstance(g, Eventually):
-            return z3.Or(self.sub(g.arg, k), z3.And(z3.Not(end_k), self.sub(g, k + 1)))
-        if isinstance(g, Always):
-            return z3.And(self.sub(g.arg, k), z3.Or(end_k, self.sub(g, k + 1)))
-        if isinstance(g, Until):
-            return z3.Or(
-                self.sub(g.right, k), z3.And(self.sub(g.left, k), z3.Not(end_k), self.sub(g, k + 1))
-            )
-        if isinstance(g, Release):
-            return z3.And(
-                self.sub(g.right, k), z3.Or(self.sub(g.left, k), end_k, self.sub(g, k + 1))
-            )
-        raise ValueError(f"not an NNF node: {g}")
+            cl(-s, sub(g.left, k))
+            cl(-s, sub(g.right, k))
+        elif isinstance(g, Or):
+            cl(-s, sub(g.left, k), sub(g.right, k))
+        elif isinstance(g, Next):
+            cl(-s, -e)
+            cl(-s, sub(g.arg, k + 1))
+        elif isinstance(g, WeakNext):
+            cl(-s, e, sub(g.arg, k + 1))
+        elif isinstance(g, Eventually):
+            a = sub(g.arg, k)
+            cl(-s, a, -e)
+            cl(-s, a, sub(g, k + 1))
+        elif isinstance(g, Always):
+            cl(-s, sub(g.arg, k))
+            cl(-s, e, sub(g, k + 1))
+        elif isinstance(g, Until):
+            b = sub(g.right, k)
+            cl(-s, b, sub(g.left, k))
+            cl(-s, b, -e)
+            cl(-s, b, sub(g, k + 1))
+        elif isinstance(g, Release):
+            cl(-s, sub(g.right, k))
+            cl(-s, sub(g.left, k), e, sub(g, k + 1))
+        else:
+            raise ValueError(f"not an NNF node: {g}")
 
     def _define_literal(self, L: Literal, state: State) -> None:
         """Constraints tying a literal's variable to the positions (eq. 8 / 9)."""
@@ -220,15 +230,15 @@ class LinearEncoder:
                 if holds:
                     support.append(x)
                     if forcing:
-                        self.clause(self.neg(x), v)
+                        self.clause(-x, v)
                 else:
                     open_at.append(x)
             if open_at:  # "v holds by an assumption": counted by the fewest-assumptions search
-                o = z3.Bool(f"open:{v}")
+                o = self.b.var()
                 self.open_uses.append(o)
-                self.clause(self.neg(o), *open_at)
+                self.clause(-o, *open_at)
                 support.append(o)
-            self.clause(self.neg(v), *support)
+            self.clause(-v, *support)
         else:
             a, b = rs
             ka, kb = step_of[a], step_of[b]
@@ -242,63 +252,86 @@ class LinearEncoder:
                 if literal_truth(val, positive):
                     good[c1].append(c2)
                     if forcing:
-                        self.clause(self.neg(xa), self.neg(xb), v)
+                        self.clause(-xa, -xb, v)
                 elif self.optimistic and not (
                     val is None and self.vals.is_open(atom, positive, {a: c1, b: c2})
                 ):
-                    self.clause(self.neg(v), self.neg(xa), self.neg(xb))
+                    self.clause(-v, -xa, -xb)
             if not self.optimistic:
                 for c1 in sorted(A):
                     xa = self.at[(a, ka, c1)]
-                    self.clause(self.neg(v), self.neg(xa), *[self.at[(b, kb, c2)] for c2 in good[c1]])
-        if self.optimistic and (atom, not positive) in self.lits:
-            self.clause(self.neg(v), self.neg(self.lit_var((atom, not positive), state)))
+                    self.clause(-v, -xa, *[self.at[(b, kb, c2)] for c2 in good[c1]])
+        if self.optimistic and (atom, not positive) in self.lit_set:
+            self.clause(-v, -self.lit_var((atom, not positive), state))
 
     def _dominance(self, k: int) -> None:
         """Split condition for transition k -> k+1 (planner.smt.problem docstring)."""
-        split = [z3.Bool(f"split:{k}>={j}") for j in range(1, self.n)]
+        split = [self.b.var() for _ in range(1, self.n)]
         for j in range(1, self.n - 1):
-            self.clause(self.neg(split[j]), split[j - 1])  # p >= j+1 implies p >= j
+            self.clause(-split[j], split[j - 1])  # p >= j+1 implies p >= j
         for j in range(1, self.n):
             a = split[j - 1]
             for L in self.lits:
                 src = state_source(self.p, L[0], j)
                 now, nxt = self.lit_var(L, (k, 0)), self.lit_var(L, (k + 1, 0))
                 if src == 0:
-                    self.clause(a, self.neg(nxt), now)
+                    self.clause(a, -nxt, now)
                 elif src == 1:
-                    self.clause(self.neg(a), self.neg(now), nxt)
+                    self.clause(-a, -now, nxt)
                 else:
                     self._define_literal(L, (k, j))
                     m = self.lit_var(L, (k, j))
-                    self.clause(self.neg(a), self.neg(now), m)
-                    self.clause(a, self.neg(nxt), m)
+                    self.clause(-a, -now, m)
+                    self.clause(a, -nxt, m)
 
     # -- solving --------------------------------------------------------------------------
     def solve(self, *, time_limit_s: float = 600.0) -> Outcome:
         t0 = time.perf_counter()
-        if self.built < 0:
-            self.add_layer(0)
-            self.solver.add(self.sub(self.p.formula, 0))
-        for K in range(1, self.p.horizon + 1):
-            if self.built < K:
-                self.add_layer(K)
-            if self.p.min_horizon > K:
-                continue
-            left = time_limit_s - (time.perf_counter() - t0)
-            if left <= 0:
-                return self._outcome(OutcomeStatus.UNKNOWN, K, t0)
-            self.solver.set("timeout", max(1, int(left * 1000)))
-            assume = [self.end_var(K), *[z3.Not(self.end_var(j)) for j in range(K)]]
-            res = self.solver.check(*assume)
-            if res == z3.sat:
-                model = self.solver.model()
-                if self.optimistic and self.fewest_open and self.open_uses:
-                    model = fewest_true(self.solver, assume, self.open_uses, deadline=t0 + time_limit_s)
-                return self._decode(K, t0, model)
-            if res == z3.unknown:
-                return self._outcome(OutcomeStatus.UNKNOWN, K, t0)
-        return self._outcome(OutcomeStatus.INFEASIBLE, self.p.horizon, t0)
+        deadline = t0 + time_limit_s
+        try:
+            if self.built < 0:
+                self.add_layer(0)
+                self.clause(self.sub(self.p.formula, 0))
+            for K in range(1, self.p.horizon + 1):
+                if self.built < K:
+                    self.add_layer(K)
+                if self.p.min_horizon > K:
+                    continue
+                assume = [self.end_var(K), *[-self.end_var(j) for j in range(K)]]
+                fewest = self.optimistic and self.fewest_open and self.open_uses
+                if fewest:
+                    self.b.prefer_false(self.open_uses)  # a first model with few assumed
+                res = self.b.check(assume, deadline=deadline)
+                if res is None:
+                    return self._outcome(OutcomeStatus.UNKNOWN, K, t0)
+                if res:
+                    if fewest:
+                        return self._fewest_plan(K, assume, t0=t0, deadline=deadline)
+                    return self._decode(K, t0, shortest=K)
+            return self._outcome(OutcomeStatus.INFEASIBLE, self.p.horizon, t0)
+        finally:
+            self.b.close()
+
+    def _fewest_plan(self, K: int, assume: list[int], *, t0: float, deadline: float) -> Outcome:
+        """The plan of K..K+guide_slack steps assuming the fewest open literals (module
+        docstring); the solver's last check (horizon K, ``assume``) was satisfiable.
+        """
+        b, flags = self.b, self.open_uses
+        b.fewest(assume, flags, deadline=deadline)
+        best, best_k, best_model = b.count(flags), K, b.model
+        for k2 in range(K + 1, min(self.p.horizon, K + self.guide_slack) + 1):
+            if best == 0 or time.perf_counter() >= deadline:
+                break
+            if self.built < k2:
+                self.add_layer(k2)
+                b.prefer_false(flags)
+            longer = [self.end_var(k2), *[-self.end_var(j) for j in range(k2)]]
+            if b.check(longer, deadline=deadline):
+                b.fewest(longer, flags, deadline=deadline)
+                if b.count(flags) < best:
+                    best, best_k, best_model = b.count(flags), k2, b.model
+        b.model = best_model
+        return self._decode(best_k, t0, shortest=K)
 
     def _outcome(self, status: OutcomeStatus, K: int, t0: float, **kw) -> Outcome:
         cells = {c for (_, _, c) in self.at}
@@ -310,25 +343,27 @@ class LinearEncoder:
             **kw,
         )
 
-    def _decode(self, K: int, t0: float, m: z3.ModelRef) -> Outcome:
+    def _decode(self, K: int, t0: float, *, shortest: int) -> Outcome:
+        """The model's plan of K steps; ``shortest``: the shortest horizon found."""
+        val = self.b.value
         steps = []
         for k in range(K + 1):
             step = {}
             for r in self.p.robots:
-                hits = [c for c in self.layer[(r, k)] if z3.is_true(m.eval(self.at[(r, k, c)]))]
+                hits = [c for c in self.layer[(r, k)] if val(self.at[(r, k, c)])]
                 assert len(hits) == 1, f"robot {r} step {k}: {hits}"
                 step[r] = hits[0]
             steps.append(step)
         chosen = {}
         for (L, (k, j)), v in self.lit_vars.items():
             if k < K or (k == K and j == 0):
-                chosen[(L, (k, j))] = z3.is_true(m.eval(v, model_completion=True))
+                chosen[(L, (k, j))] = val(v)
         return finish(
             self.p,
             steps,
             chosen,
             optimistic=self.optimistic,
-            K=K,
+            K=shortest,
             cells_in_smt=len({c for (_, _, c) in self.at}),
             t0=t0,
         )
@@ -344,7 +379,15 @@ def solve_linear(
     optimistic: bool = False,
     time_limit_s: float = 600.0,
     fewest_open: bool = False,
+    solver: str = "sat",
+    guide_slack: int = 0,
 ) -> Outcome:
-    """Shortest plan of ``problem`` (see :class:`LinearEncoder`)."""
-    enc = LinearEncoder(problem, optimistic=optimistic, fewest_open=fewest_open)
+    """Shortest plan of ``problem`` (see :class:`LinearEncoder`; ``solver``: ``sat`` or ``z3``)."""
+    enc = LinearEncoder(
+        problem,
+        optimistic=optimistic,
+        fewest_open=fewest_open,
+        solver=solver,
+        guide_slack=guide_slack,
+    )
     return enc.solve(time_limit_s=time_limit_s)

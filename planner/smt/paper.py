@@ -55,6 +55,7 @@ class PaperEncoder:
         self.optimistic = optimistic
         self.n = len(problem.robots)
         self.lits = literals(problem.formula)
+        self.lit_set = frozenset(self.lits)
         self.solver = z3.Solver()
         tag = next(_COUNTER)
         self.vis_sort, (self.FULL, self.OCC, self.UNDET) = z3.EnumSort(
@@ -241,7 +242,7 @@ class PaperEncoder:
         for (atom, state), v in self.vis.items():
             val = m.eval(v, model_completion=True)
             for positive in (True, False):
-                if (atom, positive) in self.lits:
+                if (atom, positive) in self.lit_set:
                     want = self.FULL if positive else self.OCC
                     chosen[((atom, positive), state)] = z3.is_true(m.eval(val == want))
         return steps, chosen

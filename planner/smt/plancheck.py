@@ -207,16 +207,40 @@ def minimise_uses(
 
     if not check_plan(problem, steps, val):
         raise AssertionError("decoded optimistic plan does not satisfy its own encoding")
-    for key in sorted(on, key=lambda kv: (kv[1], str(kv[0][0]), kv[0][1])):
-        on.discard(key)
-        if not check_plan(problem, steps, val):
-            on.add(key)
+    order = sorted(on, key=lambda kv: (kv[1], str(kv[0][0]), kv[0][1]))
+    if problem.safe_between_steps and n > 1:  # the split condition is not monotone
+        for key in order:
+            on.discard(key)
+            if not check_plan(problem, steps, val):
+                on.add(key)
+    else:
+        _drop_greedy(order, on, lambda: check_plan(problem, steps, val))
     out = []
     for L, state in sorted(on, key=lambda kv: (kv[1], str(kv[0][0]), kv[0][1])):
         pos = state_positions(steps, problem.robots, state)
         cells = tuple((r, pos[r]) for r in problem.atom_robots(L[0]))
         out.append(Use(state=state, atom=L[0], positive=L[1], cells=cells))
     return out
+
+
+def _drop_greedy(keys: list, on: set, ok: Callable[[], bool]) -> None:
+    """Drop from ``on`` each of ``keys`` in turn unless ``ok()`` then fails, as a one-by-one
+    greedy pass would, testing whole runs of keys at once. The same result when ``ok`` is
+    monotone in ``on`` (NNF formulas and separation are: a run whose removal keeps ``ok`` is
+    removed key by key too, each test having a superset still on); about 2 log2(len) tests
+    per kept key instead of one per key.
+    """
+    if not keys:
+        return
+    on.difference_update(keys)
+    if ok():
+        return
+    on.update(keys)
+    if len(keys) == 1:
+        return
+    mid = len(keys) // 2
+    _drop_greedy(keys[:mid], on, ok)
+    _drop_greedy(keys[mid:], on, ok)
 
 
 def finish(

@@ -22,6 +22,7 @@ plan-level guarantee.
 from __future__ import annotations
 
 import enum
+import functools
 from collections import deque
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -210,8 +211,11 @@ def reach_distances(problem: Problem, robot: str) -> dict[int, int]:
     return dist
 
 
-def literals(f: Formula) -> list[Literal]:
-    """The NNF literals of ``f`` in a stable order (first occurrence)."""
+@functools.lru_cache(maxsize=64)
+def literals(f: Formula) -> tuple[Literal, ...]:
+    """The NNF literals of ``f`` in a stable order (first occurrence); cached per formula
+    (formulas are immutable and hash structurally).
+    """
     out: list[Literal] = []
     seen: set[Literal] = set()
 
@@ -231,7 +235,7 @@ def literals(f: Formula) -> list[Literal]:
             out.append(lit)
 
     visit(f)
-    return out
+    return tuple(out)
 
 
 def state_positions(steps: Sequence[Mapping[str, int]], robots: Sequence[str], state: State):

@@ -53,10 +53,21 @@ def corners3(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     return np.where(idx, hi, lo)
 
 
+_BOX_NORMALS = np.concatenate([-np.eye(3), np.eye(3)])  # rows -x, -y, -z, +x, +y, +z
+
+
 def box_planes(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """(6, 4) outward planes of the box [lo, hi]."""
-    eye = np.eye(3)
-    return np.concatenate([np.c_[-eye, -lo], np.c_[eye, hi]])
+    """(6, 4) outward planes of the box [lo, hi]: rows -x <= -lo (0..2), x <= hi (3..5)."""
+    return boxes_planes(np.asarray(lo, dtype=np.float64)[None], np.asarray(hi, np.float64)[None])[0]
+
+
+def boxes_planes(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """(n, 6, 4) :func:`box_planes` of n boxes ``[lo[i], hi[i]]`` ((n, 3) arrays)."""
+    out = np.empty((len(lo), 6, 4))
+    out[:, :, :3] = _BOX_NORMALS
+    out[:, :3, 3] = -lo
+    out[:, 3:, 3] = hi
+    return out
 
 
 def pair_seed(a: Box, b: Box, seed: int) -> int:

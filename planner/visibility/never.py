@@ -93,6 +93,11 @@ def _one_piece_meets_all(planes: np.ndarray, p: np.ndarray, q: np.ndarray, *, n_
         return False
     pl = planes.copy()
     pl[..., 3] -= EPS
-    t0, t1 = clip_params(p, q, pl)  # (pieces, segments)
-    met = np.any(np.reshape(t0 <= t1, (len(pl), n_verts, -1)), axis=2)
-    return bool(np.any(np.all(met, axis=1)))
+    per = len(p) // n_verts
+    for v in range(n_verts):  # the pieces still in the running, one vertex at a time
+        seg = slice(v * per, (v + 1) * per)
+        t0, t1 = clip_params(p[seg], q[seg], pl)  # (pieces, segments of this vertex)
+        pl = pl[np.any(t0 <= t1, axis=1)]
+        if not len(pl):
+            return False
+    return True

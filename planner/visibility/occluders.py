@@ -29,7 +29,7 @@ from planner.visibility.geom import (
     PAD_D,
     BoxPair,
     Shaft,
-    box_planes,
+    boxes_planes,
     clip_params,
     pad_planes,
     segment_crossings,
@@ -96,16 +96,13 @@ def terrain_columns(ctx: Context, sh: Shaft | BoxPair) -> list[np.ndarray]:
             mins = np.min(
                 np.stack([line[k : len(line) - width + 1 + k] for k in range(width)]), axis=0
             )
-            for k, h in enumerate(mins):
-                if h <= max(sh.lo[2], hf.zbot) + 2 * EPS:
-                    continue
-                lo = np.empty(3)
-                hi = np.empty(3)
-                lo[axis] = origin + (start + k) * step
-                hi[axis] = origin + (start + k + width) * step
-                lo[other], hi[other] = o_lo, o_hi
-                lo[2], hi[2] = hf.zbot, h
-                out.append(box_planes(lo, hi))
+            ks = np.flatnonzero(~(mins <= max(sh.lo[2], hf.zbot) + 2 * EPS))
+            lo, hi = np.empty((len(ks), 3)), np.empty((len(ks), 3))
+            lo[:, axis] = origin + (start + ks) * step
+            hi[:, axis] = origin + (start + ks + width) * step
+            lo[:, other], hi[:, other] = o_lo, o_hi
+            lo[:, 2], hi[:, 2] = hf.zbot, mins[ks]
+            out.extend(boxes_planes(lo, hi))
     return out
 
 

@@ -1,4 +1,5 @@
-"""Both SMT encodings against a brute-force oracle on hand-built grid problems."""
+"""Both SMT encodings (the linear one on both back ends) against a brute-force oracle on
+hand-built grid problems."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ import numpy as np
 import pytest
 
 from planner.ltl.ast import Always, And, Atom, Eventually, Next, Not, Or, Release, Until
-from planner.smt import solve
+from planner.smt import solve as smt_solve
 from tests.planner.smt.oracle import (
     brute_shortest,
     executed_ok,
@@ -20,7 +21,14 @@ from tests.planner.smt.oracle import (
     true_lits,
 )
 
-ENCODINGS = ("linear", "paper")
+ENCODINGS = ("linear", "linear-z3", "paper")  # linear: CaDiCaL; linear-z3: the same on Z3
+
+
+def solve(problem, *, encoding="linear", **kw):
+    """planner.smt.solve, with ``linear-z3`` for the linear encoding on the Z3 back end."""
+    if encoding == "linear-z3":
+        return smt_solve(problem, encoding="linear", solver="z3", **kw)
+    return smt_solve(problem, encoding=encoding, **kw)
 A, B = Atom("visible", "x", "A"), Atom("visible", "x", "B")
 IN = Atom("in", "x", "R")
 VXY = Atom("visible", "x", "y")
@@ -169,8 +177,9 @@ def _decided(problem, choice):
 def test_optimistic_is_a_relaxation_and_encodings_agree(seed):
     problem = random_pair(seed) if seed % 2 else random_single(seed)
     outs = {enc: solve(problem, encoding=enc, optimistic=True) for enc in ENCODINGS}
-    assert outs["linear"].status == outs["paper"].status
-    assert outs["linear"].horizon_tried == outs["paper"].horizon_tried
+    for enc in ENCODINGS:
+        assert outs[enc].status == outs["paper"].status, enc
+        assert outs[enc].horizon_tried == outs["paper"].horizon_tried, enc
     pess = solve(problem).status
     assert pess != "found" or outs["linear"].status == "found"
     rng = np.random.default_rng(seed)
@@ -187,12 +196,17 @@ def test_optimistic_is_a_relaxation_and_encodings_agree(seed):
 
 
 @pytest.mark.parametrize("seed", range(30))
-def test_optimistic_uses_suffice(seed):
-    """Setting exactly the reported undetermined literals true makes the plan valid (flloat)."""
+@pytest.mark.parametrize("enc", ["linear", "linear-z3"])
+@pytest.mark.parametrize("fewest", [False, True])
+def test_optimistic_uses_suffice(seed, enc, fewest):
+    """Setting exactly the reported undetermined literals true makes the plan valid (flloat),
+    with or without the fewest-assumption search, on both back ends."""
     problem = random_single(seed)
-    out = solve(problem, optimistic=True)
+    out = solve(problem, encoding=enc, optimistic=True, fewest_open=fewest)
     if out.status != "found":
+        assert solve(problem, encoding="paper", optimistic=True).status == out.status
         return
+    assert out.horizon_tried == solve(problem, encoding="paper", optimistic=True).horizon_tried
     lits = nnf_literals(problem.formula)
     trace = [true_lits(problem, s, lits) for s in out.steps]
     for u in out.used:

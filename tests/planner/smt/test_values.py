@@ -46,3 +46,37 @@ def test_cells_for_matches_each_cell_and_keeps_layer_order(seed, positive):
                 elif v is None and optimistic and int(c) not in shut:
                     want.append((int(c), False))
             assert got == want
+
+
+def _greedy_case(rnd):
+    """Keys, a monotone check (every clause of a positive CNF keeps one key on), and the
+    one-by-one greedy pass's result."""
+    keys = list(range(rnd.randint(0, 40)))
+    clauses = [
+        rnd.sample(keys, rnd.randint(1, min(4, len(keys)))) for _ in range(rnd.randint(0, 6))
+    ] if keys else []
+
+    def ok(on):
+        return all(any(k in on for k in c) for c in clauses)
+
+    want = set(keys)
+    for k in keys:
+        want.discard(k)
+        if not ok(want):
+            want.add(k)
+    return keys, ok, want
+
+
+def test_run_wise_greedy_drop_equals_the_one_by_one_pass():
+    """planner.smt.plancheck._drop_greedy against the one-by-one greedy pass it replaces."""
+    import random
+
+    from planner.smt.plancheck import _drop_greedy
+
+    rnd = random.Random(4)
+    for _ in range(300):
+        keys, ok, want = _greedy_case(rnd)
+        got, calls = set(keys), []
+        _drop_greedy(list(keys), got, lambda got=got, ok=ok, calls=calls: calls.append(1) or ok(got))
+        assert got == want
+        assert len(calls) <= max(1, 2 * len(want) * max(1, len(keys)).bit_length() + 1)

@@ -23,6 +23,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from execution.bench_config import (
+    ABLATION,
+    DEFAULT_SCENES,
+    HARD_SCENES,
+    PAPER_TABLE_1,
+    PIPELINES,
+    REFINE_SCENES,
+)
 from execution.bench_scale import (
     SCALE_TIME_LIMIT_S,
     check_scale_args,
@@ -39,75 +47,9 @@ from execution.cliutil import check_output, info, write_json
 from execution.executors import executor_choice
 from planner.scene import load_scene, scene_from_dict
 from planner.scene.generate import windfarm
-from planner.solve import Ingredients, solve_scene
-from scenes import SURVEY, WILDLIFE, shipped
-
-# The paper's Table 1 (24-thread Ryzen 9, CGAL + Z3, 14 labelling threads); plans of 10 steps.
-PAPER_TABLE_1 = {
-    "industrial-survey": {
-        "nodes_processed": 703,
-        "nodes_in_smt": 617,
-        "planning_s": 14141.86,
-        "total_s": 21574.83,
-        "plan_steps": 10,
-    },
-    "wildlife-count": {
-        "nodes_processed": 253,
-        "nodes_in_smt": 223,
-        "planning_s": 62.23,
-        "total_s": 2512.91,
-        "plan_steps": 10,
-    },
-}
-DEFAULT_SCENES = (str(shipped(WILDLIFE)), str(shipped(SURVEY)))  # package data: any directory
-# the paper-grade variants (scenes/README.md); ``bench`` without --scenes runs both groups
-HARD_SCENES = (
-    str(shipped("wildlife_count_hard.toml")),
-    str(shipped("industrial_survey_hard.toml")),
-)
-# ``--refine``: scenes that only refinement solves (a gap and a slot narrower than any coarse
-# cell, three drones meeting through doors, two drones keeping line of sight in a city)
-REFINE_SCENES = tuple(
-    str(shipped(f"refine/{n}.toml"))
-    for n in ("gap_2d", "slot_3d", "meet_three_3d", "city_buddies_3d")
-)
-PAPER_N = 10  # the paper's fixed plan length
+from planner.solve import solve_scene
 
 
-@dataclass(frozen=True, slots=True, kw_only=True)
-class Pipeline:
-    """One configuration: label method, encoding, loop ingredients, fixed plan length."""
-
-    method: str
-    encoding: str
-    ingredients: Ingredients = Ingredients()
-    fixed_n: int | None = None  # None: the horizon grows (no spec.horizon bound)
-
-
-PIPELINES = {
-    "fast": Pipeline(method="fast", encoding="linear"),
-    # the paper's procedure: its label tests, its encoding (Algorithm 2), its fixed N = 10, and
-    # every label in full; refinement from the root as in the paper (Algorithm 3)
-    "paper": Pipeline(method="paper", encoding="paper", fixed_n=PAPER_N),
-}
-# ``--ablation``: the fast pipeline with exactly one ingredient switched back
-ABLATION = {
-    "fast / paper labels": Pipeline(method="paper", encoding="linear"),
-    "fast / paper encoding": Pipeline(method="fast", encoding="paper"),
-    "fast / no hull-only pass": Pipeline(
-        method="fast", encoding="linear", ingredients=Ingredients(hull_first=False)
-    ),
-    "fast / eager MIXED cells": Pipeline(
-        method="fast", encoding="linear", ingredients=Ingredients(lazy_mixed=False)
-    ),
-    "fast / first optimistic plan": Pipeline(
-        method="fast", encoding="linear", ingredients=Ingredients(fewest_open=False)
-    ),
-    "fast / no pruning": Pipeline(
-        method="fast", encoding="linear", ingredients=Ingredients(prune=False)
-    ),
-    "fast / fixed N = 10": Pipeline(method="fast", encoding="linear", fixed_n=PAPER_N),
-}
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Job:
     label: str  # scene name as shown in the table

@@ -98,9 +98,8 @@ class Ingredients:
             False keeps both open until max depth.
         slack: the pessimistic solve tries K..K+slack steps (K: the optimistic length).
         sat_solver: the ``linear`` encoding is solved by CaDiCaL (PySAT); False: by Z3.
-        guide_longer: with ``fewest_open``, the plan that guides refinement may be up to
-            ``slack`` steps longer than the shortest optimistic one when it assumes fewer
-            literals (the shortest length still bounds every plan from below).
+        guide_longer: with ``fewest_open``, the plan guiding refinement may be up to ``slack``
+            steps longer than the shortest when it assumes fewer literals.
     """
 
     hull_first: bool = True
@@ -258,11 +257,11 @@ class _Planner:
             self.apply(work)
 
     def learned(self) -> int:
-        """Labels computed or inherited so far, plus robot-robot pairs the problems list (the
-        loop's progress besides splits: a replan lists pairs whose labels are already stored).
+        """Labels computed or inherited, robot-robot pairs the problems list (a replan lists
+        pairs already labelled) and vertex-lemma proofs tried: the progress besides splits.
         """
         listed = sum(len(p) for p in self.ab.pairs.values())
-        return self.store.computed + self.store.inherited + listed
+        return self.store.computed + self.store.inherited + listed + self.ab.proofs
 
     def ensure_labels(self, horizon: int, shortest: int) -> Problem | None:
         """Label what the pessimistic problem of ``shortest..horizon`` steps reads; return it."""

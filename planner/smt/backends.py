@@ -33,6 +33,7 @@ CHECK_CONFLICTS = 20_000  # conflicts between two looks at the clock in a SAT ch
 # Work cap of one bound check of the fewest-true search, in conflicts (deterministic, like
 # Z3's rlimit in planner.smt.fewest: the choice does not depend on the machine's load).
 TRY_CONFLICTS = 10_000
+FEWEST_BOUND = 64  # the fewest-true search tries bounds below this (the totalizer's size)
 
 
 class Backend(Protocol):
@@ -106,19 +107,23 @@ class SatBackend:
 
     def fewest(self, assume: Sequence[int], flags: Sequence[int], *, deadline: float) -> None:
         """Keep as model one with few ``flags`` true (binary search on the bound, each try
-        capped at :data:`TRY_CONFLICTS`; a capped try counts as "no better model"). The last
+        capped at :data:`TRY_CONFLICTS`; a capped try counts as "no better model"). Bounds
+        are searched below :data:`FEWEST_BOUND` only (the totalizer grows with the bound:
+        above it the first model, found deciding the flags false first, is kept). The last
         check must have been satisfiable under ``assume``.
         """
         best_model, best = self.model, self._count(self.model, flags)
         if best == 0:
             return
-        tot = ITotalizer(lits=list(flags), ubound=best, top_id=self.n)
+        tot = ITotalizer(lits=list(flags), ubound=min(best, FEWEST_BOUND), top_id=self.n)
         try:
             self.n = max(self.n, tot.top_id)
             self.s.append_formula(tot.cnf.clauses)
             lo = 0
             while lo < best and time.perf_counter() < deadline:
-                m = (lo + best) // 2
+                m = min((lo + best) // 2, FEWEST_BOUND - 1)
+                if m < lo:
+                    break
                 self.s.conf_budget(TRY_CONFLICTS)
                 if self.s.solve_limited(assumptions=[*assume, -tot.rhs[m]]):
                     best_model = self.s.get_model() or []

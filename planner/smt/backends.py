@@ -26,7 +26,7 @@ from pysat.card import CardEnc, EncType, ITotalizer
 from pysat.solvers import Solver
 from z3 import z3core
 
-from planner.smt.fewest import fewest_true
+from planner.smt.fewest import fewest_search, fewest_true
 
 BACKENDS = ("sat", "z3")
 CHECK_CONFLICTS = 20_000  # conflicts between two looks at the clock in a SAT check
@@ -112,27 +112,26 @@ class SatBackend:
         above it the first model, found deciding the flags false first, is kept). The last
         check must have been satisfiable under ``assume``.
         """
-        best_model, best = self.model, self._count(self.model, flags)
+        best = self._count(self.model, flags)
         if best == 0:
             return
         tot = ITotalizer(lits=list(flags), ubound=min(best, FEWEST_BOUND), top_id=self.n)
+        kept = [self.model]
+
+        def try_bound(m: int) -> int | None:
+            self.s.conf_budget(TRY_CONFLICTS)
+            if not self.s.solve_limited(assumptions=[*assume, -tot.rhs[m]]):
+                return None
+            kept.append(self.s.get_model() or [])
+            return self._count(kept[-1], flags)
+
         try:
             self.n = max(self.n, tot.top_id)
             self.s.append_formula(tot.cnf.clauses)
-            lo = 0
-            while lo < best and time.perf_counter() < deadline:
-                m = min((lo + best) // 2, FEWEST_BOUND - 1)
-                if m < lo:
-                    break
-                self.s.conf_budget(TRY_CONFLICTS)
-                if self.s.solve_limited(assumptions=[*assume, -tot.rhs[m]]):
-                    best_model = self.s.get_model() or []
-                    best = self._count(best_model, flags)
-                else:
-                    lo = m + 1
+            fewest_search(best, try_bound, deadline=deadline, below=FEWEST_BOUND)
         finally:
             tot.delete()
-        self.model = best_model
+        self.model = kept[-1]
 
     @staticmethod
     def _count(model: list[int], flags: Sequence[int]) -> int:

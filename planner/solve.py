@@ -257,11 +257,10 @@ class _Planner:
             self.apply(work)
 
     def learned(self) -> int:
-        """Labels computed or inherited, robot-robot pairs the problems list (a replan lists
-        pairs already labelled) and vertex-lemma proofs tried: the progress besides splits.
-        """
+        """Labels computed or inherited, plus robot-robot pairs the problems list (a replan
+        lists pairs already labelled): the loop's progress besides splits."""
         listed = sum(len(p) for p in self.ab.pairs.values())
-        return self.store.computed + self.store.inherited + listed + self.ab.proofs
+        return self.store.computed + self.store.inherited + listed
 
     def ensure_labels(self, horizon: int, shortest: int) -> Problem | None:
         """Label what the pessimistic problem of ``shortest..horizon`` steps reads; return it."""

@@ -12,9 +12,7 @@ Open literals (``fixed`` is the complement, for undetermined values only):
 * ``in(a, R)``: open while a's cell is above max depth (its children may lie inside R).
 * positive ``visible``: open while some cell of it is above max depth, or its label is still
   missing; a region literal above max depth is final when ``planner.visibility.never`` proves
-  that no sub-cell can be FULL (the vertex lemma). The proofs are made lazily: for the
-  literals an optimistic plan relies on (``work``) and in ``impossible``; a literal whose
-  proof was not tried yet stays open (a weaker, still sound, relaxation). At max depth a label that is not FULL is final: FULL is decided exactly by the hull
+  that no sub-cell can be FULL (the vertex lemma). At max depth a label that is not FULL is final: FULL is decided exactly by the hull
   test (Proposition 1), whatever the label's status (PARTIAL, UNKNOWN or the hull-only
   ``deferred``).
 * negative ``visible``: open above max depth or while unlabelled; at max depth PARTIAL is
@@ -126,18 +124,13 @@ class Abstraction:
             return None
         return label.status is Status.FULL
 
-    def fixed(
-        self, relaxed: bool, *, prove: bool = False
-    ) -> Callable[[Atom, bool, Mapping[str, int]], bool]:
-        """Undetermined literals no refinement can make true (module docstring). Vertex-lemma
-        proofs are tried here only with ``prove``; otherwise only those already made count
-        (``work`` makes them for the literals a plan relies on), the others stay open.
-        """
+    def fixed(self, relaxed: bool) -> Callable[[Atom, bool, Mapping[str, int]], bool]:
+        """Undetermined literals no refinement can make true (module docstring)."""
 
         def fixed(atom: Atom, positive: bool, cells: Mapping[str, int]) -> bool:
             ids = [cells[r] for r in ((atom.a, atom.b) if self.is_pair(atom) else (atom.a,))]
             if any(self.splittable(c) for c in ids):
-                return self.prune and positive and self.never_full(atom, ids, prove=prove)
+                return self.prune and positive and self.never_full(atom, ids)
             if atom.pred == "in":
                 return True
             label = self.store.get(ids[0], self.target(atom, cells))
@@ -149,23 +142,14 @@ class Abstraction:
 
         return fixed
 
-    def never_full(self, atom: Atom, ids: list[int], *, prove: bool = True) -> bool:
-        """No sub-cell of the robot's cell can be FULL for the region (``never_full``); a
-        proof not made yet is made only with ``prove`` (else: False, not proven).
-        """
+    def never_full(self, atom: Atom, ids: list[int]) -> bool:
+        """No sub-cell of the robot's cell can be FULL for the region (``never_full``)."""
         if atom.pred != "visible" or len(ids) != 1 or atom.b not in self.regions:
             return False
         key = (ids[0], atom.b)
         if key not in self._never:
-            if not prove:
-                return False
             self._never[key] = never_full(self.ctx, self.lattice.box(ids[0]), self.regions[atom.b])
         return self._never[key]
-
-    @property
-    def proofs(self) -> int:
-        """Vertex-lemma proofs tried so far (proven or not): progress of the loop."""
-        return len(self._never)
 
     def pair_values(self, atom: Atom) -> dict[tuple[int, int], bool | None]:
         """Values of a robot-robot atom on its labelled cell pairs (others: undetermined)."""
@@ -233,7 +217,7 @@ class Abstraction:
         refinement; ``planner.ltl.nnf.assume_false`` then may show the formula unsatisfiable.
         """
         reach = {r: _closure(problem, r) for r in self.robots}
-        fixed = self.fixed(relaxed=True, prove=True)
+        fixed = self.fixed(relaxed=True)
         out = set()
         for atom, positive in literals(problem.formula):
             rs = problem.atom_robots(atom)
@@ -293,15 +277,6 @@ class Abstraction:
         lat, maxd, out = self.lattice, self.lattice.max_depth, Work()
         for u in used:
             cells = dict(u.cells)
-            c0 = cells[u.atom.a]
-            if (
-                self.prune
-                and u.positive
-                and (c0, u.atom.b) not in self._never
-                and self.splittable(c0)
-                and self.never_full(u.atom, [c0])
-            ):
-                continue  # proven now: the literal is false on every refinement of c0
             if u.atom.pred == "visible":
                 c, target = cells[u.atom.a], self.target(u.atom, cells)
                 if self.is_pair(u.atom):

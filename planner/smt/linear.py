@@ -17,8 +17,9 @@ default, or Z3).
   X ψ_k -> !end_k & ψ_{k+1}; WX ψ_k -> end_k | ψ_{k+1}.
 * Horizons 1..H on one solver, assuming end_K and !end_j (j < K): the first plan is shortest.
 * Fewest assumptions (optimistic): among the shortest plans, one assuming few undetermined
-  one-robot literals; with ``guide_slack`` g, horizons K+1..K+g are searched too and the plan
-  assuming the fewest is returned (ties: the shortest), while ``horizon_tried`` stays K, the
+  one-robot literals; with ``guide_slack`` g, when that plan assumes more than
+  ``GUIDE_FEW`` literals, horizons K+1..K+g are searched too, and a longer plan is returned
+  when it assumes at least ``GUIDE_GAIN`` fewer than the best so far; ``horizon_tried`` stays K, the
   shortest length (the refinement loop's lower bound).
 """
 
@@ -56,6 +57,10 @@ from planner.smt.problem import (
     state_source,
 )
 from planner.smt.values import Values
+
+
+GUIDE_FEW = 2  # a shortest guide assuming at most this many literals is kept as it is
+GUIDE_GAIN = 2  # a longer guide is taken when it assumes at least this many fewer literals
 
 
 class LinearEncoder:
@@ -320,7 +325,7 @@ class LinearEncoder:
         b.fewest(assume, flags, deadline=deadline)
         best, best_k, best_model = b.count(flags), K, b.model
         for k2 in range(K + 1, min(self.p.horizon, K + self.guide_slack) + 1):
-            if best == 0 or time.perf_counter() >= deadline:
+            if best <= GUIDE_FEW or time.perf_counter() >= deadline:
                 break
             if self.built < k2:
                 self.add_layer(k2)
@@ -328,7 +333,7 @@ class LinearEncoder:
             longer = [self.end_var(k2), *[-self.end_var(j) for j in range(k2)]]
             if b.check(longer, deadline=deadline):
                 b.fewest(longer, flags, deadline=deadline)
-                if b.count(flags) < best:
+                if b.count(flags) <= best - GUIDE_GAIN:  # clearly better, else the shorter
                     best, best_k, best_model = b.count(flags), k2, b.model
         b.model = best_model
         return self._decode(best_k, t0, shortest=K)

@@ -258,7 +258,8 @@ class _Planner:
 
     def learned(self) -> int:
         """Labels computed or inherited, plus robot-robot pairs the problems list (a replan
-        lists pairs already labelled): the loop's progress besides splits."""
+        lists pairs already labelled): the loop's progress besides splits.
+        """
         listed = sum(len(p) for p in self.ab.pairs.values())
         return self.store.computed + self.store.inherited + listed
 

@@ -58,7 +58,6 @@ from planner.smt.problem import (
 )
 from planner.smt.values import Values
 
-
 GUIDE_FEW = 2  # a shortest guide assuming at most this many literals is kept as it is
 GUIDE_GAIN = 2  # a longer guide is taken when it assumes at least this many fewer literals
 

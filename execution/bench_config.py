@@ -57,27 +57,22 @@ PIPELINES = {
     # every label in full; refinement from the root as in the paper (Algorithm 3)
     "paper": Pipeline(method="paper", encoding="paper", fixed_n=PAPER_N),
 }
+
+
+def _without(**switch: bool) -> Pipeline:
+    """The fast pipeline with the named ingredients of ``Ingredients`` switched."""
+    return Pipeline(method="fast", encoding="linear", ingredients=Ingredients(**switch))
+
+
 # ``--ablation``: the fast pipeline with exactly one ingredient switched back
 ABLATION = {
     "fast / paper labels": Pipeline(method="paper", encoding="linear"),
     "fast / paper encoding": Pipeline(method="fast", encoding="paper"),
-    "fast / no hull-only pass": Pipeline(
-        method="fast", encoding="linear", ingredients=Ingredients(hull_first=False)
-    ),
-    "fast / eager MIXED cells": Pipeline(
-        method="fast", encoding="linear", ingredients=Ingredients(lazy_mixed=False)
-    ),
-    "fast / first optimistic plan": Pipeline(
-        method="fast", encoding="linear", ingredients=Ingredients(fewest_open=False)
-    ),
-    "fast / no pruning": Pipeline(
-        method="fast", encoding="linear", ingredients=Ingredients(prune=False)
-    ),
-    "fast / Z3 for the linear encoding": Pipeline(
-        method="fast", encoding="linear", ingredients=Ingredients(sat_solver=False)
-    ),
-    "fast / shortest guide only": Pipeline(
-        method="fast", encoding="linear", ingredients=Ingredients(guide_longer=False)
-    ),
+    "fast / no hull-only pass": _without(hull_first=False),
+    "fast / eager MIXED cells": _without(lazy_mixed=False),
+    "fast / first optimistic plan": _without(fewest_open=False),
+    "fast / no pruning": _without(prune=False),
+    "fast / Z3 for the linear encoding": _without(sat_solver=False),
+    "fast / shortest guide only": _without(guide_longer=False),
     "fast / fixed N = 10": Pipeline(method="fast", encoding="linear", fixed_n=PAPER_N),
 }

@@ -196,7 +196,7 @@ class _Planner:
             time_limit_s=max(self.left(), 0.001),
             fewest_open=self.fewest_open,
             solver=self.solver,
-            guide_slack=self.guide_slack if optimistic else 0,
+            guide_slack=self.guide_slack,
         )
         self.stats.planning_s += time.perf_counter() - t
         if not optimistic:

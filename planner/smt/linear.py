@@ -136,6 +136,7 @@ class LinearEncoder:
 
     # -- layers ---------------------------------------------------------------------------
     def add_layer(self, k: int) -> None:
+        opens = len(self.open_uses)
         for r in self.p.robots:
             cells = sorted(c for c, d in self.dist[r].items() if d <= k)
             self.layer[(r, k)] = cells
@@ -166,6 +167,8 @@ class LinearEncoder:
         end_k = self.end_var(k)
         for g in self.nodes:
             self._define(g, k, end_k)
+        if self.optimistic and self.fewest_open and len(self.open_uses) > opens:  # few assumed
+            self.b.prefer_false(self.open_uses[opens:])
         self.built = k
 
     def _exclusive(self, k: int) -> None:
@@ -302,14 +305,11 @@ class LinearEncoder:
                 if self.p.min_horizon > K:
                     continue
                 assume = [self.end_var(K), *[-self.end_var(j) for j in range(K)]]
-                fewest = self.optimistic and self.fewest_open and self.open_uses
-                if fewest:
-                    self.b.prefer_false(self.open_uses)  # a first model with few assumed
                 res = self.b.check(assume, deadline=deadline)
                 if res is None:
                     return self._outcome(OutcomeStatus.UNKNOWN, K, t0)
                 if res:
-                    if fewest:
+                    if self.optimistic and self.fewest_open and self.open_uses:
                         return self._fewest_plan(K, assume, t0=t0, deadline=deadline)
                     return self._decode(K, t0, shortest=K)
             return self._outcome(OutcomeStatus.INFEASIBLE, self.p.horizon, t0)
@@ -328,7 +328,6 @@ class LinearEncoder:
                 break
             if self.built < k2:
                 self.add_layer(k2)
-                b.prefer_false(flags)
             longer = [self.end_var(k2), *[-self.end_var(j) for j in range(k2)]]
             if b.check(longer, deadline=deadline):
                 b.fewest(longer, flags, deadline=deadline)

@@ -148,7 +148,10 @@ class Abstraction:
             return False
         key = (ids[0], atom.b)
         if key not in self._never:
-            self._never[key] = never_full(self.ctx, self.lattice.box(ids[0]), self.regions[atom.b])
+            up = self.lattice.parent(ids[0])  # proved for the parent: for every sub-box too
+            self._never[key] = self._never.get((up, atom.b), False) or never_full(
+                self.ctx, self.lattice.box(ids[0]), self.regions[atom.b]
+            )
         return self._never[key]
 
     def pair_values(self, atom: Atom) -> dict[tuple[int, int], bool | None]:

@@ -180,7 +180,9 @@ def minimise_uses(
     single-robot atom in an intermediate state is looked up at its source step state).
     """
     base, _ = pessimistic_truth(problem, steps)
-    on = {key for key, v in chosen.items() if v}
+    # the true undetermined ones: a literal true under the pessimistic values never needs
+    # its assumption (``val`` below reads it as true either way)
+    on = {key for key, v in chosen.items() if v and not base(*key)}
 
     def norm(L: Literal, state: State) -> State:
         k, j = state
@@ -208,13 +210,12 @@ def minimise_uses(
     if not check_plan(problem, steps, val):
         raise AssertionError("decoded optimistic plan does not satisfy its own encoding")
     order = sorted(on, key=lambda kv: (kv[1], str(kv[0][0]), kv[0][1]))
-    if problem.safe_between_steps and n > 1:  # the split condition is not monotone
-        for key in order:
+    _drop_greedy(order, on, lambda: check_plan(problem, steps, val))
+    if problem.safe_between_steps and n > 1:  # the split condition is not monotone: a
+        for key in [k for k in order if k in on]:  # last pass leaves no single key droppable
             on.discard(key)
             if not check_plan(problem, steps, val):
                 on.add(key)
-    else:
-        _drop_greedy(order, on, lambda: check_plan(problem, steps, val))
     out = []
     for L, state in sorted(on, key=lambda kv: (kv[1], str(kv[0][0]), kv[0][1])):
         pos = state_positions(steps, problem.robots, state)
@@ -228,7 +229,9 @@ def _drop_greedy(keys: list, on: set, ok: Callable[[], bool]) -> None:
     greedy pass would, testing whole runs of keys at once. The same result when ``ok`` is
     monotone in ``on`` (NNF formulas and separation are: a run whose removal keeps ``ok`` is
     removed key by key too, each test having a superset still on); about 2 log2(len) tests
-    per kept key instead of one per key.
+    per kept key instead of one per key. For any ``ok`` (the split condition is not
+    monotone), ``ok()`` holds on exit when it held on entry: a run stays dropped only when
+    ``ok()`` holds without it, else ``on`` is restored before the halves are tried.
     """
     if not keys:
         return

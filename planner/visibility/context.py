@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from planner.core.boxindex import BoxIndex
 from planner.core.pieces import PieceChain, stack_pieces
 from planner.visibility.geom import pad_planes
 from planner.visibility.mesh_pieces import convex_components, surface_shells
@@ -49,6 +50,7 @@ class Context:
         )
         self.pieces = pieces
         self.piece_planes, self.piece_lo, self.piece_hi, _ = stack_pieces(pieces)
+        self.piece_index = BoxIndex(self.piece_lo, self.piece_hi)  # candidate_pieces' grid
         surf = [s for sol in world.solids if not sol.exact_pieces for s in surface_shells(sol)]
         self.shells = (  # closed positive convex mesh shells, for the shell-crossing proof
             pad_planes([s[0] for s in surf]),

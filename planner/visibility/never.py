@@ -29,7 +29,7 @@ import numpy as np
 from planner.core.geometry import Box
 from planner.visibility.context import Context
 from planner.visibility.geom import EPS, BoxPair, clip_params, corners3, lift_box, pad_planes
-from planner.visibility.occluders import candidate_pieces, terrain_columns
+from planner.visibility.occluders import terrain_columns
 
 
 def _target_points(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -67,12 +67,12 @@ def never_full(ctx: Context, cell: Box, target: Box) -> bool:
     verts, ends = corners3(alo, ahi), _target_points(blo, bhi)
     p = np.repeat(verts, len(ends), axis=0)  # (8 * 9, 3): every vertex to every target point
     q = np.tile(ends, (len(verts), 1))
-    cand = candidate_pieces(ctx, sh)
-    if len(cand):
-        keep = _meets_every_cone_box(
-            verts, (blo, bhi), plo=ctx.piece_lo[cand], phi=ctx.piece_hi[cand]
-        )
-        if _one_piece_meets_all(ctx.piece_planes[cand[keep]], p, q, n_verts=len(verts)):
+    if len(ctx.pieces):
+        # the pieces whose bounds meet conv({v} ∪ T)'s for every vertex v: per axis,
+        # min over v of max(v, bhi) is max(alo, bhi) and max over v of min(v, blo) is
+        # min(ahi, blo) (the same set as _meets_every_cone_box, found through the grid)
+        keep = ctx.piece_index.query(np.minimum(ahi, blo), np.maximum(alo, bhi))
+        if _one_piece_meets_all(ctx.piece_planes[keep], p, q, n_verts=len(verts)):
             return True
     cols = terrain_columns(ctx, sh)  # only when no obstacle piece gave the proof
     if cols:

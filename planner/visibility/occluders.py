@@ -110,8 +110,7 @@ def candidate_pieces(ctx: Context, sh: Shaft | BoxPair) -> np.ndarray:
     """Indices of the pieces whose bounds meet the shaft's bounds."""
     if not len(ctx.pieces):
         return np.zeros(0, dtype=np.int64)
-    m = np.all((ctx.piece_lo <= sh.hi + EPS) & (ctx.piece_hi >= sh.lo - EPS), axis=1)
-    return np.flatnonzero(m)
+    return ctx.piece_index.query(sh.lo, sh.hi, EPS)
 
 
 def blocker_matrix(ctx: Context, sh: Shaft, *, p: np.ndarray, q: np.ndarray) -> np.ndarray:

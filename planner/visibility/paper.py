@@ -100,8 +100,7 @@ class Decomposition:
         sh_lo, sh_hi = pts.min(axis=0), pts.max(axis=0)
         cand: list[int] = []
         if len(ctx.pieces):
-            m = np.all((ctx.piece_lo <= sh_hi + EPS) & (ctx.piece_hi >= sh_lo - EPS), axis=1)
-            cand = [int(k) for k in np.flatnonzero(m)]
+            cand = ctx.piece_index.query(sh_lo, sh_hi, EPS).tolist()
         # pieces that a facet plane of H separates from H cannot cut it
         keep = []
         for k in cand:

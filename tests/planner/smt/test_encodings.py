@@ -215,6 +215,55 @@ def test_optimistic_uses_suffice(seed, enc, fewest):
     assert flloat_holds(problem.formula, trace, lits)
 
 
+def _with_used(problem, steps, used, lits):
+    """Per state (k, j): the literals true there once the reported ``used`` are assumed. A
+    one-robot literal assumed at a step state holds in the intermediate states where its robot
+    is still (j <= index) or already (j > index) in that step's cell."""
+    robots = problem.robots
+    extra: dict[tuple[int, int], set] = {}
+    for u in used:
+        k, j = u.state
+        extra.setdefault((k, j), set()).add((u.atom, u.positive))
+        if j or len(u.cells) != 1:
+            continue
+        i = robots.index(u.cells[0][0])
+        for jj in range(1, len(robots)):
+            if (jj <= i and k + 1 < len(steps)) or (jj > i and k > 0):
+                at = (k, jj) if jj <= i else (k - 1, jj)
+                extra.setdefault(at, set()).add((u.atom, u.positive))
+
+    def at(k, j):
+        pos = {r: (steps[k + 1][r] if i < j else steps[k][r]) for i, r in enumerate(robots)}
+        return true_lits(problem, pos if j else steps[k], lits) | extra.get((k, j), set())
+
+    return at
+
+
+@pytest.mark.parametrize("seed", range(40))
+@pytest.mark.parametrize("fewest", [False, True])
+@pytest.mark.parametrize("shape", [random_pair, random_shared])
+def test_optimistic_uses_suffice_for_two_robots(seed, fewest, shape):
+    """Two robots, the one-robot-at-a-time rule on: the reported undetermined literals,
+    assumed per state, make the formula hold (flloat) and leave a switch point at every
+    transition (checked here as in the oracle's ``executed_ok``)."""
+    problem = shape(seed)
+    assert problem.safe_between_steps
+    out = solve(problem, optimistic=True, fewest_open=fewest)
+    if out.status != "found":
+        return
+    lits = nnf_literals(problem.formula)
+    at = _with_used(problem, out.steps, out.used, lits)
+    for u in out.used:
+        assert problem.atom_value(u.atom, dict(u.cells)) is None
+    n, R = len(out.steps), len(problem.robots)
+    assert flloat_holds(problem.formula, [at(k, 0) for k in range(n)], lits)
+    for k in range(n - 1):
+        a, b, mids = at(k, 0), at(k + 1, 0), [at(k, j) for j in range(1, R)]
+        assert any(
+            all(a <= m for m in mids[:p]) and all(b <= m for m in mids[p:]) for p in range(R)
+        ), (k, out.steps, out.used)
+
+
 def line_pair(*, safe: bool, horizon: int):
     """x on 0-1-2, y on 10-11-12; visible(x,y) iff y is level with x or one ahead."""
     xs, nbx = grid(1, 3)

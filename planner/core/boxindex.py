@@ -60,7 +60,8 @@ class BoxIndex:
 
     def query(self, qlo: np.ndarray, qhi: np.ndarray, eps: float = 0.0) -> np.ndarray:
         """Ascending indices i with ``lo[i] <= qhi + eps`` and ``hi[i] >= qlo - eps`` on every
-        axis (exactly the brute-force test's answer)."""
+        axis (exactly the brute-force test's answer).
+        """
         qlo = np.asarray(qlo, dtype=np.float64) - eps
         qhi = np.asarray(qhi, dtype=np.float64) + eps
         if self.g:

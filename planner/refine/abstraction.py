@@ -149,7 +149,8 @@ class Abstraction:
         key = (ids[0], atom.b)
         if key not in self._never:
             up = self.lattice.parent(ids[0])  # proved for the parent: for every sub-box too
-            self._never[key] = self._never.get((up, atom.b), False) or never_full(
+            inherited = up is not None and self._never.get((up, atom.b), False)
+            self._never[key] = inherited or never_full(
                 self.ctx, self.lattice.box(ids[0]), self.regions[atom.b]
             )
         return self._never[key]

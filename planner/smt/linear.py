@@ -62,6 +62,10 @@ GUIDE_FEW = 2  # a shortest guide assuming at most this many literals is kept as
 GUIDE_GAIN = 2  # a longer guide is taken when it assumes at least this many fewer literals
 
 
+class _Late(Exception):
+    """The time limit passed while a layer was being encoded."""
+
+
 class LinearEncoder:
     """Incremental encoder; ``solve`` tries horizons 1..H (``solver``: a back end name)."""
 
@@ -100,6 +104,7 @@ class LinearEncoder:
         self._nbrs: dict[int, list[int]] = {}
         self.open_uses: list[int] = []  # one-robot literals that hold by assumption
         self.built = -1
+        self.deadline = float("inf")  # set by solve; encoding a layer stops past it (_Late)
 
     # -- clauses --------------------------------------------------------------------------
     def clause(self, *lits: int) -> None:
@@ -161,6 +166,8 @@ class LinearEncoder:
         if k > 0 and self.p.exclusive and self.n > 1:
             self._exclusive(k)
         for L in self.lits:
+            if time.perf_counter() > self.deadline:
+                raise _Late
             self._define_literal(L, (k, 0))
         if k > 0 and self.p.safe_between_steps and self.n > 1:
             self._dominance(k - 1)
@@ -278,6 +285,8 @@ class LinearEncoder:
             self.clause(-split[j], split[j - 1])  # p >= j+1 implies p >= j
         for j in range(1, self.n):
             a = split[j - 1]
+            if time.perf_counter() > self.deadline:
+                raise _Late
             for L in self.lits:
                 src = state_source(self.p, L[0], j)
                 now, nxt = self.lit_var(L, (k, 0)), self.lit_var(L, (k + 1, 0))
@@ -294,7 +303,7 @@ class LinearEncoder:
     # -- solving --------------------------------------------------------------------------
     def solve(self, *, time_limit_s: float = 600.0) -> Outcome:
         t0 = time.perf_counter()
-        deadline = t0 + time_limit_s
+        deadline = self.deadline = t0 + time_limit_s
         try:
             if self.built < 0:
                 self.add_layer(0)
@@ -313,6 +322,8 @@ class LinearEncoder:
                         return self._fewest_plan(K, assume, t0=t0, deadline=deadline)
                     return self._decode(K, t0, shortest=K)
             return self._outcome(OutcomeStatus.INFEASIBLE, self.p.horizon, t0)
+        except _Late:
+            return self._outcome(OutcomeStatus.UNKNOWN, max(self.built, 0), t0)
         finally:
             self.b.close()
 
@@ -327,7 +338,10 @@ class LinearEncoder:
             if best <= GUIDE_FEW or time.perf_counter() >= deadline:
                 break
             if self.built < k2:
-                self.add_layer(k2)
+                try:
+                    self.add_layer(k2)
+                except _Late:  # no time for longer guides: the best so far
+                    break
             longer = [self.end_var(k2), *[-self.end_var(j) for j in range(k2)]]
             if b.check(longer, deadline=deadline):
                 b.fewest(longer, flags, deadline=deadline)

@@ -58,6 +58,8 @@ class Context:
             np.array([s[2] for s in surf]).reshape(-1, 3),
         )
         self.heightfields = list(world.heightfields)
+        # no terrain column reaches above this height (their tops are surface minima)
+        self.terrain_top = max((float(np.max(h.heights)) for h in self.heightfields), default=-np.inf)
         verts = np.asarray(world.vertices, dtype=np.float64).reshape(-1, 3)
         faces = np.asarray(world.faces, dtype=np.int64).reshape(-1, 3)
         self.tris = verts[faces]

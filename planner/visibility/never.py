@@ -67,13 +67,16 @@ def never_full(ctx: Context, cell: Box, target: Box) -> bool:
     verts, ends = corners3(alo, ahi), _target_points(blo, bhi)
     p = np.repeat(verts, len(ends), axis=0)  # (8 * 9, 3): every vertex to every target point
     q = np.tile(ends, (len(verts), 1))
+    # a piece's bounds meet conv({v} ∪ T)'s for every vertex v iff they meet this box: per
+    # axis, min over v of max(v, bhi) is max(alo, bhi), max over v of min(v, blo) is
+    # min(ahi, blo) (the same set as _meets_every_cone_box, found through the grid)
+    qlo, qhi = np.minimum(ahi, blo), np.maximum(alo, bhi)
     if len(ctx.pieces):
-        # the pieces whose bounds meet conv({v} ∪ T)'s for every vertex v: per axis,
-        # min over v of max(v, bhi) is max(alo, bhi) and max over v of min(v, blo) is
-        # min(ahi, blo) (the same set as _meets_every_cone_box, found through the grid)
-        keep = ctx.piece_index.query(np.minimum(ahi, blo), np.maximum(alo, bhi))
+        keep = ctx.piece_index.query(qlo, qhi)
         if _one_piece_meets_all(ctx.piece_planes[keep], p, q, n_verts=len(verts)):
             return True
+    if qlo[2] > ctx.terrain_top:  # no terrain column reaches the box (none would be kept)
+        return False
     cols = terrain_columns(ctx, sh)  # only when no obstacle piece gave the proof
     if cols:
         planes = pad_planes(cols)  # boxes: rows -x <= -lo (0..2) and x <= hi (3..5)

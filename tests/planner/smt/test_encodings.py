@@ -371,3 +371,36 @@ def test_fixed_undetermined_values_stay_false_optimistically(enc):
 def test_unknown_encoding_rejected():
     with pytest.raises(ValueError):
         solve(random_single(0), encoding="nope")
+
+
+@pytest.mark.parametrize("solver", ["sat", "z3"])
+def test_encoding_stops_at_the_time_limit(solver):
+    """A time limit that passes while the linear encoding is being built gives ``unknown``,
+    and the encoder stops reading values at once (not after building every layer)."""
+    ids, nb = grid(6, 6)
+    atoms = [Atom("visible", "x", f"R{i}") for i in range(20)]
+    values = {(a, c): None for a in atoms for c in ids}
+    calls = []
+
+    def counted(problem):
+        inner = problem.atom_value
+        return dataclasses.replace(
+            problem, atom_value=lambda atom, pos: calls.append(1) or inner(atom, pos)
+        )
+
+    f = Eventually(atoms[0])
+    for a in atoms[1:]:
+        f = And(f, Eventually(a))
+    problem = counted(
+        make_problem(
+            robots=["x"], cells={"x": ids}, nbrs=nb, start={"x": 0}, values=values,
+            formula=f, horizon=8,
+        )
+    )
+    full = smt_solve(problem, encoding="linear", solver=solver, optimistic=True)
+    assert full.status == "found"
+    n_full = len(calls)
+    calls.clear()
+    late = smt_solve(problem, encoding="linear", solver=solver, optimistic=True, time_limit_s=0.0)
+    assert late.status == "unknown"
+    assert len(calls) * 10 < n_full

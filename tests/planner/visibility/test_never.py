@@ -106,3 +106,34 @@ def test_random_walls_never_claim_a_full_sub_box():
             for sub in _sub_boxes(cell, rng, 6):
                 assert not world.hull_free(sub, target)
     assert claims >= 10  # the test exercises the proof, not only its refusals
+
+
+def test_terrain_and_turbines_claims_hold_and_the_terrain_skip_changes_nothing():
+    """On rolling terrain with turbines: every claim is confirmed by sampling, and skipping
+    the terrain columns when the cone box lies above every column top (``terrain_top``)
+    gives the same answers as always building them."""
+    import copy
+
+    from tests.planner.world.scenes import wind_farm
+
+    world = World(wind_farm(4, seed=2, size=64.0, grid=17))
+    ctx = context(world)
+    always = copy.copy(ctx)
+    always.terrain_top = np.inf  # never skip the terrain columns
+    rng = np.random.default_rng(5)
+    claims = skipped = 0
+    for _ in range(120):
+        lo = rng.uniform(0, 56, 3) * np.array([1.0, 1.0, 0.5])
+        cell = B(lo, lo + rng.uniform(1, 10, 3))
+        tl = rng.uniform(0, 60, 3) * np.array([1.0, 1.0, 0.5])
+        target = B(tl, tl + rng.uniform(0.5, 4, 3))
+        got = never_full(ctx, cell, target)
+        assert got == never_full(always, cell, target)
+        skipped += float(min(cell.hi[2], target.lo[2])) > ctx.terrain_top
+        if got:
+            claims += 1
+            for p in rng.uniform(cell.lo_arr, cell.hi_arr, size=(4, 3)):
+                assert _some_blocked_segment(world, p, target, grid=3)
+            for sub in _sub_boxes(cell, rng, 4):
+                assert not world.hull_free(sub, target)
+    assert claims >= 5 and skipped >= 5

@@ -98,6 +98,49 @@ def point_mass_move(
 
 
 @njit(cache=True)
+def kinematic_step(
+    ref_pos, ref_vel, ref_acc, pos, vel, rows, v, gust, k, prev, acc, clear_lo, clear_hi,
+    clear_in,
+):  # pragma: no cover - compiled
+    """One point-mass step of rows ``rows`` (:meth:`envs.kinematic.KinematicEngine.step`):
+    ``prev`` gets their positions, the references go towards velocities ``v`` (m, 3)
+    (:func:`reference_velocity`; ``v`` without rows: they were moved already), ``acc`` gets
+    the accelerations (:func:`point_mass_acc`); unless one may reach A_MAX (a squared norm
+    summed here not below ``k[7]``: its bound needs the ``np.einsum`` norm), the rows move
+    (:func:`point_mass_move`, every norm below A_MAX) and the new positions are tested
+    against their clear boxes (:func:`in_boxes`). ``k``: dt, accel, leash (the reference),
+    h, KP, KD, A_MAX, the squared-norm bound, the touching bound.
+
+    Returns:
+        -1 when nothing moved (a norm is needed), else 1 if two drones may touch (the
+        closest pair within ``k[8]``) plus 2 if a drone's end is not in its clear box.
+    """
+    m, d = rows.shape[0], clear_lo.shape[1]
+    for i in range(m):
+        for j in range(3):
+            prev[i, j] = pos[rows[i], j]
+    if v.shape[0] > 0:
+        reference_velocity(ref_pos, ref_vel, ref_acc, rows, v, prev, k[0], k[1], k[2])
+    gains = k[3:7]
+    point_mass_acc(ref_pos, ref_vel, ref_acc, pos, vel, rows, gust, gains, acc)
+    for i in range(m):
+        if not acc[i, 0] * acc[i, 0] + acc[i, 1] * acc[i, 1] + acc[i, 2] * acc[i, 2] < k[7]:
+            return -1
+    closest = point_mass_move(pos, vel, rows, acc, np.zeros(m), prev, gains)
+    status = 1 if closest <= k[8] else 0
+    q, lo, hi = np.empty((m, d)), np.empty((m, d)), np.empty((m, d))
+    flag, inside = np.empty(m, dtype=np.bool_), np.empty(m, dtype=np.bool_)
+    for i in range(m):
+        r = rows[i]
+        flag[i] = clear_in[r]
+        for j in range(d):
+            q[i, j], lo[i, j], hi[i, j] = pos[r, j], clear_lo[r, j], clear_hi[r, j]
+    if not in_boxes(q, lo, hi, flag, inside):
+        status += 2
+    return status
+
+
+@njit(cache=True)
 def clip_finite(a, low, high):  # pragma: no cover - compiled
     """Clip (m, k) ``a`` into ``[low, high]`` ((k,) bounds) in place if every value is
     finite (as ``np.minimum(np.maximum(a, low), high)``); returns whether they all are.

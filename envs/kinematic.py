@@ -26,7 +26,7 @@ import numpy as np
 import pybullet as p
 
 from envs.engine import ZERO, TeamEngine
-from envs.kernels import point_mass_acc, point_mass_move
+from envs.kernels import kinematic_step, point_mass_move
 from envs.quadrotor import COLLISION_RADIUS, GRAVITY, MASS
 
 KP = 16.0  # 1/s^2, position gain
@@ -35,13 +35,17 @@ A_MAX = 1.25 * GRAVITY  # m/s^2, acceleration bound
 LEVEL = np.array([0.0, 0.0, 0.0, 1.0])
 _EYE = np.eye(3)
 _TOUCH2 = (2 * COLLISION_RADIUS) ** 2  # m^2, two centres this close touch
+# an acceleration whose squared norm (summed in any order, fused or not) is below this has a
+# norm below A_MAX (rounding moves a sum of three squares by < 1e-15 of it): not bounded
+_SAFE2 = A_MAX * A_MAX * (1.0 - 1e-6)
+_NO_ROWS = np.zeros((0, 3))  # no velocity commands: the references were moved already
 
 
 class KinematicEngine(TeamEngine):
     """The team as point masses (same interface as :class:`envs.engine.TeamEngine`)."""
 
     _pairs: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # n -> the i < j index pairs
-    _calm: dict[int, np.ndarray] = {}  # m -> (m, 3) zeros: no gust
+    _rows_cache: tuple | None = None  # (reference, live agents, what _live_rows returns)
 
     def step(
         self,
@@ -60,27 +64,48 @@ class KinematicEngine(TeamEngine):
             live agent -> what it collided with (``obstacle <i>``, ``drone <name>``, ``bounds``).
         """
         live = list(commands)
-        rows = self.rows_of(live)
-        self._advance_references(commands, rows)
+        rows, idx, prev, acc, calm = self._live_rows(live)
+        if self.config.action_type == "velocity":  # the kernel moves the references
+            team = getattr(commands, "team", None)  # envs.spaces.TeamCommands: one array
+            if team is None:
+                team = [ZERO if (c := commands[a]) is None else c for a in live]
+            v = np.ascontiguousarray(team, dtype=np.float64)
+        else:
+            self._advance_references(commands, rows)
+            v = _NO_ROWS
         forces = self._wind_forces(live, order, rng)
-        idx = self.row_indices(rows)
-        m = len(idx)
-        gust = self._calm.get(m)
-        if gust is None:
-            gust = self._calm[m] = np.zeros((m, 3))  # the gust term, zero without wind
+        gust = calm  # the gust term, zero without wind
         if forces:
             gust = np.array([forces[a] / MASS if a in forces else ZERO for a in live])
-        ref, gains = self.reference, self._gains
-        acc = np.empty((m, 3))
-        point_mass_acc(ref.pos, ref.vel, ref.acc, self.pos, self.vel, idx, gust, gains, acc)
-        norm = np.sqrt(np.einsum("ij,ij->i", acc, acc))  # as before (einsum may fuse)
-        prev = np.empty((m, 3))
-        closest = point_mass_move(self.pos, self.vel, idx, acc, norm, prev, gains)
+        ref = self.reference
+        status = kinematic_step(
+            ref.pos, ref.vel, ref.acc, self.pos, self.vel, idx, v, gust, self._k, prev, acc,
+            self._clear_lo, self._clear_hi, self._clear_in,
+        )
+        if status < 0:  # an acceleration may reach A_MAX: bounded by its einsum norm
+            norm = np.sqrt(np.einsum("ij,ij->i", acc, acc))  # as before (einsum may fuse)
+            closest = point_mass_move(self.pos, self.vel, idx, acc, norm, prev, self._gains)
+            status = 2 + (closest <= _TOUCH2 * (1.0 + 1e-9))
         hits: dict[str, str] = {}
-        if closest <= _TOUCH2 * (1.0 + 1e-9):  # maybe touching: the exact test
+        if status & 1:  # maybe touching: the exact test
             self._touching(live, self.pos[rows], hits)
-        self._check_paths(live, rows, prev=prev, hits=hits)
+        if status & 2:  # a drone left its clear box: the path and bounds checks
+            self._check_paths(live, rows, prev=prev, hits=hits)
         return hits
+
+    def _live_rows(self, live: list[str]) -> tuple:
+        """Rows, row numbers, scratch arrays (positions before the step, accelerations) and
+        the zero gust of the live agents, kept while they and the reference stay the same.
+        """
+        got = self._rows_cache
+        if got is not None and got[0] is self.reference and got[1] == live:
+            return got[2]
+        rows = self.rows_of(live)
+        idx = self.row_indices(rows)
+        m = len(idx)
+        out = (rows, idx, np.empty((m, 3)), np.empty((m, 3)), np.zeros((m, 3)))
+        self._rows_cache = (self.reference, live, out)
+        return out
 
     def _touching(self, live: list[str], pos: np.ndarray, hits: dict[str, str]) -> None:
         """Record drones whose centres are within two body radii of another's."""
@@ -105,6 +130,10 @@ class KinematicEngine(TeamEngine):
         """The team at rest at its starts, level (quaternion (0, 0, 0, 1), no rotation)."""
         super().reset(starts)
         self._gains = np.array([self.config.control_dt, KP, KD, A_MAX])
+        ref = self.reference  # the constants of envs.kernels.kinematic_step
+        self._k = np.array(
+            [ref.dt, ref.accel, ref.leash, *self._gains, _SAFE2, _TOUCH2 * (1.0 + 1e-9)]
+        )
         self.quat[:], self.ang_vel[:], self.rot[:] = LEVEL, 0.0, _EYE
 
     def teleport(self, agent: str, pos: np.ndarray) -> None:

@@ -10,6 +10,7 @@ from envs.kernels import (
     clip_finite,
     gather_clip,
     in_boxes,
+    kinematic_step,
     pid_attitude,
     point_mass_acc,
     point_mass_move,
@@ -66,6 +67,58 @@ def test_reference_and_point_mass_steps_equal_their_numpy_forms(seed):
         assert _same(pos_k, p1) and _same(vel_k, v1) and _same(prev, p0)
         pairs = [np.sum((p1[i] - p1[j]) ** 2) for i in range(n) for j in range(i + 1, n)]
         assert closest == pytest.approx(min(pairs, default=np.inf), rel=1e-12)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_fused_kinematic_step_equals_the_separate_kernels(seed):
+    """kinematic_step against the calls it fuses (the reference update, the accelerations,
+    the einsum norms, the move, the clear-box test), on a subset of rows in any order, with
+    and without velocity commands, accelerations on both sides of A_MAX, clear boxes that
+    hold the new positions or not (NaN: none), 2D and 3D boxes."""
+    rng = np.random.default_rng(10 + seed)
+    dt, amax, touch = 1 / 48, 12.25, 0.0144 * (1 + 1e-9)
+    k = np.array([dt, 4.0, 0.5, dt, 16.0, 8.0, amax, amax * amax * (1 - 1e-6), touch])
+    gains = k[3:7]
+    seen = set()
+    for _ in range(300):
+        n, sc = int(rng.integers(1, 9)), 10.0 ** rng.uniform(-2, 0.7)
+        rows = rng.permutation(n)[: int(rng.integers(1, n + 1))]
+        m, d = len(rows), int(rng.integers(2, 4))
+        ref = [rng.normal(0, sc, (n, 3)) for _ in range(3)]
+        pos, vel = rng.normal(0, sc, (n, 3)), rng.normal(0, sc, (n, 3))
+        v = rng.normal(0, sc, (m, 3)) if rng.random() < 0.7 else np.zeros((0, 3))
+        gust = rng.normal(0, sc, (m, 3))
+        half = rng.uniform(0, 0.3, (n, 1))
+        lo, hi = pos[:, :d] - half, pos[:, :d] + half
+        lo[rng.random(n) < 0.2] = np.nan
+        flag = rng.random(n) < 0.8
+        # the separate calls (the engine's steps before the fused kernel)
+        r_g, p_g, v_g = [a.copy() for a in ref], pos.copy(), vel.copy()
+        prev_g = p_g[rows].copy()
+        if len(v):
+            reference_velocity(*r_g, rows, v, prev_g, dt, 4.0, 0.5)
+        acc_g = np.empty((m, 3))
+        point_mass_acc(*r_g, p_g, v_g, rows, gust, gains, acc_g)
+        norm = np.sqrt(np.einsum("ij,ij->i", acc_g, acc_g))
+        closest = point_mass_move(p_g, v_g, rows, acc_g, norm, prev_g, gains)
+        inside = np.empty(m, bool)
+        every = in_boxes(p_g[rows][:, :d], lo[rows], hi[rows], flag[rows], inside)
+        # fused, with the engine's fallback when it returns -1
+        r_f, p_f, v_f = [a.copy() for a in ref], pos.copy(), vel.copy()
+        prev_f, acc_f = np.empty((m, 3)), np.empty((m, 3))
+        status = kinematic_step(*r_f, p_f, v_f, rows, v, gust, k, prev_f, acc_f, lo, hi, flag)
+        seen.add(status)
+        if status < 0:
+            assert norm.max() >= amax * (1 - 1e-6) ** 0.5 * (1 - 1e-12)
+            assert np.array_equal(p_f, pos) and np.array_equal(v_f, vel)  # nothing moved
+            nf = np.sqrt(np.einsum("ij,ij->i", acc_f, acc_f))
+            point_mass_move(p_f, v_f, rows, acc_f, nf, prev_f, gains)
+        else:
+            assert norm.max() <= amax
+            assert status == (closest <= touch) + 2 * (not every)
+        for want, got in zip((*r_g, p_g, v_g, prev_g, acc_g), (*r_f, p_f, v_f, prev_f, acc_f)):
+            assert _same(want, got)
+    assert seen == {-1, 0, 1, 2, 3}
 
 
 def test_clip_gather_and_box_tests_equal_their_numpy_forms():

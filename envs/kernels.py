@@ -176,6 +176,30 @@ def gather_clip(source, idx, low, high, out):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
+def team_gather_clip(pos, vel, quat, ang, flags, idx, low, high, out):  # pragma: no cover
+    """:func:`gather_clip` from the source vector of :mod:`envs.team_obs`: the team's state
+    arrays and the flags, each flattened, one after the other (``np.concatenate(...,
+    axis=None)``'s order).
+    """
+    source = np.empty(pos.size + vel.size + quat.size + ang.size + flags.size)
+    at = _put(source, 0, pos)
+    at = _put(source, at, vel)
+    at = _put(source, at, quat)
+    at = _put(source, at, ang)
+    _put(source, at, flags)
+    gather_clip(source, idx, low, high, out)
+
+
+@njit(cache=True)
+def _put(source, at, a):  # pragma: no cover - compiled
+    """Copy ``a`` (flattened in C order) into ``source`` from ``at``; returns where it ends."""
+    for x in a.flat:
+        source[at] = x
+        at += 1
+    return at
+
+
+@njit(cache=True)
 def in_boxes(q, lo, hi, flag, inside):  # pragma: no cover - compiled
     """``inside[i]``: row i of ``q`` lies in the closed box ``(lo[i], hi[i])`` (NaN: no box);
     returns whether every row does and has ``flag[i]``.

@@ -331,19 +331,24 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
 
     def _infos(self, live: list[str]) -> dict[str, dict]:
         """Every live agent's info (their ``atoms`` dicts are one copy, made per step)."""
-        atoms, mon, rows = dict(self.atom_values), self.monitor, self.engine.rows
+        atoms, mon, dims = dict(self.atom_values), self.monitor, self.world.dimensions
         verdict, presumably, tick = mon.verdict.value, bool(mon.presumably), mon.ticks - 1
-        at = self.engine.pos[:, : self.world.dimensions].tolist()
+        pos = self.engine.pos
+        at = (pos if dims == pos.shape[1] else pos[:, :dims]).tolist()
+        if live != self.possible_agents:  # the rows of the live ones (rows: scene order)
+            rows = self.engine.rows
+            at = [at[rows[a]] for a in live]
+        collision = self._collision.get
         return {
             a: {
                 "atoms": atoms,
                 "verdict": verdict,
                 "presumably": presumably,
                 "tick": tick,
-                "collision": self._collision.get(a),
-                "position": at[rows[a]],
+                "collision": collision(a),
+                "position": p,
             }
-            for a in live
+            for a, p in zip(live, at)
         }
 
     # ------------------------------------------------- hooks for execution/

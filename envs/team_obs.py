@@ -13,7 +13,7 @@ from collections.abc import Sequence
 import numpy as np
 from gymnasium import spaces
 
-from envs.kernels import gather_clip
+from envs.kernels import gather_clip, team_gather_clip
 from envs.spaces import STATE_SIZE, VERDICTS
 
 _CODE = {True: 1.0, False: 0.0, None: 0.5}  # envs.monitoring.encode_value
@@ -94,14 +94,20 @@ class TeamObserver:
             onehot = [1.0 if verdict == v else 0.0 for v in VERDICTS]
             codes = [*(_CODE[v] for v in values), *onehot, *extra]
             flags = self._flags[codes_of] = np.array(codes, dtype=np.float64)
-        parts = [*team, flags]
-        if offsets is not None:
-            parts.append(offsets)
-        source = np.concatenate(parts, axis=None)  # each part flattened
         key = tuple(live)
         if key not in self._stacked:
             self._stacked[key] = self._stack(key)
         stacked = self._stacked[key]
+        if stacked is not None and offsets is None:  # one kernel copies and gathers
+            idx, low, high = stacked
+            obs = np.empty(idx.shape, dtype=np.float32)  # fresh arrays every step
+            pos, vel, quat, ang = team
+            team_gather_clip(pos, vel, quat, ang, flags, idx, low, high, obs)
+            return dict(zip(live, obs))
+        parts = [*team, flags]
+        if offsets is not None:
+            parts.append(offsets)
+        source = np.concatenate(parts, axis=None)  # each part flattened
         if stacked is None:  # the agents' observations differ in length
             out = {}
             for a in live:

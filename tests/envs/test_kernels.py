@@ -17,6 +17,7 @@ from envs.kernels import (
     quat_rot,
     reference_velocity,
     rotor_wrench,
+    team_gather_clip,
 )
 
 
@@ -139,6 +140,13 @@ def test_clip_gather_and_box_tests_equal_their_numpy_forms():
     out = np.empty((4, 20), np.float32)
     gather_clip(source, idx, lo, hi, out)
     want = np.minimum(np.maximum(source[idx].astype(np.float32), lo), hi)
+    assert np.array_equal(out, want, equal_nan=True)
+    team = [rng.normal(0, 1e3, (5, k)) for k in (3, 3, 4, 3)]  # the observer's one kernel
+    team[1] = team[1][::-1]  # not contiguous
+    source = np.concatenate([*team, source[:3]], axis=None)
+    idx = rng.integers(0, len(source), (4, 20))
+    gather_clip(source, idx, lo, hi, want := np.empty((4, 20), np.float32))
+    team_gather_clip(*team, source[-3:].copy(), idx, lo, hi, out)
     assert np.array_equal(out, want, equal_nan=True)
     q = rng.uniform(0, 1, (6, 3))
     blo, bhi = q - rng.uniform(-0.1, 0.5, (6, 3)), q + rng.uniform(-0.1, 0.5, (6, 3))

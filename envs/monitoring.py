@@ -126,6 +126,7 @@ class AtomMonitor(ProofBoxes):
         n = len(self.atoms)  # per atom: the box of a remembered whole-box proof, its value
         self._box_lo, self._box_hi = np.full((n, self.dims), np.nan), np.full((n, self.dims), np.nan)
         self._box_value: list[bool | None] = [None] * n
+        self._box_dict: dict[str, bool | None] | None = None  # the values keyed, made once
         self._team_lo = self._team_hi = self._box_lo  # per robot: see _team_boxes
         self.reset(seed)
 
@@ -177,7 +178,10 @@ class AtomMonitor(ProofBoxes):
         """
         lo = self._team_lo
         if team.shape == lo.shape and in_boxes(team, lo, self._team_hi, self._true, self._inside):
-            return self._values(self._box_value)  # every atom in its proof box
+            got = self._box_dict  # every atom in its proof box: their values (a fresh dict)
+            if got is None:
+                got = self._box_dict = self._values(self._box_value)
+            return got.copy()
         return self._evaluate(team[self._robot_rows], dict(zip(self._robot_names, team)))
 
     def _team_boxes(self) -> None:
@@ -227,6 +231,7 @@ class AtomMonitor(ProofBoxes):
         else:
             self._box_lo[i], self._box_hi[i] = box
         self._box_value[i] = value
+        self._box_dict = None
 
     def _check(
         self, rest: list[int], at: Mapping[str, np.ndarray], out: dict[str, bool | None]

@@ -30,7 +30,7 @@ from envs.spaces import (
     one_hot_states,
     to_command,
 )
-from envs.team_obs import TeamObserver
+from envs.team_obs import TeamObserver, team_infos
 from planner.core.errors import InputError
 from planner.core.geometry import lift_points
 from planner.ltl import Monitor, Verdict, parse
@@ -38,6 +38,7 @@ from planner.ltl.ast import atoms as formula_atoms
 from planner.scene import Scene, load_scene
 from planner.world import World
 
+_VALUE = {v: v.value for v in Verdict}  # a verdict's str (without the enum's property)
 
 class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
     """Crazyflie-class quadrotors flying a park-rangers scene, one agent per scene robot.
@@ -205,7 +206,7 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         self.sim_time = 0.0
         self.steps = 0
         self._collision: dict[str, str | None] = {}
-        self._tick_values: tuple | None = None  # (monitor, atom values) of the last tick
+        self._tick_values: tuple = ()  # (monitor, atom values) of the last tick
 
     # ----------------------------------------------------------------- spaces
     def observation_space(self, agent: str) -> spaces.Box:
@@ -245,10 +246,11 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         self.agents = list(self.possible_agents)
         self._collision = {a: None for a in self.possible_agents}
         self.monitor = self._template.copy()
-        self.sim_time, self.steps, self._tick_values = 0.0, 0, None
+        self.sim_time, self.steps, self._tick_values = 0.0, 0, ()
         self._tick()
         self.rewards.reset(self.monitor)
-        return self._observe_all(self.agents), self._infos(self.agents)
+        verdict = _VALUE[self.monitor.verdict]
+        return self._observe_all(self.agents, verdict), self._infos(self.agents, verdict)
 
     # ------------------------------------------------------------------- step
     def step(self, actions: dict[str, Any]) -> tuple[
@@ -271,21 +273,25 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         live = list(self.agents)
         if not live:
             return {}, {}, {}, {}, {}
-        for box in self._scheduled.pop(self.steps + 1, ()):
-            self.add_obstacle(box)
+        if self._scheduled:
+            for box in self._scheduled.pop(self.steps + 1, ()):
+                self.add_obstacle(box)
         hits = self.engine.step(self._commands(live, actions), self.possible_agents, self._rng())
-        self.steps += 1
-        self.sim_time = self.steps * self.config.control_dt
+        cfg, self.steps = self.config, self.steps + 1
+        self.sim_time = self.steps * cfg.control_dt
         self._tick()
-        truncate = self.steps >= self.config.max_steps
-        decided = self.monitor.verdict != Verdict.INCONCLUSIVE
+        mon = self.monitor
+        truncate = self.steps >= cfg.max_steps
+        decided = mon.verdict != Verdict.INCONCLUSIVE
         if truncate and not decided:  # the trace ends here: its finite-trace value
-            self.monitor.finish()
-        self.rewards.tick(self.monitor, closed=truncate and not decided)
-        decided = decided and self.config.terminate_on_verdict
-        self._collision.update(hits)  # the live agents' entries were None
+            mon.finish()
+        self.rewards.tick(mon, closed=truncate and not decided)
+        decided = decided and cfg.terminate_on_verdict
+        if hits:
+            self._collision.update(hits)  # the live agents' entries were None
         rew, term, trunc = self.rewards.outcomes(live, hits, truncate=truncate, decided=decided)
-        obs, infos = self._observe_all(live), self._infos(live)
+        verdict = _VALUE[mon.verdict]
+        obs, infos = self._observe_all(live, verdict), self._infos(live, verdict)
         for a in hits:
             self.engine.remove(a)
         if hits or truncate or decided:
@@ -311,45 +317,34 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
 
     # ------------------------------------------------------------- monitoring
     def _tick(self) -> None:
-        self.atom_values = self.atom_monitor.evaluate_team(
-            self.engine.pos[:, : self.world.dimensions]
-        )
-        now = (self.monitor, tuple(self.atom_values.values()))
+        pos = self.engine.pos  # the team in scene dims (a 3D team: the array itself)
+        team = pos if pos.shape[1] == self.world.dimensions else pos[:, : self.world.dimensions]
+        self.atom_values = values = self.atom_monitor.evaluate_team(team)
+        now = (self.monitor, tuple(values.values()))
         same, self._tick_values = now == self._tick_values, now  # the monitor read them last
-        self.monitor.step(self.atom_values, unchanged=same)
+        self.monitor.step(values, unchanged=same)
 
-    def _observe_all(self, live: list[str]) -> dict[str, np.ndarray]:
-        e, mon = self.engine, self.monitor
-        extra = automaton_features(self._state_index, mon) if self.config.observe_automaton else []
+    def _observe_all(self, live: list[str], verdict: str) -> dict[str, np.ndarray]:
+        e, mon, cfg = self.engine, self.monitor, self.config
+        extra = automaton_features(self._state_index, mon) if cfg.observe_automaton else []
         offsets = None
-        if self.config.observe_regions:
+        if cfg.observe_regions:
             offsets = self._centres[None, :, :] - e.pos[:, None, :]
         return self._observer.observe(
-            live, team=(e.pos, e.vel, e.quat, e.ang_vel), values=list(self.atom_values.values()),
-            verdict=mon.verdict.value, extra=extra, offsets=offsets,
+            live, team=(e.pos, e.vel, e.quat, e.ang_vel), values=self._tick_values[1],
+            verdict=verdict, extra=extra, offsets=offsets,
         )
 
-    def _infos(self, live: list[str]) -> dict[str, dict]:
+    def _infos(self, live: list[str], verdict: str) -> dict[str, dict]:
         """Every live agent's info (their ``atoms`` dicts are one copy, made per step)."""
-        atoms, mon, dims = dict(self.atom_values), self.monitor, self.world.dimensions
-        verdict, presumably, tick = mon.verdict.value, bool(mon.presumably), mon.ticks - 1
-        pos = self.engine.pos
+        mon, dims, pos = self.monitor, self.world.dimensions, self.engine.pos
         at = (pos if dims == pos.shape[1] else pos[:, :dims]).tolist()
         if live != self.possible_agents:  # the rows of the live ones (rows: scene order)
-            rows = self.engine.rows
-            at = [at[rows[a]] for a in live]
-        collision = self._collision.get
-        return {
-            a: {
-                "atoms": atoms,
-                "verdict": verdict,
-                "presumably": presumably,
-                "tick": tick,
-                "collision": collision(a),
-                "position": p,
-            }
-            for a, p in zip(live, at)
-        }
+            at = [at[self.engine.rows[a]] for a in live]
+        return team_infos(
+            live, at, self._collision, atoms=dict(self.atom_values), verdict=verdict,
+            presumably=bool(mon.presumably), tick=mon.ticks - 1,
+        )
 
     # ------------------------------------------------- hooks for execution/
     def positions(self) -> dict[str, np.ndarray]:

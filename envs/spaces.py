@@ -27,6 +27,7 @@ VEL_LIMIT = 20.0  # m/s, observation bound
 ANG_LIMIT = 100.0  # rad/s, observation bound
 POS_MARGIN = 1.0  # m, observation bound beyond the scene bounds
 STATE_SIZE = 13  # position, velocity, quaternion, angular velocity
+_NONE = type(None)
 RPM_SPAN = 0.05  # normalised rpm: HOVER_RPM * (1 + RPM_SPAN * a), as gym-pybullet-drones
 
 
@@ -125,7 +126,7 @@ def checked_actions(
     the whole team in one conversion when every agent gave a well-formed one.
     """
     given = [actions.get(a) for a in agents]
-    if all(g is not None for g in given):
+    if _NONE not in map(type, given):  # every agent gave one
         try:
             arr = np.asarray(given, dtype=np.float64)
         except (TypeError, ValueError):

@@ -95,9 +95,9 @@ class TeamObserver:
             codes = [*(_CODE[v] for v in values), *onehot, *extra]
             flags = self._flags[codes_of] = np.array(codes, dtype=np.float64)
         key = tuple(live)
-        if key not in self._stacked:
-            self._stacked[key] = self._stack(key)
-        stacked = self._stacked[key]
+        stacked = self._stacked.get(key)
+        if stacked is None and key not in self._stacked:
+            stacked = self._stacked[key] = self._stack(key)
         if stacked is not None and offsets is None:  # one kernel copies and gathers
             idx, low, high = stacked
             obs = np.empty(idx.shape, dtype=np.float32)  # fresh arrays every step
@@ -127,3 +127,24 @@ class TeamObserver:
         low = np.stack([self.spaces[a].low for a in live])
         high = np.stack([self.spaces[a].high for a in live])
         return idx, low, high
+
+
+def team_infos(
+    live: Sequence[str], at: list, collision: dict, *, atoms: dict, verdict: str,
+    presumably: bool, tick: int,
+) -> dict[str, dict]:
+    """Every live agent's info (the env's docstring): a fresh dict each, sharing ``atoms``;
+    ``at``: their positions (lists), ``collision``: agent -> what it hit (or None).
+    """
+    got = collision.get
+    return {
+        a: {
+            "atoms": atoms,
+            "verdict": verdict,
+            "presumably": presumably,
+            "tick": tick,
+            "collision": got(a),
+            "position": p,
+        }
+        for a, p in zip(live, at)
+    }

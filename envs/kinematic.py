@@ -66,16 +66,15 @@ class KinematicEngine(TeamEngine):
         live = list(commands)
         rows, idx, prev, acc, calm = self._live_rows(live)
         if self.config.action_type == "velocity":  # the kernel moves the references
-            team = getattr(commands, "team", None)  # envs.spaces.TeamCommands: one array
-            if team is None:
-                team = [ZERO if (c := commands[a]) is None else c for a in live]
-            v = np.ascontiguousarray(team, dtype=np.float64)
+            v = getattr(commands, "team", None)  # envs.spaces.TeamCommands: one float64 array
+            if v is None:
+                v = np.array([ZERO if (c := commands[a]) is None else c for a in live], np.float64)
         else:
             self._advance_references(commands, rows)
             v = _NO_ROWS
-        forces = self._wind_forces(live, order, rng)
         gust = calm  # the gust term, zero without wind
-        if forces:
+        if self.config.wind > 0.0:
+            forces = self._wind_forces(live, order, rng)
             gust = np.array([forces[a] / MASS if a in forces else ZERO for a in live])
         ref = self.reference
         status = kinematic_step(

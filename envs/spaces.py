@@ -131,10 +131,11 @@ def checked_actions(
             arr = np.asarray(given, dtype=np.float64)
         except (TypeError, ValueError):
             arr = None
+        shape = space.shape
         if (
             arr is not None
-            and arr.shape == (len(agents), *space.shape)
-            and len(space.shape) == 1
+            and len(shape) == 1
+            and arr.shape == (len(agents), *shape)
             and clip_finite(arr, space.low, space.high)
         ):
             out = TeamCommands(zip(agents, arr))

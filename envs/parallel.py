@@ -23,6 +23,8 @@ from envs.obstacles import insert_box, reset_obstacles
 from envs.quadrotor import DroneState
 from envs.rewards import EpisodeReward
 from envs.spaces import (
+    VERDICT_TEXT,
+    TeamCommands,
     action_space,
     automaton_features,
     checked_actions,
@@ -38,7 +40,6 @@ from planner.ltl.ast import atoms as formula_atoms
 from planner.scene import Scene, load_scene
 from planner.world import World
 
-_VALUE = {v: v.value for v in Verdict}  # a verdict's str (without the enum's property)
 
 class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
     """Crazyflie-class quadrotors flying a park-rangers scene, one agent per scene robot.
@@ -249,7 +250,7 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         self.sim_time, self.steps, self._tick_values = 0.0, 0, ()
         self._tick()
         self.rewards.reset(self.monitor)
-        verdict = _VALUE[self.monitor.verdict]
+        verdict = VERDICT_TEXT[self.monitor.verdict]
         return self._observe_all(self.agents, verdict), self._infos(self.agents, verdict)
 
     # ------------------------------------------------------------------- step
@@ -287,10 +288,9 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
             mon.finish()
         self.rewards.tick(mon, closed=truncate and not decided)
         decided = decided and cfg.terminate_on_verdict
-        if hits:
-            self._collision.update(hits)  # the live agents' entries were None
+        self._collision.update(hits)  # the live agents' entries were None
         rew, term, trunc = self.rewards.outcomes(live, hits, truncate=truncate, decided=decided)
-        verdict = _VALUE[mon.verdict]
+        verdict = VERDICT_TEXT[mon.verdict]
         obs, infos = self._observe_all(live, verdict), self._infos(live, verdict)
         for a in hits:
             self.engine.remove(a)
@@ -298,7 +298,7 @@ class ParkRangersParallelEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
             self.agents = [a for a in live if not (term[a] or trunc[a])]
         return obs, rew, term, trunc, infos
 
-    def _commands(self, live: list[str], actions: dict[str, Any]) -> dict:
+    def _commands(self, live: list[str], actions: dict[str, Any]) -> TeamCommands | dict:
         """The checked actions of the live agents in physical units (None: hold)."""
         got = checked_actions(live, actions, self._act_spaces[live[0]])
         if not self.config.normalize_actions:

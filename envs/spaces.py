@@ -10,7 +10,7 @@ physical units or normalised to [-1, 1] (:func:`to_command`).
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 
 import numpy as np
 from gymnasium import spaces
@@ -18,11 +18,12 @@ from gymnasium import spaces
 from envs.kernels import clip_finite
 from envs.quadrotor import HOVER_RPM, MAX_RPM, DroneState
 from planner.core.errors import InputError
-from planner.ltl import Monitor
+from planner.ltl import Monitor, Verdict
 from planner.ltl.automaton import Automaton
 from planner.ltl.progress import reachable_states
 
 VERDICTS = ("SATISFIED", "VIOLATED", "INCONCLUSIVE")
+VERDICT_TEXT = {v: v.value for v in Verdict}  # a verdict's str, without the enum's property
 VEL_LIMIT = 20.0  # m/s, observation bound
 ANG_LIMIT = 100.0  # rad/s, observation bound
 POS_MARGIN = 1.0  # m, observation bound beyond the scene bounds
@@ -110,13 +111,29 @@ def observation(
     return np.minimum(np.maximum(raw.astype(np.float32), space.low), space.high)
 
 
-class TeamCommands(dict):
-    """agent -> checked action (None: hold), as :func:`checked_actions` returns it; ``team``
-    is the (m, ...) float64 array of the actions in the agents' order when every agent gave
-    one (its rows are the dict's values), else None.
+class TeamCommands(Mapping[str, np.ndarray | None]):
+    """agent -> checked action (None: hold), as :func:`checked_actions` returns it, in the
+    agents' order; ``team`` is the (m, ...) float64 array of the actions in that order when
+    every agent gave one (its rows are the values, made on first look-up), else None.
     """
 
-    team: np.ndarray | None = None
+    __slots__ = ("_agents", "_values", "team")
+
+    def __init__(
+        self, agents: Sequence[str], values: dict | None = None, team: np.ndarray | None = None
+    ) -> None:
+        self._agents, self._values, self.team = agents, values, team
+
+    def __getitem__(self, agent: str) -> np.ndarray | None:
+        if self._values is None:
+            self._values = dict(zip(self._agents, self.team))  # type: ignore[arg-type]
+        return self._values[agent]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._agents)
+
+    def __len__(self) -> int:
+        return len(self._agents)
 
 
 def checked_actions(
@@ -138,10 +155,9 @@ def checked_actions(
             and arr.shape == (len(agents), *shape)
             and clip_finite(arr, space.low, space.high)
         ):
-            out = TeamCommands(zip(agents, arr))
-            out.team = arr
-            return out
-    return TeamCommands((a, checked_action(a, g, space)) for a, g in zip(agents, given))
+            return TeamCommands(list(agents), team=arr)
+    values = {a: checked_action(a, g, space) for a, g in zip(agents, given)}
+    return TeamCommands(list(values), values)
 
 
 def checked_action(agent: str, action: object, space: spaces.Box) -> np.ndarray | None:

@@ -136,15 +136,10 @@ def team_infos(
     """Every live agent's info (the env's docstring): a fresh dict each, sharing ``atoms``;
     ``at``: their positions (lists), ``collision``: agent -> what it hit (or None).
     """
-    got = collision.get
-    return {
-        a: {
-            "atoms": atoms,
-            "verdict": verdict,
-            "presumably": presumably,
-            "tick": tick,
-            "collision": got(a),
-            "position": p,
-        }
-        for a, p in zip(live, at)
-    }
+    base = {"atoms": atoms, "verdict": verdict, "presumably": presumably, "tick": tick,
+            "collision": None, "position": None}
+    got, out = collision.get, {}
+    for a, p in zip(live, at):  # a copy per agent, its two own entries set (order kept)
+        info = out[a] = base.copy()
+        info["collision"], info["position"] = got(a), p
+    return out

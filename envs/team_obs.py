@@ -13,7 +13,7 @@ from collections.abc import Sequence
 import numpy as np
 from gymnasium import spaces
 
-from envs.kernels import gather_clip
+from envs.kernels import gather_clip, team_gather_clip
 from envs.spaces import STATE_SIZE, VERDICTS
 
 _CODE = {True: 1.0, False: 0.0, None: 0.5}  # envs.monitoring.encode_value
@@ -94,14 +94,20 @@ class TeamObserver:
             onehot = [1.0 if verdict == v else 0.0 for v in VERDICTS]
             codes = [*(_CODE[v] for v in values), *onehot, *extra]
             flags = self._flags[codes_of] = np.array(codes, dtype=np.float64)
+        key = tuple(live)
+        stacked = self._stacked.get(key)
+        if stacked is None and key not in self._stacked:
+            stacked = self._stacked[key] = self._stack(key)
+        if stacked is not None and offsets is None:  # one kernel copies and gathers
+            idx, low, high = stacked
+            obs = np.empty(idx.shape, dtype=np.float32)  # fresh arrays every step
+            pos, vel, quat, ang = team
+            team_gather_clip(pos, vel, quat, ang, flags, idx, low, high, obs)
+            return dict(zip(live, obs))
         parts = [*team, flags]
         if offsets is not None:
             parts.append(offsets)
         source = np.concatenate(parts, axis=None)  # each part flattened
-        key = tuple(live)
-        if key not in self._stacked:
-            self._stacked[key] = self._stack(key)
-        stacked = self._stacked[key]
         if stacked is None:  # the agents' observations differ in length
             out = {}
             for a in live:
@@ -121,3 +127,19 @@ class TeamObserver:
         low = np.stack([self.spaces[a].low for a in live])
         high = np.stack([self.spaces[a].high for a in live])
         return idx, low, high
+
+
+def team_infos(
+    live: Sequence[str], at: list, collision: dict, *, atoms: dict, verdict: str,
+    presumably: bool, tick: int,
+) -> dict[str, dict]:
+    """Every live agent's info (the env's docstring): a fresh dict each, sharing ``atoms``;
+    ``at``: their positions (lists), ``collision``: agent -> what it hit (or None).
+    """
+    base = {"atoms": atoms, "verdict": verdict, "presumably": presumably, "tick": tick,
+            "collision": None, "position": None}
+    got, out = collision.get, {}
+    for a, p in zip(live, at):  # a copy per agent, its two own entries set (order kept)
+        info = out[a] = base.copy()
+        info["collision"], info["position"] = got(a), p
+    return out

@@ -14,8 +14,8 @@ The lattice starts at ``[planner] base_depth`` (default 0: the root alone, the p
    false, every cell free for the robot, robots never share a cell after step 0, the
    one-robot-at-a-time rule holds. A plan found is a real plan; it is validated and returned.
 3. **Refinement** where the optimistic plan needs it (the *guide*: among the optimistic plans
-   of K..K+slack steps, one assuming the fewest undetermined literals): a label it assumed but that is missing
-   or only hull-tested is computed; other open literals split their cells; mixed cells on its
+   of K..K+slack steps, one assuming the fewest undetermined literals): a label it assumed that is missing
+   is computed (hull test first if only FULL matters), a hull-tested one completed; other open literals split their cells; mixed cells on its
    path and cells two robots share are split (Algorithm 3, line 1). Labels, adjacency and the
    lattice carry over; FULL / OCCLUDED labels pass to children (Proposition 2).
 

@@ -273,7 +273,9 @@ class Abstraction:
         """What to do about an optimistic plan: labels it assumed, cells to split.
 
         ``used`` are the open literals the plan relies on (``planner.smt.Use``). A missing
-        label is computed first (it may decide the literal without a split); a hull-only label
+        label is computed first (it may decide the literal without a split; the hull test
+        alone for an atom that occurs only positively, whose literal only FULL makes true);
+        a hull-only label
         is completed and its cell split in the same round (an OCCLUDED label passes to the
         children; a PARTIAL one leaves them open); other cells are split. Cells on the path that are not free for the robot, and cells two
         robots share in one state, are split too.
@@ -290,8 +292,8 @@ class Abstraction:
                         hull = u.atom in self.positive_only
                         (out.hull if hull else out.label).append((c, c2))
                         continue
-                elif self.store.get(c, target) is None:
-                    out.label.append((c, target))
+                elif self.store.get(c, target) is None:  # hull test alone first if it may
+                    (out.hull if u.atom in self.positive_only else out.label).append((c, target))
                     continue
                 elif self.store.is_deferred(c, target):
                     if not self.splittable(c):

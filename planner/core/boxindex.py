@@ -64,7 +64,7 @@ class BoxIndex:
         """
         qlo = np.asarray(qlo, dtype=np.float64) - eps
         qhi = np.asarray(qhi, dtype=np.float64) + eps
-        if self.g:
+        if self.g and np.all(qlo <= qhi):  # (an empty or NaN query: the brute-force test)
             c0, c1 = self._cells(np.stack([qlo, qhi]))
             if np.prod(c1 - c0 + 1) * 4 < self.g ** len(c0):  # else: test them all
                 w = self.weights

@@ -275,9 +275,8 @@ class Abstraction:
         ``used`` are the open literals the plan relies on (``planner.smt.Use``). A missing
         label is computed first (it may decide the literal without a split; the hull test
         alone for an atom that occurs only positively, whose literal only FULL makes true);
-        a hull-only label
-        is completed and its cell split in the same round (an OCCLUDED label passes to the
-        children; a PARTIAL one leaves them open); other cells are split. Cells on the path that are not free for the robot, and cells two
+        a hull-only label is completed and its cell split in the same round (an OCCLUDED
+        label passes to the children; a PARTIAL one leaves them open); other cells are split. Cells on the path that are not free for the robot, and cells two
         robots share in one state, are split too.
         """
         lat, maxd, out = self.lattice, self.lattice.max_depth, Work()

@@ -37,6 +37,8 @@ def test_query_equals_the_brute_force_test(seed):
         if rng.random() < 0.2:  # a query touching box faces exactly
             k = int(rng.integers(n))
             qlo, qhi = hi[k].copy(), hi[k] + 1.0
+        if rng.random() < 0.1:  # an inverted query (lo > hi on an axis)
+            qlo, qhi = qhi.copy(), qlo.copy()
         eps = float(rng.choice([0.0, 1e-9, 0.5]))
         got = idx.query(qlo, qhi, eps)
         want = brute(lo, hi, qlo, qhi, eps)

@@ -11,9 +11,11 @@ so two intervals that overlap on an axis get overlapping bucket ranges on it.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-MIN_BOXES = 256  # fewer boxes: the brute-force test is as fast
+MIN_BOXES = 2048  # fewer boxes: the brute-force test is as fast (measured)
 PER_BUCKET = 8  # boxes per bucket aimed at (g = (n / PER_BUCKET) ** (1 / d), <= MAX_GRID)
 MAX_GRID = 32
 MAX_SPAN = 8  # a box touching more buckets than this on an axis is always tested
@@ -36,7 +38,8 @@ class BoxIndex:
         extent = self.hi[finite].max(axis=0) - self.origin
         self.g = int(min(MAX_GRID, max(2, (n / PER_BUCKET) ** (1.0 / d))))
         self.size = np.maximum(extent / self.g, 1e-9)
-        self.weights = self.g ** np.arange(d - 1, -1, -1)  # row-major keys: the last axis fastest
+        self._o, self._z = self.origin.tolist(), self.size.tolist()
+        self.weights = [self.g**a for a in range(d - 1, -1, -1)]  # row-major: last axis fastest
         b0, b1 = self._cells(self.lo), self._cells(self.hi)
         big = ~finite | (b1 - b0 + 1 > MAX_SPAN).any(axis=1)
         self.always = np.flatnonzero(big)
@@ -58,6 +61,16 @@ class BoxIndex:
         f = np.floor((v - self.origin) / self.size)
         return np.clip(np.nan_to_num(f, nan=0.0), 0, self.g - 1).astype(np.int64)
 
+    def _cell_list(self, v: np.ndarray) -> list[int]:
+        """:meth:`_cells` of one finite point in Python floats (the same IEEE arithmetic;
+        clipping before the floor gives clip(floor(x), 0, g - 1) for every x).
+        """
+        top = self.g - 1.0
+        return [
+            int(math.floor(min(max((x - o) / z, 0.0), top)))
+            for x, o, z in zip(v.tolist(), self._o, self._z)
+        ]
+
     def query(self, qlo: np.ndarray, qhi: np.ndarray, eps: float = 0.0) -> np.ndarray:
         """Ascending indices i with ``lo[i] <= qhi + eps`` and ``hi[i] >= qlo - eps`` on every
         axis (exactly the brute-force test's answer).
@@ -65,18 +78,17 @@ class BoxIndex:
         qlo = np.asarray(qlo, dtype=np.float64) - eps
         qhi = np.asarray(qhi, dtype=np.float64) + eps
         if self.g and np.all(qlo <= qhi):  # (an empty or NaN query: the brute-force test)
-            c0, c1 = self._cells(np.stack([qlo, qhi]))
-            if np.prod(c1 - c0 + 1) * 4 < self.g ** len(c0):  # else: test them all
-                w = self.weights
-                base = np.zeros(1, dtype=np.int64)  # keys of the runs along the last axis
+            c0, c1 = self._cell_list(qlo), self._cell_list(qhi)
+            if math.prod(b - a + 1 for a, b in zip(c0, c1)) * 4 < self.g ** len(c0):
+                s, w = self.starts, self.weights
+                base = [0]  # keys of the runs along the last axis
                 for a in range(len(c0) - 1):
-                    base = (base[:, None] + np.arange(c0[a], c1[a] + 1)[None, :] * w[a]).ravel()
-                b, e = self.starts[base + c0[-1]], self.starts[base + c1[-1] + 1]
-                lens = e - b
-                at = np.repeat(b - np.cumsum(lens) + lens, lens) + np.arange(int(lens.sum()))
+                    base = [k + i * w[a] for k in base for i in range(c0[a], c1[a] + 1)]
+                runs = [self.members[s[k + c0[-1]] : s[k + c1[-1] + 1]] for k in base]
                 mark = np.zeros(len(self.lo), dtype=bool)
                 mark[self.always] = True
-                mark[self.members[at]] = True
+                for r in runs:
+                    mark[r] = True
                 cand = np.flatnonzero(mark)
                 m = np.all((self.lo[cand] <= qhi) & (self.hi[cand] >= qlo), axis=1)
                 return cand[m]

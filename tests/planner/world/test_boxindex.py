@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from planner.core import boxindex
 from planner.core.boxindex import BoxIndex
 
 
@@ -23,9 +24,10 @@ def random_boxes(rng, n, *, spread=400.0):
 
 
 @pytest.mark.parametrize("seed", range(6))
-def test_query_equals_the_brute_force_test(seed):
+def test_query_equals_the_brute_force_test(seed, monkeypatch):
     rng = np.random.default_rng(seed)
-    n = int(rng.integers(300, 3000))
+    n = int(rng.integers(300, 3000)) if seed < 4 else int(rng.integers(5000, 9000))
+    monkeypatch.setattr(boxindex, "MIN_BOXES", 256)  # the grid on small sets too
     lo, hi = random_boxes(rng, n)
     if seed % 2:  # unbounded and NaN boxes are always tested
         lo[:3, 0], hi[3:5, 1], lo[5, 2] = -np.inf, np.inf, np.nan

@@ -62,8 +62,8 @@ GUIDE_FEW = 2  # a shortest guide assuming at most this many literals is kept as
 GUIDE_GAIN = 2  # a longer guide is taken when it assumes at least this many fewer literals
 
 
-class _Late(Exception):
-    """The time limit passed while a layer was being encoded."""
+class _Late(Exception):  # the time limit passed while a layer was being encoded
+    pass
 
 
 class LinearEncoder:
@@ -187,9 +187,7 @@ class LinearEncoder:
                     for d in self.p.clashes(c):
                         for kb in (k, k - 1):
                             if (b, kb, d) in self.at:
-                                self.clause(
-                                    -self.at[(a, k, c)], -self.at[(b, kb, d)]
-                                )
+                                self.clause(-self.at[(a, k, c)], -self.at[(b, kb, d)])
 
     def _new_at(self, r: str, k: int, c: int) -> int:
         v = self.b.var()
@@ -391,20 +389,12 @@ def _is_neg_lit(g: Formula) -> bool:
 
 
 def solve_linear(
-    problem: Problem,
-    *,
-    optimistic: bool = False,
-    time_limit_s: float = 600.0,
-    fewest_open: bool = False,
-    solver: str = "sat",
-    guide_slack: int = 0,
+    problem: Problem, *, time_limit_s: float = 600.0, optimistic: bool = False,
+    fewest_open: bool = False, solver: str = "sat", guide_slack: int = 0,
 ) -> Outcome:
     """Shortest plan of ``problem`` (see :class:`LinearEncoder`; ``solver``: ``sat`` or ``z3``)."""
     enc = LinearEncoder(
-        problem,
-        optimistic=optimistic,
-        fewest_open=fewest_open,
-        solver=solver,
+        problem, optimistic=optimistic, fewest_open=fewest_open, solver=solver,
         guide_slack=guide_slack,
     )
     return enc.solve(time_limit_s=time_limit_s)

@@ -95,9 +95,9 @@ class TeamObserver:
             codes = [*(_CODE[v] for v in values), *onehot, *extra]
             flags = self._flags[codes_of] = np.array(codes, dtype=np.float64)
         key = tuple(live)
-        stacked = self._stacked.get(key)
-        if stacked is None and key not in self._stacked:
-            stacked = self._stacked[key] = self._stack(key)
+        if key not in self._stacked:
+            self._stacked[key] = self._stack(key)
+        stacked = self._stacked[key]
         if stacked is not None and offsets is None:  # one kernel copies and gathers
             idx, low, high = stacked
             obs = np.empty(idx.shape, dtype=np.float32)  # fresh arrays every step

@@ -13,11 +13,11 @@ The lattice starts at ``[planner] base_depth`` (default 0: the root alone, the p
 2. **Pessimistic solve** on the same leaves with horizons K..K+slack: undetermined literals are
    false, every cell free for the robot, robots never share a cell after step 0, the
    one-robot-at-a-time rule holds. A plan found is a real plan; it is validated and returned.
-3. **Refinement** where the optimistic plan needs it (the *guide*: among the optimistic plans
-   of K..K+slack steps, one assuming the fewest undetermined literals): a label it assumed that is missing
-   is computed (hull test first if only FULL matters), a hull-tested one completed; other open literals split their cells; mixed cells on its
-   path and cells two robots share are split (Algorithm 3, line 1). Labels, adjacency and the
-   lattice carry over; FULL / OCCLUDED labels pass to children (Proposition 2).
+3. **Refinement** where the *guide* needs it (of the optimistic plans of K..K+slack steps, one
+   assuming fewest undetermined literals): labels it assumed are computed (missing: the hull
+   test first if only FULL matters; hull-tested: completed); the cells of its other open
+   literals, mixed cells on its path and cells two robots share are split (Alg. 3, l. 1). Labels,
+   adjacency and the lattice carry over; FULL / OCCLUDED labels pass to children (Prop. 2).
 
 Cells. The problems' cells are the current leaves *and* every split cell that is free for
 the robot: a plan through a coarse free cell is a plan on a coarser lattice, and splitting the

@@ -84,11 +84,10 @@ class BoxIndex:
                 base = [0]  # keys of the runs along the last axis
                 for a in range(len(c0) - 1):
                     base = [k + i * w[a] for k in base for i in range(c0[a], c1[a] + 1)]
-                runs = [self.members[s[k + c0[-1]] : s[k + c1[-1] + 1]] for k in base]
                 mark = np.zeros(len(self.lo), dtype=bool)
                 mark[self.always] = True
-                for r in runs:
-                    mark[r] = True
+                for k in base:
+                    mark[self.members[s[k + c0[-1]] : s[k + c1[-1] + 1]]] = True
                 cand = np.flatnonzero(mark)
                 m = np.all((self.lo[cand] <= qhi) & (self.hi[cand] >= qlo), axis=1)
                 return cand[m]

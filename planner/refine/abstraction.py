@@ -12,9 +12,9 @@ Open literals (``fixed`` is the complement, for undetermined values only):
 * ``in(a, R)``: open while a's cell is above max depth (its children may lie inside R).
 * positive ``visible``: open while some cell of it is above max depth, or its label is still
   missing; a region literal above max depth is final when ``planner.visibility.never`` proves
-  that no sub-cell can be FULL (the vertex lemma). At max depth a label that is not FULL is final: FULL is decided exactly by the hull
-  test (Proposition 1), whatever the label's status (PARTIAL, UNKNOWN or the hull-only
-  ``deferred``).
+  that no sub-cell can be FULL (the vertex lemma). At max depth a label that is not FULL is
+  final: FULL is decided exactly by the hull test (Proposition 1), whatever the label's status
+  (PARTIAL, UNKNOWN or the hull-only ``deferred``).
 * negative ``visible``: open above max depth or while unlabelled; at max depth PARTIAL is
   final (a verified free segment refutes OCCLUDED) and UNKNOWN is final except in the
   *relaxed* problem, which asks whether a better OCCLUDED test could still help.
@@ -276,8 +276,9 @@ class Abstraction:
         label is computed first (it may decide the literal without a split; the hull test
         alone for an atom that occurs only positively, whose literal only FULL makes true);
         a hull-only label is completed and its cell split in the same round (an OCCLUDED
-        label passes to the children; a PARTIAL one leaves them open); other cells are split. Cells on the path that are not free for the robot, and cells two
-        robots share in one state, are split too.
+        label passes to the children; a PARTIAL one leaves them open); other cells are split.
+        Cells on the path that are not free for the robot, and cells two robots share in one
+        state, are split too.
         """
         lat, maxd, out = self.lattice, self.lattice.max_depth, Work()
         for u in used:

@@ -37,18 +37,6 @@ def _target_points(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     return np.concatenate([corners3(lo, hi), ((lo + hi) / 2.0)[None, :]])
 
 
-def _meets_every_cone_box(
-    verts: np.ndarray, target: tuple[np.ndarray, np.ndarray], *, plo: np.ndarray, phi: np.ndarray
-) -> np.ndarray:
-    """(pieces,) bool: the piece's bounds meet the bounds of conv({v} ∪ T) for every vertex v
-    (necessary for the proof; a cheap filter before the segment tests).
-    """
-    clo = np.minimum(verts, target[0])[:, None, :]  # (8, 1, 3)
-    chi = np.maximum(verts, target[1])[:, None, :]
-    meets = np.all((plo[None] <= chi) & (phi[None] >= clo), axis=2)  # (8, pieces)
-    return np.all(meets, axis=0)
-
-
 def never_full(ctx: Context, cell: Box, target: Box) -> bool:
     """True only if no sub-box of ``cell`` can be FULL for ``target`` (module docstring).
 
@@ -67,9 +55,10 @@ def never_full(ctx: Context, cell: Box, target: Box) -> bool:
     verts, ends = corners3(alo, ahi), _target_points(blo, bhi)
     p = np.repeat(verts, len(ends), axis=0)  # (8 * 9, 3): every vertex to every target point
     q = np.tile(ends, (len(verts), 1))
-    # a piece's bounds meet conv({v} ∪ T)'s for every vertex v iff they meet this box: per
-    # axis, min over v of max(v, bhi) is max(alo, bhi), max over v of min(v, blo) is
-    # min(ahi, blo) (the same set as _meets_every_cone_box, found through the grid)
+    # a cheap filter before the segment tests (necessary for the proof): an occluder's
+    # bounds meet the bounds of conv({v} ∪ T) for every vertex v iff they meet this box (per
+    # axis, the min over v of max(v, bhi) is max(alo, bhi), the max over v of min(v, blo) is
+    # min(ahi, blo))
     qlo, qhi = np.minimum(ahi, blo), np.maximum(alo, bhi)
     if len(ctx.pieces):
         keep = ctx.piece_index.query(qlo, qhi)
@@ -80,9 +69,8 @@ def never_full(ctx: Context, cell: Box, target: Box) -> bool:
     cols = terrain_columns(ctx, sh)  # only when no obstacle piece gave the proof
     if cols:
         planes = pad_planes(cols)  # boxes: rows -x <= -lo (0..2) and x <= hi (3..5)
-        keep = _meets_every_cone_box(
-            verts, (blo, bhi), plo=-planes[:, :3, 3], phi=planes[:, 3:6, 3]
-        )
+        lo, hi = -planes[:, :3, 3], planes[:, 3:6, 3]
+        keep = np.all((lo <= qhi) & (hi >= qlo), axis=1)
         if _one_piece_meets_all(planes[keep], p, q, n_verts=len(verts)):
             return True
     return False

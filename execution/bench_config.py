@@ -74,5 +74,6 @@ ABLATION = {
     "fast / no pruning": _without(prune=False),
     "fast / Z3 for the linear encoding": _without(sat_solver=False),
     "fast / shortest guide only": _without(guide_longer=False),
+    "fast / no widening": _without(widen=False),
     "fast / fixed N = 10": Pipeline(method="fast", encoding="linear", fixed_n=PAPER_N),
 }

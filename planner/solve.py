@@ -10,10 +10,12 @@ The lattice starts at ``[planner] base_depth`` (default 0: the root alone, the p
    gives none) proves ``infeasible``: no plan exists on any lattice whose cells have depth
    <= max_depth, within H steps. When the literals that no reachable cell supports make the
    formula false, that holds for any number of steps.
-2. **Pessimistic solve** on the same leaves with horizons K..K+slack: undetermined literals are
-   false, every cell free for the robot, robots never share a cell after step 0, the
-   one-robot-at-a-time rule holds. A plan found is a real plan; it is validated and returned.
-3. **Refinement** where the *guide* needs it (of the optimistic plans of K..K+slack steps, one
+2. **Pessimistic solve** on the same leaves with horizons K..K+wide (wide: slack, plus slack
+   per earlier round in a row with this K, up to ``WIDEST``: coarse cells keep K short while a
+   real plan needs longer paths into small cells): undetermined literals are false, every cell
+   free for the robot, robots never share a cell after step 0, the one-robot-at-a-time rule
+   holds. A plan found is a real plan; it is validated and returned.
+3. **Refinement** where the *guide* needs it (of the optimistic plans of K..K+wide steps, one
    assuming fewest undetermined literals): labels it assumed are computed (missing: the hull
    test first if only FULL matters; hull-tested: completed); the cells of its other open
    literals, mixed cells on its path and cells two robots share are split (Alg. 3, l. 1). Labels,
@@ -25,38 +27,24 @@ cell for a label must not lose it (coarse cells make plans shorter in steps). Tw
 neighbours when their interiors are disjoint and they share a face of positive area; robots are
 kept out of overlapping cells (a split cell and the cells inside it).
 
-Why the optimistic problem relaxes every lattice. Take any plan of K <= H steps on any lattice
-of the octree with cells of depth <= max_depth (all robots on the same lattice) and map each
-cell to itself when it is one of the problem's cells, else to the current leaf that contains it
-(it lies inside one: it is not split here). The image is a plan of the optimistic problem:
-
-* *Start*: the image contains the cell, which contains the start point.
-* *Cells*: a refined cell free for robot r lies in a leaf that is free or mixed (not blocked);
-  a mixed leaf at max depth contains no smaller cell, so it never appears in the image.
-* *Mobility* (eq. 7): consecutive cells are equal or share a face of positive area; their
-  images are then equal (the robot waits) or contain that face with disjoint interiors (an
-  image contains its cell and images of disjoint cells never nest), so they are neighbours.
-* *Exclusivity*: cells of one lattice never nest, so images never overlap without being
-  equal; two robots in distinct cells inside one leaf share its image, so sharing is allowed
-  except in leaves at max depth and split cells, which are only ever images of themselves.
-* *Split cells*: a literal undetermined on a split cell is final for it (it is the image of
-  itself only), except UNKNOWN in the relaxed problem; mixed split cells are never images.
-* *Literals* (eq. 8-9): a literal true on the refined plan is FULL / OCCLUDED / inside there.
-  If the leaf's value is decided, it is the same (Proposition 2: children inherit FULL and
-  OCCLUDED, containment is inherited by sub-boxes), so the literal is true on the image; if
-  undetermined, it is open (``planner.refine.abstraction``: a leaf at max depth is its own
-  refinement, so a literal undetermined there cannot be true on a refined plan, with one
-  exception kept open in the *relaxed* problem: UNKNOWN, which a better OCCLUDED test than
-  ours might decide). Literal variables are per state, so the image may set each one as the
-  refined plan has it.
-* *Between steps*: the split condition and the spec constraints are monotone in literal
-  truth over the same states, so they hold on the image with the refined plan's truths.
-* *Horizon*: the image has the same K steps (the paper's fixed-N reading: exactly N).
+Why the optimistic problem relaxes every lattice (argued rule by rule in docs/refinement.md).
+Take any plan of K <= H steps on any lattice of the octree with cells of depth <= max_depth and
+map each cell to itself when it is one of the problem's cells, else to the current leaf that
+contains it. The image is a plan of the optimistic problem: it starts in a cell holding the
+start; a free refined cell lies in a leaf that is free or mixed above max depth; consecutive
+cells stay equal or neighbours (eq. 7); robots in distinct cells share an image only when it is
+a leaf above max depth, where sharing is allowed; a literal true on the refined plan is true
+on a decided image (Proposition 2: children inherit FULL and OCCLUDED, sub-boxes inherit
+containment) and open on an undetermined one (``planner.refine.abstraction``: at max depth and
+on split cells undetermined is final, except UNKNOWN in the *relaxed* problem); the rules
+between steps are monotone in literal truth; the image has the same K steps.
 
 So the optimistic shortest length K never decreases over rounds and bounds every plan from
 below. The loop ends: every round computes a label, splits a leaf or returns, and there are
-finitely many of each below max_depth; if the guide (K' <= K+slack steps) needed none of
-these it would itself be a pessimistic plan of K' steps, which step 2 would have found.
+finitely many of each below max_depth; if the guide (K' <= K+wide steps) needed none of
+these it would itself be a pessimistic plan of K' steps, which step 2 (the same K..K+wide)
+would have found. The cells holding a start are split down to free ones first: every plan
+passes through them.
 """
 
 from __future__ import annotations
@@ -79,6 +67,7 @@ from planner.world import World
 
 EAGER_PAIRS = 256  # robot-robot pairs labelled up front while an atom has at most this many
 LABEL_CHUNK = {"fast": 64, "paper": 8}  # labels computed between two time-limit checks
+WIDEST = 16  # the pessimistic solve looks at most this many steps beyond K
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -97,9 +86,10 @@ class Ingredients:
             region literal as final where no sub-cell can be FULL (docs/refinement.md);
             False keeps both open until max depth.
         slack: the pessimistic solve tries K..K+slack steps (K: the optimistic length).
+        widen: ... and slack more per earlier round in a row with this K (<= ``WIDEST``).
         sat_solver: the ``linear`` encoding is solved by CaDiCaL (PySAT); False: by Z3.
-        guide_longer: with ``fewest_open``, the plan guiding refinement may be up to ``slack``
-            steps longer than the shortest when it assumes fewer literals.
+        guide_longer: with ``fewest_open``, the guide may be as long as the pessimistic range
+            (module docstring) when it assumes fewer literals.
     """
 
     hull_first: bool = True
@@ -109,10 +99,10 @@ class Ingredients:
     slack: int = 2
     sat_solver: bool = True
     guide_longer: bool = True
+    widen: bool = True
 
 
-class _OutOfTime(Exception):
-    pass
+class _OutOfTime(Exception): ...
 
 
 @dataclass
@@ -142,8 +132,9 @@ class _Planner:
         self.progress: Callable[[str], None] = progress or (lambda msg: None)
         ing = ingredients
         self.slack, self.fewest_open = ing.slack, ing.fewest_open
+        self.widen, self.same_k = ing.widen, 0  # same_k: rounds in a row that found this K
         self.solver = "sat" if ing.sat_solver else "z3"
-        self.guide_slack = ing.slack if ing.guide_longer else 0
+        self.guide_longer, self.guide_slack = ing.guide_longer, 0
         self.fixed_n = scene.planner.fixed_horizon
         self.H = scene.spec.horizon_bound
         opts = scene.planner
@@ -213,6 +204,7 @@ class _Planner:
     def _run(self) -> PlanResult:
         ab, H = self.ab, self.H
         h_lo = H if self.fixed_n else 1  # no plan is shorter (optimistic lower bound)
+        self.stats.refinements += ab.free_starts()
         while True:
             self.stats.rounds += 1
             before = (self.learned(), self.store.computed, self.lattice.leaf_count)
@@ -223,7 +215,9 @@ class _Planner:
                 return self.result(
                     PlanStatus.INFEASIBLE, "a start cell is not free at max depth", any_horizon=True
                 )
-            first = (H if self.fixed_n else min(H, h_lo + self.slack), h_lo)
+            wide = self.reach()  # guides and the pessimistic solve: K..K+wide steps
+            self.guide_slack = wide if self.guide_longer else 0
+            first = (H if self.fixed_n else min(H, h_lo + wide), h_lo)
             pess = self.ensure_labels(*first)
             if assume_false(opt.formula, ab.impossible(opt)) == Const(False):
                 return self.result(
@@ -237,8 +231,9 @@ class _Planner:
             if out.status is OutcomeStatus.INFEASIBLE:
                 return self._no_optimistic_plan(h_lo)
             K = out.horizon_tried  # the shortest length; out.steps may be a longer guide
+            self.same_k = self.same_k + 1 if h_lo == K else 1
             h_lo = K
-            hp = H if self.fixed_n else min(H, K + self.slack)
+            hp = H if self.fixed_n else min(H, K + wide)
             if (hp, h_lo) != first:  # the optimistic plan is longer than the last one
                 pess = self.ensure_labels(hp, h_lo)
             if pess is not None:
@@ -255,6 +250,11 @@ class _Planner:
                 # nothing learned this round: cannot happen (solve.py docstring), never loop
                 return self.result(PlanStatus.BUDGET_EXHAUSTED, "no refinement possible")
             self.apply(work)
+
+    def reach(self) -> int:
+        """Steps beyond K the round's guides and pessimistic solve try (docstring, step 2)."""
+        wide = min(self.slack * (1 + self.same_k), max(self.slack, WIDEST))
+        return wide if self.widen else self.slack
 
     def learned(self) -> int:
         """Labels computed or inherited, plus robot-robot pairs the problems list (a replan

@@ -163,6 +163,24 @@ class Abstraction:
         """A leaf above max depth: its values may still change under refinement."""
         return self.lattice.is_leaf(cell) and self.lattice.depth(cell) < self.lattice.max_depth
 
+    def free_starts(self) -> int:
+        """Split the leaves holding a start point until they are free for their robot (or at
+        max depth); returns the number of splits. Every plan passes through a start cell and
+        the pessimistic problem needs a free one, so these splits are ones any round would
+        make; made up front, they cost no SMT round each.
+        """
+        splits, lat = 0, self.lattice
+        todo = [(r, c) for r in self.robots for c in lat.leaves_meeting(Box.point(self.start[r]))]
+        while todo:
+            r, c = todo.pop()
+            if self.splittable(c) and not lat.is_free(c, self.radius[r]):
+                self.store.refine(c)
+                splits += 1
+            if not lat.is_leaf(c):
+                point = Box.point(self.start[r])
+                todo += [(r, k) for k in lat.children(c) if lat.box(k).intersects(point)]
+        return splits
+
     # -- problems -------------------------------------------------------------------------
     def problem(
         self, *, horizon: int, min_horizon: int, optimistic: bool, relaxed: bool = False

@@ -11,12 +11,20 @@ import dataclasses
 import math
 import tomllib
 from pathlib import Path
+from unittest import mock
 
 import pytest
 
+import planner.solve as solve_module
+from planner import smt
+from planner.core.geometry import Box
+from planner.lattice import LabelStore, Lattice
+from planner.ltl import nnf, parse
+from planner.refine.abstraction import Abstraction
 from planner.scene import load_scene
-from planner.solve import Ingredients, solve_scene
+from planner.solve import WIDEST, Ingredients, solve_scene
 from planner.validate import validate_plan
+from planner.world import Occupancy, World
 from tests.paths import SCENES
 from tests.planner.golden import NO_DEADLINE_S
 
@@ -104,7 +112,7 @@ def test_sealed_room_is_infeasible_for_any_horizon_from_the_root():
     assert "any number of steps" in res.reason
 
 
-@pytest.mark.parametrize("flag", ["hull_first", "lazy_mixed", "fewest_open", "prune"])
+@pytest.mark.parametrize("flag", ["hull_first", "lazy_mixed", "fewest_open", "prune", "widen"])
 def test_ablation_switches_keep_the_verdict(flag: str):
     scene, _ = _at_depth("m04_hide_from_robot_2d", 0)
     res = solve_scene(
@@ -160,3 +168,67 @@ def _narrowed(box):
     if lo[1] == 8.5:
         lo[1] = 8.275
     return type(box).of(lo, hi)
+
+
+def _rounds(scene, ingredients):
+    """Solve with a spy on the SMT calls: per round, (K, guide slack, pessimistic range)."""
+    calls = []
+    real = smt.solve
+
+    def spy(problem, **kw):
+        out = real(problem, **kw)
+        calls.append((kw["optimistic"], kw["guide_slack"], problem, out.horizon_tried))
+        return out
+
+    with mock.patch.object(solve_module.smt, "solve", spy):
+        res = solve_scene(scene, workers=1, time_limit_s=NO_DEADLINE_S, ingredients=ingredients)
+    rounds, guide = [], None
+    for optimistic, guide_slack, problem, tried in calls:
+        if optimistic:
+            guide = (tried, guide_slack)
+        else:
+            rounds.append((*guide, (problem.min_horizon, problem.horizon)))
+    return res, rounds
+
+
+@pytest.mark.parametrize("widen", [True, False])
+def test_guides_and_the_pessimistic_range_widen_while_k_stays(widen: bool):
+    """Each round searches guides and real plans over the same K..K+wide steps; wide grows by
+    slack for every earlier round in a row that found this K, and is slack without widening."""
+    scene = _refine_scene("slot_3d")
+    ing = Ingredients(widen=widen)
+    res, rounds = _rounds(scene, ing)
+    assert res.found and validate_plan(scene, res.to_json()) == []
+    same, bound, grew = 0, 1, False
+    for K, guide_slack, pess in rounds:
+        wide = min(ing.slack * (1 + same), max(ing.slack, WIDEST)) if widen else ing.slack
+        assert guide_slack == wide and pess == (K, min(scene.spec.horizon_bound, K + wide))
+        grew |= wide > 2 * ing.slack
+        same, bound = (same + 1 if bound == K else 1), K
+    assert grew == widen  # the scene keeps one K for several rounds
+
+
+def test_start_cells_are_split_to_free_cells_before_the_first_round():
+    scene = _refine_scene("city_buddies_3d")
+    world = World(scene)
+    radii = {r.name: float(r.radius) for r in scene.robots}
+    lattice = Lattice(
+        world,
+        radii=sorted(set(radii.values())),
+        base_depth=0,
+        max_depth=scene.planner.max_depth,
+        mixed_depth=0,
+    )
+    store = LabelStore(lattice, method="fast", workers=1)
+    ab = Abstraction(scene, lattice, store, formula=nnf(parse(scene.spec.formula)), hull_first=True)
+    splits = ab.free_starts()
+    assert splits > 0 and ab.free_starts() == 0
+    points = [Box.point(r.start) for r in scene.robots]
+    for r in scene.robots:
+        for c in lattice.leaves_meeting(Box.point(r.start)):
+            free = world.box_occupancy(lattice.box(c), radius=radii[r.name]) is Occupancy.FREE
+            assert free or lattice.depth(c) == lattice.max_depth
+    inner = [c.id for c in lattice if not lattice.is_leaf(c.id)]
+    assert len(inner) == splits  # every split cell holds a start
+    assert all(any(lattice.box(c).intersects(p) for p in points) for c in inner)
+    store.close()

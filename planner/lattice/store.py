@@ -42,6 +42,9 @@ DECIDED = (Status.FULL, Status.OCCLUDED)
 DEFERRED = "deferred"  # proof of a label that only knows it is not FULL
 UNVERIFIED = "unverified"  # proof of a label demoted because check could not re-prove it
 MIN_POOL_BATCH = 8  # smaller batches are labelled in-process (same results, no IPC)
+# a local pool starts once labelling has taken this long in-process: starting it (a World per
+# worker) costs ~1.5 s on 2 cores, more than the labels of a small scene (same results either way)
+POOL_AFTER_S = 1.0
 
 Target = Box | int
 
@@ -64,6 +67,7 @@ class LabelStore:
         method: ``"fast"`` or ``"paper"`` (``planner.visibility.label_pair``).
         workers: processes for labelling; 0 = one per core, 1 = in-process (local executor).
         seed, budget: passed to ``label_pair`` for every pair.
+        pool_after_s: a local pool starts only after this much labelling time in-process.
 
     Attributes:
         label_tests: elementary tests spent by labels computed or carried up here.
@@ -79,6 +83,7 @@ class LabelStore:
         workers: int = 0,
         seed: int = 0,
         budget: int = 64,
+        pool_after_s: float = POOL_AFTER_S,
     ) -> None:
         if method not in ("fast", "paper"):
             raise ValueError(f"method must be 'fast' or 'paper', got {method!r}")
@@ -88,6 +93,7 @@ class LabelStore:
         self.workers = resolve_workers(workers)
         self.seed = int(seed)
         self.budget = int(budget)
+        self.pool_after_s = float(pool_after_s)
         self.label_tests = 0
         self.label_time_s = 0.0
         self.computed = 0
@@ -302,7 +308,11 @@ class LabelStore:
     def _compute(self, pairs: list[tuple[Box, Box]]) -> list[Label]:
         if not pairs:
             return []
-        if not pool_pays(self.world.scene, len(pairs), workers=self.workers, least=MIN_POOL_BATCH):
+        local = self.world.scene.planner.executor != "ray"
+        early = local and self._pool is None and self.label_time_s < self.pool_after_s
+        if early or not pool_pays(
+            self.world.scene, len(pairs), workers=self.workers, least=MIN_POOL_BATCH
+        ):
             return [
                 label_pair(self.world, a, b, method=self.method, seed=self.seed, budget=self.budget)
                 for a, b in pairs

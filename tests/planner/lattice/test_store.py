@@ -169,7 +169,7 @@ def test_workers_give_identical_labels_and_the_pool_persists():
     one = LabelStore(lattice, workers=1, budget=16)
     one.ensure(requests)
     assert len({one.status(c, t) for c, t in requests}) >= 3
-    with LabelStore(lattice, workers=2, budget=16) as two:
+    with LabelStore(lattice, workers=2, budget=16, pool_after_s=0.0) as two:
         two.ensure(requests[:20])
         pool = two._pool
         assert pool is not None
@@ -179,6 +179,20 @@ def test_workers_give_identical_labels_and_the_pool_persists():
         assert two.label_tests == one.label_tests
         assert two.label_time_s > 0
     assert two._pool is None
+
+
+def test_a_local_pool_waits_for_enough_labelling_work():
+    """Below ``pool_after_s`` of labelling, labels are computed in-process: no pool, the same
+    labels as one worker."""
+    world = _world(2)
+    lattice = Lattice(world, radii=[0.0], base_depth=3, max_depth=4)
+    requests = [(c, r.box) for c in lattice.free_leaves()[:12] for r in world.scene.regions]
+    one = LabelStore(lattice, workers=1, budget=16)
+    one.ensure(requests)
+    with LabelStore(lattice, workers=2, budget=16, pool_after_s=1e9) as two:
+        two.ensure(requests)
+        assert two._pool is None
+        assert [two.get(c, t) for c, t in requests] == [one.get(c, t) for c, t in requests]
 
 
 def test_bad_targets_are_rejected():

@@ -67,7 +67,7 @@ from planner.world import World
 
 EAGER_PAIRS = 256  # robot-robot pairs labelled up front while an atom has at most this many
 LABEL_CHUNK = {"fast": 64, "paper": 8}  # labels computed between two time-limit checks
-WIDEST = 16  # the pessimistic solve looks at most this many steps beyond K
+WIDEST = 16  # guides and the pessimistic solve look at most this far beyond K (or slack)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

@@ -198,7 +198,7 @@ def test_guides_and_the_pessimistic_range_widen_while_k_stays(widen: bool):
     scene = _refine_scene("slot_3d")
     ing = Ingredients(widen=widen)
     res, rounds = _rounds(scene, ing)
-    assert res.found and validate_plan(scene, res.to_json()) == []
+    assert res.found and validate_plan(scene, res.to_json()) == [] and len(rounds) >= 3
     same, bound, grew = 0, 1, False
     for K, guide_slack, pess in rounds:
         wide = min(ing.slack * (1 + same), max(ing.slack, WIDEST)) if widen else ing.slack

@@ -134,7 +134,7 @@ class _Planner:
         self.slack, self.fewest_open = ing.slack, ing.fewest_open
         self.widen, self.same_k = ing.widen, 0  # same_k: rounds in a row that found this K
         self.solver = "sat" if ing.sat_solver else "z3"
-        self.guide_longer, self.guide_slack = ing.guide_longer, 0
+        self.guide_longer = ing.guide_longer
         self.fixed_n = scene.planner.fixed_horizon
         self.H = scene.spec.horizon_bound
         opts = scene.planner
@@ -178,7 +178,7 @@ class _Planner:
                 raise _OutOfTime
             self.store.ensure(req[i : i + step], need=need)
 
-    def smt(self, problem: Problem, optimistic: bool) -> smt.Outcome:
+    def smt(self, problem: Problem, optimistic: bool, guide_slack: int = 0) -> smt.Outcome:
         t = time.perf_counter()
         out = smt.solve(
             problem,
@@ -187,7 +187,7 @@ class _Planner:
             time_limit_s=max(self.left(), 0.001),
             fewest_open=self.fewest_open,
             solver=self.solver,
-            guide_slack=self.guide_slack,
+            guide_slack=guide_slack,
         )
         self.stats.planning_s += time.perf_counter() - t
         if not optimistic:
@@ -216,7 +216,6 @@ class _Planner:
                     PlanStatus.INFEASIBLE, "a start cell is not free at max depth", any_horizon=True
                 )
             wide = self.reach()  # guides and the pessimistic solve: K..K+wide steps
-            self.guide_slack = wide if self.guide_longer else 0
             first = (H if self.fixed_n else min(H, h_lo + wide), h_lo)
             pess = self.ensure_labels(*first)
             if assume_false(opt.formula, ab.impossible(opt)) == Const(False):
@@ -225,7 +224,7 @@ class _Planner:
                     "no reachable cell can satisfy the formula",
                     any_horizon=True,
                 )
-            out = self.smt(opt, True)
+            out = self.smt(opt, True, guide_slack=wide if self.guide_longer else 0)
             if out.status is OutcomeStatus.UNKNOWN:
                 return self.result(PlanStatus.BUDGET_EXHAUSTED, "time limit (SMT)")
             if out.status is OutcomeStatus.INFEASIBLE:

@@ -170,15 +170,16 @@ class Abstraction:
         make; made up front, they cost no SMT round each.
         """
         splits, lat = 0, self.lattice
-        todo = [(r, c) for r in self.robots for c in lat.leaves_meeting(Box.point(self.start[r]))]
-        while todo:
-            r, c = todo.pop()
-            if self.splittable(c) and not lat.is_free(c, self.radius[r]):
-                self.store.refine(c)
-                splits += 1
-            if not lat.is_leaf(c):
-                point = Box.point(self.start[r])
-                todo += [(r, k) for k in lat.children(c) if lat.box(k).intersects(point)]
+        for r in self.robots:
+            point, radius = Box.point(self.start[r]), self.radius[r]
+            while todo := [
+                c
+                for c in lat.leaves_meeting(point)
+                if self.splittable(c) and not lat.is_free(c, radius)
+            ]:
+                for c in todo:
+                    self.store.refine(c)
+                splits += len(todo)
         return splits
 
     # -- problems -------------------------------------------------------------------------
